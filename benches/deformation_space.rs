@@ -1,0 +1,64 @@
+//! Building the space from the OBJ files, loading the cache, one
+//! reconstruction solve (Eq. 8) for the 11,248-vertex head.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use caricature3d::deformation::cache::{cache_key, load, load_or_build};
+use caricature3d::deformation::reconstruct::{add_anchor, deformation_rhs};
+use caricature3d::deformation::{BasisSpec, DeformationSpace, Weights};
+use caricature3d::face_model::FaceModel;
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn model() -> FaceModel {
+    FaceModel::open_at(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/ict-facekit"))
+        .expect("ICT-FaceKit")
+}
+
+fn benches(c: &mut Criterion) {
+    let model = model();
+    let spec = BasisSpec::default();
+    let mut group = c.benchmark_group("deformation_space");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(20));
+    group.bench_function("build_from_obj", |b| {
+        b.iter(|| DeformationSpace::build(&model, &spec, &mut |_, _, _| {}).expect("build"))
+    });
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (space, _) = load_or_build(&model, &spec, dir.path(), &mut |_, _, _| {}).expect("space");
+    let key = cache_key(&model, &spec).expect("key");
+    let path = dir.path().join(format!("space-{key:016x}.bin"));
+    group.bench_function("load_cache", |b| {
+        b.iter(|| load(&path, key).expect("load"))
+    });
+    group.finish();
+
+    let mut group = c.benchmark_group("reconstruction");
+    let mut w = Weights::zeros(space.basis_len());
+    w.rotation[space.basis_index("jawOpen").unwrap()] = 1.5;
+    w.scale[space.basis_index("jawOpen").unwrap()] = 1.5;
+    w.rotation[3] = 1.0;
+    w.scale[3] = 1.0;
+    let t = space.blend(&w).unwrap().gradients();
+    group.bench_function("solve_only", |b| {
+        let mut rhs = deformation_rhs(&space.reference.positions, &space.edge_weights, &t);
+        add_anchor(
+            &space.precomputation,
+            &mut rhs,
+            space.reference.positions[space.anchor],
+        );
+        b.iter(|| {
+            let mut x = rhs.clone();
+            space.precomputation.solve_in_place(x.as_mut());
+            x
+        })
+    });
+    group.bench_function("blend_rhs_and_solve", |b| {
+        b.iter(|| space.reconstruct(&w).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(all, benches);
+criterion_main!(all);

@@ -1,0 +1,122 @@
+//! Subcommands. Errors are `anyhow` here, at the binary's edge.
+
+mod model;
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+use caricature3d::deformation::cache::{CacheOutcome, default_cache_dir, load_or_build};
+use caricature3d::deformation::{BasisSpec, DeformationSpace};
+use caricature3d::face_model::FaceModel;
+
+#[derive(Parser)]
+#[command(
+    name = "caricature3d",
+    version,
+    about = "2D caricature to 3D caricature head (Wu et al., CVPR 2018)"
+)]
+pub struct Cli {
+    /// ICT-FaceKit: its folder or its zip (default: $CARICATURE3D_FACE_MODEL, then ../shared/ict-facekit and other default places)
+    #[arg(long, global = true, value_name = "PATH")]
+    face_model: Option<PathBuf>,
+    /// Where the built deformation space is cached (default: $CARICATURE3D_CACHE_DIR or ~/.cache/caricature3d)
+    #[arg(long, global = true, value_name = "DIR")]
+    cache_dir: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// The face model and the deformation space
+    Model {
+        #[command(subcommand)]
+        command: model::ModelCommand,
+    },
+    /// Make a face from deformation weights (Eq. 5, 7, 8) and write it as OBJ or glTF
+    Morph(model::MorphArgs),
+}
+
+pub fn run() -> Result<()> {
+    let cli = Cli::parse();
+    let ctx = Context {
+        face_model: cli.face_model,
+        cache_dir: cli.cache_dir.unwrap_or_else(default_cache_dir),
+    };
+    match cli.command {
+        Command::Model { command } => model::run(&ctx, command),
+        Command::Morph(args) => model::morph(&ctx, args),
+    }
+}
+
+/// Options every subcommand shares.
+pub struct Context {
+    pub face_model: Option<PathBuf>,
+    pub cache_dir: PathBuf,
+}
+
+impl Context {
+    pub fn open_model(&self) -> Result<FaceModel> {
+        Ok(FaceModel::open(self.face_model.as_deref())?)
+    }
+
+    /// Loads the deformation space from the cache, or builds it with a
+    /// progress bar on stderr.
+    pub fn space(&self, model: &FaceModel) -> Result<DeformationSpace> {
+        let bar = indicatif::ProgressBar::new(0);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "building the deformation space {bar:30} {pos}/{len} {msg}",
+            )
+            .expect("valid template"),
+        );
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+        let mut shown = false;
+        let (space, outcome) = load_or_build(
+            model,
+            &BasisSpec::default(),
+            &self.cache_dir,
+            &mut |done, total, name| {
+                if !shown {
+                    bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                    shown = true;
+                }
+                bar.set_length(total as u64);
+                bar.set_position(done as u64);
+                bar.set_message(name.to_string());
+            },
+        )?;
+        bar.finish_and_clear();
+        match outcome {
+            CacheOutcome::Loaded(_) => {}
+            CacheOutcome::Built(p) => eprintln!(
+                "caricature3d: built the deformation space, cached at {}",
+                p.display()
+            ),
+            CacheOutcome::Rebuilt(p, why) => {
+                eprintln!(
+                    "caricature3d: the cache was unusable ({why}); rebuilt it at {}",
+                    p.display()
+                )
+            }
+            CacheOutcome::BuiltNotSaved(why) => {
+                eprintln!("caricature3d: warning: could not cache the space: {why}")
+            }
+        }
+        Ok(space)
+    }
+}
+
+/// An error and its causes on one line.
+pub fn one_line(e: &anyhow::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    for cause in e.chain() {
+        let s = cause.to_string().replace('\n', " ");
+        if !parts.iter().any(|p| p.contains(&s)) {
+            parts.push(s);
+        }
+    }
+    parts.join(": ")
+}

@@ -1,0 +1,401 @@
+//! On-disk cache of the built deformation space: a versioned binary file
+//! keyed by the face model's fingerprint and the basis spec, with a checksum.
+//! A corrupt, truncated or stale file is detected and rebuilt, never trusted.
+//!
+//! Layout (little-endian): magic `C3DSPACE`, format version (u32), key (u64),
+//! payload length (u64), payload checksum (u64), payload. The payload holds
+//! the reference mesh, landmark sets, spec, basis names, `log R` (3n x m),
+//! `S'` (6n x m) and the fixed w-step Hessian (2m x 2m), all column-major f64.
+
+use std::path::{Path, PathBuf};
+
+use faer::Mat;
+use glam::DVec3;
+
+use super::space::{BasisSpec, DeformationSpace, Progress, SpaceError};
+use crate::face_model::{FaceModel, LandmarkSets};
+use crate::mesh::TriMesh;
+use crate::util::{Fnv64, hash_bytes, write_bytes_atomically};
+
+const MAGIC: &[u8; 8] = b"C3DSPACE";
+/// Bumped whenever the layout or the way the space is computed changes.
+pub const FORMAT_VERSION: u32 = 2;
+/// Environment variable overriding the cache folder.
+pub const CACHE_DIR_ENV: &str = "CARICATURE3D_CACHE_DIR";
+
+/// What happened when the space was requested.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum CacheOutcome {
+    Loaded(PathBuf),
+    /// Built because no cache existed; saved to the path.
+    Built(PathBuf),
+    /// Built because the cache was unusable (the reason); saved to the path.
+    Rebuilt(PathBuf, String),
+    /// Built, but the cache could not be written (the reason).
+    BuiltNotSaved(String),
+}
+
+/// The state of the cache file for a model and spec, without building.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum CacheState {
+    Fresh(PathBuf),
+    Missing(PathBuf),
+    Unusable(PathBuf, String),
+}
+
+/// The cache folder: `$CARICATURE3D_CACHE_DIR`, else `$XDG_CACHE_HOME/caricature3d`,
+/// else `~/.cache/caricature3d`, else the system temporary folder.
+pub fn default_cache_dir() -> PathBuf {
+    if let Some(p) = std::env::var_os(CACHE_DIR_ENV).filter(|v| !v.is_empty()) {
+        return PathBuf::from(p);
+    }
+    if let Some(p) = std::env::var_os("XDG_CACHE_HOME").filter(|v| !v.is_empty()) {
+        return PathBuf::from(p).join("caricature3d");
+    }
+    if let Some(h) = std::env::var_os("HOME").filter(|v| !v.is_empty()) {
+        return PathBuf::from(h).join(".cache/caricature3d");
+    }
+    std::env::temp_dir().join("caricature3d")
+}
+
+/// The cache key of a model and spec.
+pub fn cache_key(model: &FaceModel, spec: &BasisSpec) -> Result<u64, SpaceError> {
+    let mut h = Fnv64::new();
+    h.write(&model.source.fingerprint()?.to_le_bytes());
+    h.write(serde_json::to_string(spec).unwrap_or_default().as_bytes());
+    h.write(&FORMAT_VERSION.to_le_bytes());
+    Ok(h.finish())
+}
+
+/// The cache file for a model and spec inside `dir`.
+pub fn cache_path(dir: &Path, model: &FaceModel, spec: &BasisSpec) -> Result<PathBuf, SpaceError> {
+    Ok(dir.join(format!("space-{:016x}.bin", cache_key(model, spec)?)))
+}
+
+/// Whether a usable cache exists (reads and verifies it).
+pub fn cache_state(
+    dir: &Path,
+    model: &FaceModel,
+    spec: &BasisSpec,
+) -> Result<CacheState, SpaceError> {
+    let path = cache_path(dir, model, spec)?;
+    if !path.exists() {
+        return Ok(CacheState::Missing(path));
+    }
+    let key = cache_key(model, spec)?;
+    Ok(
+        match std::fs::read(&path)
+            .map_err(|e| e.to_string())
+            .and_then(|b| verify(&b, key).map(|_| ()))
+        {
+            Ok(()) => CacheState::Fresh(path),
+            Err(why) => CacheState::Unusable(path, why),
+        },
+    )
+}
+
+/// Loads the space from the cache in `dir`, or builds it (reporting progress)
+/// and saves it there.
+pub fn load_or_build(
+    model: &FaceModel,
+    spec: &BasisSpec,
+    dir: &Path,
+    progress: Progress,
+) -> Result<(DeformationSpace, CacheOutcome), SpaceError> {
+    let key = cache_key(model, spec)?;
+    let path = dir.join(format!("space-{key:016x}.bin"));
+    let mut reason = None;
+    if path.exists() {
+        match load(&path, key) {
+            Ok(space) => return Ok((space, CacheOutcome::Loaded(path))),
+            Err(LoadError::Unusable(why)) => reason = Some(why),
+            Err(LoadError::Space(e)) => return Err(e),
+        }
+    }
+    let space = DeformationSpace::build(model, spec, progress)?;
+    let outcome = match std::fs::create_dir_all(dir).and_then(|_| save(&space, &path, key)) {
+        Ok(()) => match reason {
+            Some(why) => CacheOutcome::Rebuilt(path, why),
+            None => CacheOutcome::Built(path),
+        },
+        Err(e) => CacheOutcome::BuiltNotSaved(format!("{}: {e}", path.display())),
+    };
+    Ok((space, outcome))
+}
+
+/// Why a cache file was not used.
+#[derive(Debug)]
+pub enum LoadError {
+    Unusable(String),
+    Space(SpaceError),
+}
+
+/// Writes the space to `path` (atomically).
+pub fn save(space: &DeformationSpace, path: &Path, key: u64) -> std::io::Result<()> {
+    let payload = encode(space);
+    let mut out = Vec::with_capacity(payload.len() + 36);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&key.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&hash_bytes(&payload).to_le_bytes());
+    out.extend_from_slice(&payload);
+    write_bytes_atomically(path, &out)
+}
+
+/// Reads and verifies the cache at `path`, expecting `key`.
+pub fn load(path: &Path, key: u64) -> Result<DeformationSpace, LoadError> {
+    let bytes = std::fs::read(path).map_err(|e| LoadError::Unusable(e.to_string()))?;
+    let payload = verify(&bytes, key).map_err(LoadError::Unusable)?;
+    let parts = decode(payload).map_err(LoadError::Unusable)?;
+    DeformationSpace::assemble(
+        parts.reference,
+        parts.landmark_sets,
+        parts.spec,
+        parts.names,
+        parts.log_rotations,
+        parts.stretches,
+        Some(parts.hessian),
+    )
+    .map_err(LoadError::Space)
+}
+
+fn verify(bytes: &[u8], key: u64) -> Result<&[u8], String> {
+    if bytes.len() < 36 || &bytes[..8] != MAGIC {
+        return Err("not a caricature3d cache file".into());
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if version != FORMAT_VERSION {
+        return Err(format!(
+            "format version {version}, expected {FORMAT_VERSION}"
+        ));
+    }
+    let file_key = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+    if file_key != key {
+        return Err("made from other model files".into());
+    }
+    let len = u64::from_le_bytes(bytes[20..28].try_into().expect("8 bytes")) as usize;
+    let sum = u64::from_le_bytes(bytes[28..36].try_into().expect("8 bytes"));
+    let payload = &bytes[36..];
+    if payload.len() != len {
+        return Err(format!(
+            "truncated: {} of {len} payload bytes",
+            payload.len()
+        ));
+    }
+    if hash_bytes(payload) != sum {
+        return Err("checksum mismatch (corrupt)".into());
+    }
+    Ok(payload)
+}
+
+struct Parts {
+    reference: TriMesh,
+    landmark_sets: LandmarkSets,
+    spec: BasisSpec,
+    names: Vec<String>,
+    log_rotations: Mat<f64>,
+    stretches: Mat<f64>,
+    hessian: Mat<f64>,
+}
+
+fn encode(space: &DeformationSpace) -> Vec<u8> {
+    let mut w = Writer(Vec::new());
+    let n = space.vertex_count();
+    w.u64(n as u64);
+    for p in &space.reference.positions {
+        w.f64s(&p.to_array());
+    }
+    w.u64(space.reference.triangles.len() as u64);
+    for t in &space.reference.triangles {
+        w.u32s(t);
+    }
+    w.u32s(&space.landmark_sets.landmarks);
+    w.u64(space.landmark_sets.right_extended_jawline.len() as u64);
+    w.u32s(&space.landmark_sets.right_extended_jawline);
+    w.u64(space.landmark_sets.left_extended_jawline.len() as u64);
+    w.u32s(&space.landmark_sets.left_extended_jawline);
+    w.bytes(
+        serde_json::to_string(&space.spec)
+            .unwrap_or_default()
+            .as_bytes(),
+    );
+    w.u64(space.basis_names.len() as u64);
+    for name in &space.basis_names {
+        w.bytes(name.as_bytes());
+    }
+    w.mat(&space.log_rotations);
+    w.mat(&space.stretches);
+    w.mat(&space.weight_hessian);
+    w.0
+}
+
+fn decode(bytes: &[u8]) -> Result<Parts, String> {
+    let mut r = Reader { bytes, at: 0 };
+    let n = r.len(50_000_000)?;
+    let mut positions = Vec::with_capacity(n);
+    for _ in 0..n {
+        positions.push(DVec3::new(r.f64()?, r.f64()?, r.f64()?));
+    }
+    let t = r.len(100_000_000)?;
+    let mut triangles = Vec::with_capacity(t);
+    for _ in 0..t {
+        let tri = [r.u32()?, r.u32()?, r.u32()?];
+        if tri.iter().any(|&v| v as usize >= n) {
+            return Err("triangle index out of range".into());
+        }
+        triangles.push(tri);
+    }
+    let mut landmarks = [0u32; 68];
+    for l in &mut landmarks {
+        *l = r.u32()?;
+    }
+    let right_len = r.len(10_000)?;
+    let right = (0..right_len)
+        .map(|_| r.u32())
+        .collect::<Result<Vec<_>, _>>()?;
+    let left_len = r.len(10_000)?;
+    let left = (0..left_len)
+        .map(|_| r.u32())
+        .collect::<Result<Vec<_>, _>>()?;
+    if landmarks
+        .iter()
+        .chain(&right)
+        .chain(&left)
+        .any(|&v| v as usize >= n)
+    {
+        return Err("landmark index out of range".into());
+    }
+    let spec: BasisSpec = serde_json::from_slice(r.bytes()?).map_err(|e| e.to_string())?;
+    let m = r.len(100_000)?;
+    let names = (0..m)
+        .map(|_| r.bytes().map(|b| String::from_utf8_lossy(b).to_string()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let log_rotations = r.mat(3 * n, m)?;
+    let stretches = r.mat(6 * n, m)?;
+    let hessian = r.mat(2 * m, 2 * m)?;
+    if r.at != bytes.len() {
+        return Err("trailing bytes".into());
+    }
+    Ok(Parts {
+        reference: TriMesh {
+            positions,
+            triangles,
+        },
+        landmark_sets: LandmarkSets {
+            landmarks,
+            right_extended_jawline: right,
+            left_extended_jawline: left,
+        },
+        spec,
+        names,
+        log_rotations,
+        stretches,
+        hessian,
+    })
+}
+
+struct Writer(Vec<u8>);
+impl Writer {
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn u32s(&mut self, v: &[u32]) {
+        for x in v {
+            self.0.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    fn f64s(&mut self, v: &[f64]) {
+        for x in v {
+            self.0.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    fn bytes(&mut self, b: &[u8]) {
+        self.u64(b.len() as u64);
+        self.0.extend_from_slice(b);
+    }
+    fn mat(&mut self, m: &Mat<f64>) {
+        self.u64(m.nrows() as u64);
+        self.u64(m.ncols() as u64);
+        for c in 0..m.ncols() {
+            self.f64s(
+                m.col(c)
+                    .try_as_col_major()
+                    .expect("owned columns are contiguous")
+                    .as_slice(),
+            );
+        }
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+impl<'a> Reader<'a> {
+    fn take(&mut self, k: usize) -> Result<&'a [u8], String> {
+        let end = self.at.checked_add(k).ok_or("length overflow")?;
+        let s = self.bytes.get(self.at..end).ok_or("truncated payload")?;
+        self.at = end;
+        Ok(s)
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().expect("8 bytes"),
+        ))
+    }
+    fn u32(&mut self) -> Result<u32, String> {
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().expect("4 bytes"),
+        ))
+    }
+    fn f64(&mut self) -> Result<f64, String> {
+        let v = f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes"));
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err("non-finite number".into())
+        }
+    }
+    fn len(&mut self, max: usize) -> Result<usize, String> {
+        let v = self.u64()? as usize;
+        if v > max {
+            Err(format!("implausible length {v}"))
+        } else {
+            Ok(v)
+        }
+    }
+    fn bytes(&mut self) -> Result<&'a [u8], String> {
+        let k = self.len(1 << 20)?;
+        self.take(k)
+    }
+    fn mat(&mut self, rows: usize, cols: usize) -> Result<Mat<f64>, String> {
+        let (r, c) = (self.u64()? as usize, self.u64()? as usize);
+        if (r, c) != (rows, cols) {
+            return Err(format!("matrix is {r}x{c}, expected {rows}x{cols}"));
+        }
+        let raw = self.take(
+            rows.checked_mul(cols)
+                .and_then(|k| k.checked_mul(8))
+                .ok_or("overflow")?,
+        )?;
+        let mut m = Mat::<f64>::zeros(rows, cols);
+        let mut chunks = raw.chunks_exact(8);
+        for col in 0..cols {
+            let dst = m
+                .col_mut(col)
+                .try_as_col_major_mut()
+                .expect("contiguous")
+                .as_slice_mut();
+            for v in dst.iter_mut() {
+                let x =
+                    f64::from_le_bytes(chunks.next().expect("sized").try_into().expect("8 bytes"));
+                if !x.is_finite() {
+                    return Err("non-finite number".into());
+                }
+                *v = x;
+            }
+        }
+        Ok(m)
+    }
+}

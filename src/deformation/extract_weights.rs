@@ -1,0 +1,427 @@
+//! Weight extraction for a given deformed mesh (Sec. 3.3.2, Eq. 9 and 10):
+//! `min_w E_def(w) = sum_i sum_{j in N_i} c_ij |e'_ij - T_i(w) e_ij|^2`
+//! by Levenberg-Marquardt over `theta = (w_R, w_S)` (shape 2m).
+//!
+//! `E_def` depends on `P'` only through per-vertex 3x3 sums:
+//! `E_i = C_i - 2 <T_i, B_i> + <T_i A_i, T_i>` with `A_i = sum_j c_ij e_ij e_ij^T`,
+//! `B_i = sum_j c_ij e'_ij e_ij^T`, `C_i = sum_j c_ij |e'_ij|^2`.
+//!
+//! Derivatives (exact form of Eq. 10): with `phi_i = sum_l w_R,l log R_l,i`,
+//! `R_i = exp(phi_i)` and `exp(phi + d) = exp(phi) exp(J_r(phi) d)` to first
+//! order, `dT_i/dw_R,l = R_i [J_r(phi_i) omega_l,i]_x S_i` and
+//! `dT_i/dw_S,l = R_i S'_l,i`. (Eq. 10 writes the first as
+//! `exp(.) log R_l,i (I + ...)`, which is this with `J_r = I`: exact only when
+//! the rotations commute; the exact form keeps the Jacobian true to finite
+//! differences.)
+
+use faer::{Accum, Col, Mat};
+use glam::{DMat3, DVec3};
+
+use super::blend::{Blend, Weights, blend, sym_from6};
+use super::deformation_gradient::cross_moments;
+use super::polar::symmetric_eigen;
+use super::rotation_log::{right_jacobian, skew};
+use super::space::{DeformationSpace, SpaceError};
+use crate::lm::{LeastSquaresProblem, LmReport, LmSettings, levenberg_marquardt};
+
+/// The deformed mesh `P'` as Eq. 9 sees it.
+#[derive(Clone, Debug)]
+pub struct DeformationTarget {
+    /// `B_i` (shape n, cm^2).
+    pub cross_moments: Vec<DMat3>,
+    /// `sum_i C_i` (cm^2).
+    pub edge_energy: f64,
+}
+
+impl DeformationTarget {
+    /// `deformed` has shape n (ICT numbering, cm).
+    pub fn new(space: &DeformationSpace, deformed: &[DVec3]) -> Self {
+        let w = &space.edge_weights;
+        let cross = cross_moments(deformed, &space.reference.positions, w);
+        let edge_energy = w
+            .edges
+            .iter()
+            .zip(&w.weights)
+            .map(|(&[i, j], &c)| {
+                2.0 * c * deformed[i as usize].distance_squared(deformed[j as usize])
+            })
+            .sum();
+        Self {
+            cross_moments: cross,
+            edge_energy,
+        }
+    }
+}
+
+fn frob(a: DMat3, b: DMat3) -> f64 {
+    a.x_axis.dot(b.x_axis) + a.y_axis.dot(b.y_axis) + a.z_axis.dot(b.z_axis)
+}
+
+/// `E_def` (Eq. 6/9, cm^2) for per-vertex gradients `T_i` against `target`.
+pub fn deformation_energy(
+    space: &DeformationSpace,
+    gradients: &[DMat3],
+    target: &DeformationTarget,
+) -> f64 {
+    let mut e = target.edge_energy;
+    for ((t, a), b) in gradients
+        .iter()
+        .zip(&space.edge_moments)
+        .zip(&target.cross_moments)
+    {
+        e += frob(*t * *a, *t) - 2.0 * frob(*t, *b);
+    }
+    e.max(0.0)
+}
+
+/// The six symmetric basis matrices matching `sym_from6`.
+fn sym_basis() -> [DMat3; 6] {
+    let mut out = [DMat3::ZERO; 6];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut s = [0.0; 6];
+        s[k] = 1.0;
+        *o = sym_from6(s);
+    }
+    out
+}
+
+/// `dT_i / dp_k` for the nine local parameters `p = (d phi (3), d s (6))`.
+#[allow(clippy::needless_range_loop)]
+fn local_basis(blend: &Blend, i: usize, sym: &[DMat3; 6]) -> [DMat3; 9] {
+    let r = blend.rotations[i];
+    let s = blend.stretches[i];
+    let jr = right_jacobian(blend.rotation_vectors[i]);
+    let mut e = [DMat3::ZERO; 9];
+    for k in 0..3 {
+        e[k] = r * skew(jr.col(k)) * s;
+    }
+    for k in 0..6 {
+        e[3 + k] = r * sym[k];
+    }
+    e
+}
+
+/// Gradient of `E_def` with respect to `theta = (w_R, w_S)` (shape 2m).
+pub fn energy_gradient(
+    space: &DeformationSpace,
+    blend: &Blend,
+    target: &DeformationTarget,
+) -> Vec<f64> {
+    let n = space.vertex_count();
+    let sym = sym_basis();
+    let mut g_phi = Col::<f64>::zeros(3 * n);
+    let mut g_s = Col::<f64>::zeros(6 * n);
+    for i in 0..n {
+        let t = blend.rotations[i] * blend.stretches[i];
+        let g_t = (t * space.edge_moments[i] - target.cross_moments[i]) * 2.0;
+        let e = local_basis(blend, i, &sym);
+        for k in 0..3 {
+            g_phi[3 * i + k] = frob(g_t, e[k]);
+        }
+        for k in 0..6 {
+            g_s[6 * i + k] = frob(g_t, e[3 + k]);
+        }
+    }
+    let gr: Col<f64> = space.log_rotations.transpose() * &g_phi;
+    let gs: Col<f64> = space.stretches.transpose() * &g_s;
+    gr.iter().chain(gs.iter()).copied().collect()
+}
+
+/// Gauss-Newton Hessian of `E_def` (= its exact Hessian in `T`, pulled back
+/// through the linearised blend) at `blend` (2m x 2m).
+pub fn gauss_newton_hessian(space: &DeformationSpace, blend: &Blend) -> Mat<f64> {
+    let n = space.vertex_count();
+    let m = space.basis_len();
+    let sym = sym_basis();
+    // Y = D B for the per-vertex 9x9 D_i = 2 <E_k A_i, E_l>.
+    let mut y_rr = Mat::<f64>::zeros(3 * n, m);
+    let mut y_rs = Mat::<f64>::zeros(3 * n, m);
+    let mut y_ss = Mat::<f64>::zeros(6 * n, m);
+    let wr = &space.log_rotations;
+    let ws = &space.stretches;
+    for i in 0..n {
+        let e = local_basis(blend, i, &sym);
+        let a = space.edge_moments[i];
+        let mut d = [[0.0f64; 9]; 9];
+        for k in 0..9 {
+            let ea = e[k] * a;
+            for l in k..9 {
+                let v = 2.0 * frob(ea, e[l]);
+                d[k][l] = v;
+                d[l][k] = v;
+            }
+        }
+        for c in 0..m {
+            let wr_i = [wr[(3 * i, c)], wr[(3 * i + 1, c)], wr[(3 * i + 2, c)]];
+            let mut ws_i = [0.0; 6];
+            for k in 0..6 {
+                ws_i[k] = ws[(6 * i + k, c)];
+            }
+            for k in 0..3 {
+                y_rr[(3 * i + k, c)] = (0..3).map(|q| d[k][q] * wr_i[q]).sum();
+                y_rs[(3 * i + k, c)] = (0..6).map(|q| d[k][3 + q] * ws_i[q]).sum();
+            }
+            for k in 0..6 {
+                y_ss[(6 * i + k, c)] = (0..6).map(|q| d[3 + k][3 + q] * ws_i[q]).sum();
+            }
+        }
+    }
+    let par = faer::get_global_parallelism();
+    let mut h = Mat::<f64>::zeros(2 * m, 2 * m);
+    faer::linalg::matmul::matmul(
+        h.as_mut().submatrix_mut(0, 0, m, m),
+        Accum::Replace,
+        wr.transpose(),
+        &y_rr,
+        1.0,
+        par,
+    );
+    faer::linalg::matmul::matmul(
+        h.as_mut().submatrix_mut(0, m, m, m),
+        Accum::Replace,
+        wr.transpose(),
+        &y_rs,
+        1.0,
+        par,
+    );
+    faer::linalg::matmul::matmul(
+        h.as_mut().submatrix_mut(m, m, m, m),
+        Accum::Replace,
+        ws.transpose(),
+        &y_ss,
+        1.0,
+        par,
+    );
+    for r in 0..m {
+        for c in 0..m {
+            h[(m + c, r)] = h[(r, m + c)];
+        }
+    }
+    h
+}
+
+/// The Gauss-Newton Hessian at `w = 0` (2m x 2m): fixed for the space, so it
+/// is computed once when the space is built and stored in the cache.
+pub fn hessian_at_zero(space: &DeformationSpace) -> Mat<f64> {
+    let b = blend(
+        &space.log_rotations,
+        &space.stretches,
+        &Weights::zeros(space.basis_len()),
+    );
+    gauss_newton_hessian(space, &b)
+}
+
+/// How the w-step linearises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WStepMethod {
+    /// True energy and gradient; the model Hessian starts as the Gauss-Newton
+    /// Hessian at `w = 0` (precomputed with the space) and is corrected by a
+    /// BFGS update after every accepted step, so an iteration costs one blend
+    /// and one gradient, O(n m), and convergence is superlinear.
+    FixedHessian,
+    /// The plain path: the dense Jacobian of the 9n per-vertex residuals and
+    /// `2 J^T J` rebuilt every iteration, O(n m^2).
+    DenseJacobian,
+}
+
+/// The w-step / weight extraction problem.
+pub struct WeightProblem<'a> {
+    pub space: &'a DeformationSpace,
+    pub target: &'a DeformationTarget,
+    pub method: WStepMethod,
+    /// The model Hessian state of `FixedHessian` (start it with
+    /// `QuasiNewton::new(&space.weight_hessian)`; keep it between w-steps).
+    pub quasi_newton: QuasiNewton,
+    pub stop: Option<&'a dyn Fn() -> bool>,
+}
+
+/// The quasi-Newton state of the fast w-step: the current model Hessian and
+/// the last point and gradient, for the BFGS update.
+#[derive(Clone, Debug, Default)]
+pub struct QuasiNewton {
+    hessian: Option<Mat<f64>>,
+    last: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+impl QuasiNewton {
+    /// Starts from `h0` (2m x 2m).
+    pub fn new(h0: &Mat<f64>) -> Self {
+        Self {
+            hessian: Some(h0.clone()),
+            last: None,
+        }
+    }
+
+    /// The model Hessian after a BFGS update with the step to `theta`, where
+    /// the gradient is `g`: `H += y y^T / (y^T s) - (H s)(H s)^T / (s^T H s)`
+    /// with `s = theta - theta_prev`, `y = g - g_prev`, skipped unless `y^T s > 0`.
+    pub fn update(&mut self, theta: &[f64], g: &[f64]) -> Mat<f64> {
+        let h = self
+            .hessian
+            .get_or_insert_with(|| Mat::zeros(theta.len(), theta.len()));
+        if let Some((t0, g0)) = &self.last {
+            let n = theta.len();
+            let s: Vec<f64> = theta.iter().zip(t0).map(|(a, b)| a - b).collect();
+            let y: Vec<f64> = g.iter().zip(g0).map(|(a, b)| a - b).collect();
+            let ys: f64 = y.iter().zip(&s).map(|(a, b)| a * b).sum();
+            let mut hs = vec![0.0; n];
+            for j in 0..n {
+                for i in 0..n {
+                    hs[i] += h[(i, j)] * s[j];
+                }
+            }
+            let shs: f64 = s.iter().zip(&hs).map(|(a, b)| a * b).sum();
+            let ss: f64 = s.iter().map(|a| a * a).sum();
+            if ys > 1e-12 * ss.sqrt() * y.iter().map(|a| a * a).sum::<f64>().sqrt() && shs > 0.0 {
+                for j in 0..n {
+                    for i in 0..n {
+                        h[(i, j)] += y[i] * y[j] / ys - hs[i] * hs[j] / shs;
+                    }
+                }
+            }
+        }
+        self.last = Some((theta.to_vec(), g.to_vec()));
+        h.clone()
+    }
+}
+
+impl WeightProblem<'_> {
+    fn blend_at(&self, theta: &[f64]) -> Blend {
+        blend(
+            &self.space.log_rotations,
+            &self.space.stretches,
+            &Weights::from_slice(theta),
+        )
+    }
+}
+
+impl LeastSquaresProblem for WeightProblem<'_> {
+    fn dim(&self) -> usize {
+        2 * self.space.basis_len()
+    }
+    fn energy(&mut self, theta: &[f64]) -> f64 {
+        let b = self.blend_at(theta);
+        deformation_energy(self.space, &b.gradients(), self.target)
+    }
+    fn linearize(&mut self, theta: &[f64]) -> (f64, Vec<f64>, Mat<f64>) {
+        let b = self.blend_at(theta);
+        let e = deformation_energy(self.space, &b.gradients(), self.target);
+        match self.method {
+            WStepMethod::FixedHessian => {
+                let g = energy_gradient(self.space, &b, self.target);
+                let h = self.quasi_newton.update(theta, &g);
+                (e, g, h)
+            }
+            WStepMethod::DenseJacobian => {
+                let (r, _) = residuals(self.space, &b, self.target);
+                let j = residual_jacobian(self.space, &b, self.target);
+                let par = faer::get_global_parallelism();
+                let mut h = Mat::<f64>::zeros(j.ncols(), j.ncols());
+                faer::linalg::matmul::matmul(&mut h, Accum::Replace, j.transpose(), &j, 2.0, par);
+                let rc = Col::<f64>::from_fn(r.len(), |i| r[i]);
+                let g: Col<f64> = j.transpose() * &rc;
+                (e, g.iter().map(|v| 2.0 * v).collect(), h)
+            }
+        }
+    }
+    fn should_stop(&self) -> bool {
+        self.stop.is_some_and(|f| f())
+    }
+}
+
+/// Per-vertex square roots `L_i = V sqrt(Lambda)` of `A_i = L_i L_i^T` and the
+/// matching `Z_i = B_i V pinv(sqrt(Lambda))`, so that
+/// `E_i = |T_i L_i - Z_i|^2 + C_i - |Z_i|^2`.
+fn residual_factors(
+    space: &DeformationSpace,
+    target: &DeformationTarget,
+) -> (Vec<DMat3>, Vec<DMat3>, f64) {
+    let mut ls = Vec::with_capacity(space.vertex_count());
+    let mut zs = Vec::with_capacity(space.vertex_count());
+    let mut offset = target.edge_energy;
+    for (a, b) in space.edge_moments.iter().zip(&target.cross_moments) {
+        let (lambda, v) = symmetric_eigen(*a);
+        let top = lambda.x.max(0.0);
+        let root = |x: f64| if x > 1e-12 * top { x.sqrt() } else { 0.0 };
+        let inv = |x: f64| if x > 1e-12 * top { 1.0 / x.sqrt() } else { 0.0 };
+        let l =
+            v * DMat3::from_diagonal(DVec3::new(root(lambda.x), root(lambda.y), root(lambda.z)));
+        let z =
+            *b * v * DMat3::from_diagonal(DVec3::new(inv(lambda.x), inv(lambda.y), inv(lambda.z)));
+        offset -= frob(z, z);
+        ls.push(l);
+        zs.push(z);
+    }
+    (ls, zs, offset)
+}
+
+/// The 9n residuals `vec(T_i L_i - Z_i)` (column-major per vertex) and the
+/// constant with `E_def = |r|^2 + constant`.
+pub fn residuals(
+    space: &DeformationSpace,
+    blend: &Blend,
+    target: &DeformationTarget,
+) -> (Vec<f64>, f64) {
+    let (ls, zs, offset) = residual_factors(space, target);
+    let mut r = Vec::with_capacity(9 * space.vertex_count());
+    for i in 0..space.vertex_count() {
+        let m = blend.rotations[i] * blend.stretches[i] * ls[i] - zs[i];
+        r.extend_from_slice(&m.to_cols_array());
+    }
+    (r, offset)
+}
+
+/// Dense Jacobian `dr/dtheta` (9n x 2m) of [`residuals`].
+pub fn residual_jacobian(
+    space: &DeformationSpace,
+    blend: &Blend,
+    target: &DeformationTarget,
+) -> Mat<f64> {
+    let n = space.vertex_count();
+    let m = space.basis_len();
+    let (ls, _, _) = residual_factors(space, target);
+    let sym = sym_basis();
+    let mut j = Mat::<f64>::zeros(9 * n, 2 * m);
+    for i in 0..n {
+        let e = local_basis(blend, i, &sym);
+        let f: Vec<[f64; 9]> = e.iter().map(|ek| (*ek * ls[i]).to_cols_array()).collect();
+        for l in 0..m {
+            let w = [
+                space.log_rotations[(3 * i, l)],
+                space.log_rotations[(3 * i + 1, l)],
+                space.log_rotations[(3 * i + 2, l)],
+            ];
+            let mut s = [0.0; 6];
+            for (k, sk) in s.iter_mut().enumerate() {
+                *sk = space.stretches[(6 * i + k, l)];
+            }
+            for q in 0..9 {
+                j[(9 * i + q, l)] = (0..3).map(|k| f[k][q] * w[k]).sum();
+                j[(9 * i + q, m + l)] = (0..6).map(|k| f[3 + k][q] * s[k]).sum();
+            }
+        }
+    }
+    j
+}
+
+/// Extracts the weights that best represent `deformed` (shape n, cm), from
+/// `w = 0`, with the fixed-Hessian LM.
+pub fn extract_weights(
+    space: &DeformationSpace,
+    deformed: &[DVec3],
+    fixed_hessian: &Mat<f64>,
+    settings: &LmSettings,
+) -> Result<(Weights, LmReport), SpaceError> {
+    let target = DeformationTarget::new(space, deformed);
+    let mut problem = WeightProblem {
+        space,
+        target: &target,
+        method: WStepMethod::FixedHessian,
+        quasi_newton: QuasiNewton::new(fixed_hessian),
+        stop: None,
+    };
+    let mut theta = vec![0.0; 2 * space.basis_len()];
+    let report = levenberg_marquardt(&mut problem, &mut theta, settings);
+    Ok((Weights::from_slice(&theta), report))
+}

@@ -1,0 +1,16 @@
+//! The intrinsic deformation representation (Sec. 3): deformation gradients,
+//! polar decomposition, rotation logarithms, blending, reconstruction and
+//! weight extraction, and the on-disk cache of the built space.
+
+pub mod blend;
+pub mod cache;
+pub mod cotangent_weights;
+pub mod deformation_gradient;
+pub mod extract_weights;
+pub mod polar;
+pub mod reconstruct;
+pub mod rotation_log;
+pub mod space;
+
+pub use blend::Weights;
+pub use space::{BasisSpec, DeformationSpace, SpaceError};

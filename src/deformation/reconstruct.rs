@@ -1,0 +1,121 @@
+//! Model reconstruction from weights (Sec. 3.3.1, Eq. 7 and 8), split as in
+//! libigl into a precomputation (the sparse matrix, factored once) and the
+//! repeated solve.
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, MatMut, Side};
+use glam::{DMat3, DVec3};
+
+use super::cotangent_weights::EdgeWeights;
+
+/// Errors of the sparse factorisation.
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    #[error("building the sparse system failed: {0}")]
+    Build(String),
+    #[error("the sparse system is not positive definite: {0}")]
+    NotPositiveDefinite(String),
+}
+
+/// The factored matrix `K = 2 L + mu e_a e_a^T` of Eq. 8, where
+/// `(L x)_i = sum_j c_ij (x_i - x_j)` is the cotangent Laplacian of the
+/// reference (shape n x n, the same for x, y and z) and the anchor term pins
+/// vertex `a` (the constraint that makes the solution unique: Eq. 8 alone
+/// determines the mesh only up to a translation). Because `1^T b = 0` for
+/// every right-hand side of Eq. 8, the anchor changes only the translation of
+/// the solution, never its shape, whatever `mu`.
+pub struct ReconstructionPrecomputation {
+    pub vertex_count: usize,
+    /// The anchored vertex `a`.
+    pub anchor: usize,
+    /// `mu`, the mean diagonal of `2 L` (units of `c`).
+    pub anchor_weight: f64,
+    llt: Llt<usize, f64>,
+}
+
+impl ReconstructionPrecomputation {
+    /// Assembles and factors `K` (symbolic, then numeric Cholesky).
+    pub fn new(vertex_count: usize, w: &EdgeWeights, anchor: usize) -> Result<Self, SolveError> {
+        let mut diag = vec![0.0; vertex_count];
+        let mut triplets = Vec::with_capacity(w.edges.len() + vertex_count);
+        for (&[i, j], &c) in w.edges.iter().zip(&w.weights) {
+            diag[i as usize] += 2.0 * c;
+            diag[j as usize] += 2.0 * c;
+            // Lower triangle only: row > col.
+            let (r, col) = (i.max(j) as usize, i.min(j) as usize);
+            triplets.push(Triplet::new(r, col, -2.0 * c));
+        }
+        let anchor_weight = diag.iter().sum::<f64>() / vertex_count.max(1) as f64;
+        diag[anchor] += anchor_weight;
+        for (v, d) in diag.iter().enumerate() {
+            triplets.push(Triplet::new(v, v, *d));
+        }
+        let k = SparseColMat::<usize, f64>::try_new_from_triplets(
+            vertex_count,
+            vertex_count,
+            &triplets,
+        )
+        .map_err(|e| SolveError::Build(format!("{e:?}")))?;
+        let symbolic = SymbolicLlt::try_new(k.symbolic(), Side::Lower)
+            .map_err(|e| SolveError::Build(format!("{e:?}")))?;
+        let llt = Llt::try_new_with_symbolic(symbolic, k.as_ref(), Side::Lower)
+            .map_err(|e| SolveError::NotPositiveDefinite(format!("{e:?}")))?;
+        Ok(Self {
+            vertex_count,
+            anchor,
+            anchor_weight,
+            llt,
+        })
+    }
+
+    /// Solves `K X = B` in place; `rhs` is `(n x k)`.
+    pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
+        self.llt.solve_in_place(rhs);
+    }
+}
+
+/// Right-hand side of Eq. 8: `b_i = sum_{j in N_i} c_ij (T_i + T_j) e_ij`
+/// (shape n x 3, model units), `e_ij = p_i - p_j` on the reference.
+pub fn deformation_rhs(reference: &[DVec3], w: &EdgeWeights, gradients: &[DMat3]) -> Mat<f64> {
+    let n = reference.len();
+    let mut b = vec![DVec3::ZERO; n];
+    for (&[i, j], &c) in w.edges.iter().zip(&w.weights) {
+        let (i, j) = (i as usize, j as usize);
+        let e = reference[i] - reference[j];
+        let v = (gradients[i] + gradients[j]) * e * c;
+        b[i] += v;
+        b[j] -= v;
+    }
+    Mat::from_fn(n, 3, |i, k| b[i][k])
+}
+
+/// Adds the anchor term `mu * anchor_position` to row `a` of `rhs`.
+pub fn add_anchor(pre: &ReconstructionPrecomputation, rhs: &mut Mat<f64>, anchor_position: DVec3) {
+    for k in 0..3 {
+        rhs[(pre.anchor, k)] += pre.anchor_weight * anchor_position[k];
+    }
+}
+
+/// Solves Eq. 8 for the vertex positions given per-vertex gradients `T_i`
+/// (shape n); vertex `a` lands on `anchor_position` (model units).
+pub fn reconstruct_from_gradients(
+    pre: &ReconstructionPrecomputation,
+    reference: &[DVec3],
+    w: &EdgeWeights,
+    gradients: &[DMat3],
+    anchor_position: DVec3,
+) -> Vec<DVec3> {
+    let mut rhs = deformation_rhs(reference, w, gradients);
+    add_anchor(pre, &mut rhs, anchor_position);
+    pre.solve_in_place(rhs.as_mut());
+    mat_to_points(&rhs)
+}
+
+/// Rows of an `(n x 3)` matrix as points.
+pub fn mat_to_points(m: &Mat<f64>) -> Vec<DVec3> {
+    (0..m.nrows())
+        .map(|i| DVec3::new(m[(i, 0)], m[(i, 1)], m[(i, 2)]))
+        .collect()
+}

@@ -1,0 +1,351 @@
+//! The deformation space `F = {f_l}` (Sec. 3.2, Eq. 3 and 4) built from the
+//! ICT models, and reconstruction of a face from weights.
+
+use faer::Mat;
+use glam::{DMat3, DVec3};
+use serde::{Deserialize, Serialize};
+
+use super::blend::{Blend, Weights, blend, sym_to6};
+use super::cotangent_weights::{EdgeWeights, cotangent_weights};
+use super::deformation_gradient::{deformation_gradients, edge_second_moments};
+use super::polar::polar_decomposition;
+use super::reconstruct::{ReconstructionPrecomputation, SolveError, reconstruct_from_gradients};
+use super::rotation_log::log_rotation;
+use crate::face_model::{FaceModel, FaceModelError, LandmarkSets, NEUTRAL_MESH};
+use crate::mesh::{TriMesh, similarity_transform};
+
+/// Which ICT meshes become basis models (the example set of Sec. 3.2, 5.1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BasisSpec {
+    /// The first `identity_modes` of ICT's identity PCA modes (identity000...).
+    pub identity_modes: usize,
+    /// Each identity model is `neutral + amplitude * (identityXXX - neutral)`,
+    /// i.e. the mode at `amplitude` standard deviations.
+    pub identity_amplitude: f64,
+    /// How many expressions to take, chosen greedily for large differences
+    /// from the reference and from each other (farthest-point order).
+    pub expression_count: usize,
+}
+
+impl Default for BasisSpec {
+    /// 75 identities and 23 expressions as in the paper; the amplitude was
+    /// chosen by measurement (README, "Example set").
+    fn default() -> Self {
+        Self {
+            identity_modes: 75,
+            identity_amplitude: 2.0,
+            expression_count: 23,
+        }
+    }
+}
+
+/// Errors of building or using the deformation space.
+#[derive(Debug, thiserror::Error)]
+pub enum SpaceError {
+    #[error(transparent)]
+    FaceModel(#[from] FaceModelError),
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    #[error("the face model has {available} {kind} meshes, {wanted} were asked for")]
+    NotEnoughModels {
+        kind: &'static str,
+        available: usize,
+        wanted: usize,
+    },
+    #[error("weights have {found} entries, the space has {expected} basis models")]
+    WeightCount { expected: usize, found: usize },
+    #[error("no basis model named {0:?} (see `caricature3d model info`)")]
+    UnknownBasis(String),
+}
+
+/// The deformation space: reference, cotangent weights, and per basis model
+/// the fields `log R_l,i` and `S'_l,i` (Eq. 4).
+pub struct DeformationSpace {
+    pub reference: TriMesh,
+    pub landmark_sets: LandmarkSets,
+    pub spec: BasisSpec,
+    /// Basis model names (ICT file stems; identities carry their amplitude in
+    /// the spec, not in the name).
+    pub basis_names: Vec<String>,
+    pub edge_weights: EdgeWeights,
+    /// `A_i = sum_j c_ij e_ij e_ij^T` (shape n, cm^2).
+    pub edge_moments: Vec<DMat3>,
+    /// `(3n x m)`: column l holds `log R_l,i` as rotation vectors (radians).
+    pub log_rotations: Mat<f64>,
+    /// `(6n x m)`: column l holds `S'_l,i = S_l,i - I` as (xx, yy, zz, xy, xz, yz).
+    pub stretches: Mat<f64>,
+    /// Width of the reference face area (cm).
+    pub face_width: f64,
+    /// Anchored vertex for reconstruction (the rearmost head vertex).
+    pub anchor: usize,
+    pub precomputation: ReconstructionPrecomputation,
+    /// Gauss-Newton Hessian of `E_def` in `w` at `w = 0` (2m x 2m), the fixed
+    /// model Hessian of the fast w-step.
+    pub weight_hessian: Mat<f64>,
+}
+
+/// What `build` reports while it works: (done, total, current model name).
+pub type Progress<'a> = &'a mut dyn FnMut(usize, usize, &str);
+
+impl DeformationSpace {
+    pub fn basis_len(&self) -> usize {
+        self.basis_names.len()
+    }
+    pub fn vertex_count(&self) -> usize {
+        self.reference.vertex_count()
+    }
+
+    /// Builds the space from the face model: reads the reference and every
+    /// basis mesh, aligns each rigidly to the reference, and computes
+    /// `T_l,i` (Eq. 1), `T = R S` (polar), `log R` (Eq. 2), `S - I` (Eq. 3).
+    pub fn build(
+        model: &FaceModel,
+        spec: &BasisSpec,
+        progress: Progress,
+    ) -> Result<Self, SpaceError> {
+        let reference = model.reference.clone();
+        let n = reference.vertex_count();
+        let ew = cotangent_weights(&reference.positions, &reference.triangles);
+        let rigid = rigid_vertices(model, n);
+        let total = spec.identity_modes + model.expression_names.len() + 1;
+        let mut done = 0usize;
+        progress(done, total, NEUTRAL_MESH);
+
+        if model.identity_names.len() < spec.identity_modes {
+            return Err(SpaceError::NotEnoughModels {
+                kind: "identity",
+                available: model.identity_names.len(),
+                wanted: spec.identity_modes,
+            });
+        }
+        if model.expression_names.len() < spec.expression_count {
+            return Err(SpaceError::NotEnoughModels {
+                kind: "expression",
+                available: model.expression_names.len(),
+                wanted: spec.expression_count,
+            });
+        }
+        let mut names = Vec::new();
+        let mut shapes: Vec<Vec<DVec3>> = Vec::new();
+        for name in model.identity_names.iter().take(spec.identity_modes) {
+            shapes.push(basis_shape_with(model, spec, name, &rigid)?);
+            names.push(name.clone());
+            done += 1;
+            progress(done, total, name);
+        }
+        let mut expressions = Vec::new();
+        for name in &model.expression_names {
+            expressions.push((name.clone(), basis_shape_with(model, spec, name, &rigid)?));
+            done += 1;
+            progress(done, total, name);
+        }
+        for idx in select_farthest(&reference.positions, &expressions, spec.expression_count) {
+            names.push(expressions[idx].0.clone());
+            shapes.push(std::mem::take(&mut expressions[idx].1));
+        }
+        let m = names.len();
+        let mut log_rotations = Mat::<f64>::zeros(3 * n, m);
+        let mut stretches = Mat::<f64>::zeros(6 * n, m);
+        for (l, shape) in shapes.iter().enumerate() {
+            let t = deformation_gradients(&reference.positions, shape, &reference.triangles, &ew);
+            for (i, ti) in t.iter().enumerate() {
+                let polar = polar_decomposition(*ti);
+                let w = log_rotation(polar.rotation);
+                for k in 0..3 {
+                    log_rotations[(3 * i + k, l)] = w[k];
+                }
+                let s = sym_to6(polar.stretch - DMat3::IDENTITY);
+                for k in 0..6 {
+                    stretches[(6 * i + k, l)] = s[k];
+                }
+            }
+        }
+        progress(total, total, "done");
+        Self::assemble(
+            reference,
+            model.landmark_sets.clone(),
+            spec.clone(),
+            names,
+            log_rotations,
+            stretches,
+            None,
+        )
+    }
+
+    /// Derives everything that is cheap to recompute (weights, moments, the
+    /// factorisation) from the stored parts.
+    pub fn assemble(
+        reference: TriMesh,
+        landmark_sets: LandmarkSets,
+        spec: BasisSpec,
+        basis_names: Vec<String>,
+        log_rotations: Mat<f64>,
+        stretches: Mat<f64>,
+        weight_hessian: Option<Mat<f64>>,
+    ) -> Result<Self, SpaceError> {
+        let n = reference.vertex_count();
+        let edge_weights = cotangent_weights(&reference.positions, &reference.triangles);
+        let edge_moments = edge_second_moments(&reference.positions, &edge_weights);
+        let face_width = crate::mesh::x_extent(
+            &reference.positions,
+            0..crate::face_model::FACE_AREA_VERTICES.min(n),
+        );
+        let anchor = (crate::face_model::FACE_AREA_VERTICES.min(n)..n)
+            .min_by(|&a, &b| {
+                reference.positions[a]
+                    .z
+                    .total_cmp(&reference.positions[b].z)
+            })
+            .unwrap_or(0);
+        let precomputation = ReconstructionPrecomputation::new(n, &edge_weights, anchor)?;
+        let m = basis_names.len();
+        let mut space = Self {
+            reference,
+            landmark_sets,
+            spec,
+            basis_names,
+            edge_weights,
+            edge_moments,
+            log_rotations,
+            stretches,
+            face_width,
+            anchor,
+            precomputation,
+            weight_hessian: Mat::zeros(2 * m, 2 * m),
+        };
+        space.weight_hessian = match weight_hessian {
+            Some(h) => h,
+            None => super::extract_weights::hessian_at_zero(&space),
+        };
+        Ok(space)
+    }
+
+    /// Eq. 5 for all vertices.
+    pub fn blend(&self, w: &Weights) -> Result<Blend, SpaceError> {
+        self.check_weights(w)?;
+        Ok(blend(&self.log_rotations, &self.stretches, w))
+    }
+
+    pub fn check_weights(&self, w: &Weights) -> Result<(), SpaceError> {
+        let m = self.basis_len();
+        if w.rotation.len() != m || w.scale.len() != m {
+            return Err(SpaceError::WeightCount {
+                expected: m,
+                found: w.rotation.len().max(w.scale.len()),
+            });
+        }
+        Ok(())
+    }
+
+    /// Reconstructs the face for weights `w` (Eq. 7, 8), anchored so that the
+    /// anchor vertex stays where it is on the reference.
+    pub fn reconstruct(&self, w: &Weights) -> Result<Vec<DVec3>, SpaceError> {
+        let t = self.blend(w)?.gradients();
+        Ok(reconstruct_from_gradients(
+            &self.precomputation,
+            &self.reference.positions,
+            &self.edge_weights,
+            &t,
+            self.reference.positions[self.anchor],
+        ))
+    }
+
+    /// Index of basis model `name`.
+    pub fn basis_index(&self, name: &str) -> Result<usize, SpaceError> {
+        self.basis_names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| SpaceError::UnknownBasis(name.to_string()))
+    }
+}
+
+/// The example model `name` as the space sees it: an identity mode at the
+/// spec's amplitude, or an expression, rigidly aligned to the reference.
+pub fn basis_shape(
+    model: &FaceModel,
+    spec: &BasisSpec,
+    name: &str,
+) -> Result<Vec<DVec3>, SpaceError> {
+    let rigid = rigid_vertices(model, model.reference.vertex_count());
+    basis_shape_with(model, spec, name, &rigid)
+}
+
+fn basis_shape_with(
+    model: &FaceModel,
+    spec: &BasisSpec,
+    name: &str,
+    rigid: &[usize],
+) -> Result<Vec<DVec3>, SpaceError> {
+    let reference = &model.reference.positions;
+    let raw = model.load_positions(name)?;
+    let shape: Vec<DVec3> = if name.starts_with("identity") {
+        reference
+            .iter()
+            .zip(&raw)
+            .map(|(p, q)| *p + (*q - *p) * spec.identity_amplitude)
+            .collect()
+    } else {
+        raw
+    };
+    Ok(align_rigidly(&shape, reference, rigid))
+}
+
+/// ICT's rigid vertices (`idx_to_rigid_verts`) inside the kept region, or all
+/// vertices when the list is missing.
+fn rigid_vertices(model: &FaceModel, n: usize) -> Vec<usize> {
+    let list = model
+        .source
+        .read_model_file("vertex_indices.json")
+        .ok()
+        .and_then(|j| serde_json::from_str::<serde_json::Value>(&j).ok())
+        .and_then(|v| {
+            v.get("idx_to_rigid_verts")?.as_array().map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_u64())
+                    .map(|x| x as usize)
+                    .filter(|&x| x < n)
+                    .collect::<Vec<_>>()
+            })
+        })
+        .unwrap_or_default();
+    if list.len() >= 3 {
+        list
+    } else {
+        (0..n).collect()
+    }
+}
+
+/// Rigid (rotation + translation) alignment of `shape` to `reference`,
+/// fitted on the vertices `on` and applied to all.
+fn align_rigidly(shape: &[DVec3], reference: &[DVec3], on: &[usize]) -> Vec<DVec3> {
+    let a: Vec<DVec3> = on.iter().map(|&i| shape[i]).collect();
+    let b: Vec<DVec3> = on.iter().map(|&i| reference[i]).collect();
+    let (_, r, t) = similarity_transform(&a, &b, false);
+    shape.iter().map(|p| r * *p + t).collect()
+}
+
+/// Greedy farthest-point selection of `count` shapes: first the one farthest
+/// (RMS vertex distance) from the reference, then each time the one whose
+/// distance to the reference and all chosen shapes is largest.
+fn select_farthest(
+    reference: &[DVec3],
+    shapes: &[(String, Vec<DVec3>)],
+    count: usize,
+) -> Vec<usize> {
+    let dist = |a: &[DVec3], b: &[DVec3]| crate::mesh::rms_distance(a, b);
+    let mut nearest: Vec<f64> = shapes.iter().map(|(_, s)| dist(s, reference)).collect();
+    let mut chosen = Vec::new();
+    while chosen.len() < count.min(shapes.len()) {
+        let (best, _) = nearest
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !chosen.contains(i))
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .expect("a shape is left");
+        chosen.push(best);
+        for (i, (_, s)) in shapes.iter().enumerate() {
+            nearest[i] = nearest[i].min(dist(s, &shapes[best].1));
+        }
+    }
+    chosen
+}

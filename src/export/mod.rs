@@ -1,0 +1,93 @@
+//! Mesh export: Wavefront OBJ (+ MTL + PNG texture) and glTF 2.0 (.glb, or
+//! .gltf with its .bin and image). Every file is written to a temporary file
+//! first and renamed into place, so a failed export leaves nothing behind.
+
+pub mod gltf;
+pub mod obj;
+
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+
+/// Errors of exporting.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("{path}: cannot write ({source})")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{0}: unsupported output type (use .obj, .glb or .gltf)")]
+    UnsupportedFormat(PathBuf),
+    #[error("encoding the texture failed: {0}")]
+    Texture(String),
+}
+
+/// A mesh to export: positions in model units (cm, +y up), triangles, and
+/// optionally per-vertex texture coordinates (u right, v up, in [0, 1]) with
+/// the RGBA8 texture image they index.
+pub struct ExportMesh<'a> {
+    pub positions: &'a [DVec3],
+    pub triangles: &'a [[u32; 3]],
+    pub texture: Option<Texture<'a>>,
+}
+
+/// A texture and the per-vertex coordinates into it.
+pub struct Texture<'a> {
+    pub uv: &'a [[f32; 2]],
+    pub image: &'a image::RgbaImage,
+}
+
+/// Output formats by file extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Obj,
+    Glb,
+    Gltf,
+}
+
+impl Format {
+    pub fn from_path(path: &Path) -> Result<Self, ExportError> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .as_deref()
+        {
+            Some("obj") => Ok(Self::Obj),
+            Some("glb") => Ok(Self::Glb),
+            Some("gltf") => Ok(Self::Gltf),
+            _ => Err(ExportError::UnsupportedFormat(path.to_path_buf())),
+        }
+    }
+}
+
+/// Writes `mesh` to `path` in the format its extension names.
+pub fn export_mesh(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
+    match Format::from_path(path)? {
+        Format::Obj => obj::write_obj(mesh, path),
+        Format::Glb => gltf::write_glb(mesh, path),
+        Format::Gltf => gltf::write_gltf(mesh, path),
+    }
+}
+
+/// The PNG encoding of an RGBA image.
+pub fn encode_png(image: &image::RgbaImage) -> Result<Vec<u8>, ExportError> {
+    let mut out = Vec::new();
+    image::DynamicImage::ImageRgba8(image.clone())
+        .write_to(&mut std::io::Cursor::new(&mut out), image::ImageFormat::Png)
+        .map_err(|e| ExportError::Texture(e.to_string()))?;
+    Ok(out)
+}
+
+/// A sibling of `path` with the same stem and another extension.
+pub fn sibling(path: &Path, extension: &str) -> PathBuf {
+    path.with_extension(extension)
+}
+
+pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
+    crate::util::write_bytes_atomically(path, bytes).map_err(|e| ExportError::Write {
+        path: path.to_path_buf(),
+        source: e,
+    })
+}

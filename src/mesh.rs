@@ -1,0 +1,123 @@
+//! Triangle mesh in ICT vertex numbering, and the geometric helpers the
+//! pipeline shares (normals, bounding sizes, inverted-triangle counts).
+
+use glam::DVec3;
+
+/// A triangle mesh. `positions[k]` is ICT vertex `k` (model units, centimetres,
+/// +y up, +z out of the face); `triangles` index into `positions` and are
+/// oriented counter-clockwise seen from outside the head.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TriMesh {
+    pub positions: Vec<DVec3>,
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl TriMesh {
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Area-weighted vertex normals (unit length; zero for isolated vertices).
+    pub fn vertex_normals(&self) -> Vec<DVec3> {
+        vertex_normals(&self.positions, &self.triangles)
+    }
+}
+
+/// Area-weighted unit vertex normals of `positions` (shape n) for `triangles`.
+pub fn vertex_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3> {
+    let mut normals = vec![DVec3::ZERO; positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        let n = (b - a).cross(c - a);
+        for &i in t {
+            normals[i as usize] += n;
+        }
+    }
+    for n in &mut normals {
+        *n = n.normalize_or_zero();
+    }
+    normals
+}
+
+/// Unnormalised triangle normal (twice the area, along the normal).
+pub fn triangle_normal(positions: &[DVec3], t: &[u32; 3]) -> DVec3 {
+    let [a, b, c] = t.map(|i| positions[i as usize]);
+    (b - a).cross(c - a)
+}
+
+/// Number of triangles whose orientation flipped from `reference` to
+/// `deformed` (normal dot product not positive, or degenerate to zero area).
+pub fn count_inverted_triangles(
+    reference: &[DVec3],
+    deformed: &[DVec3],
+    triangles: &[[u32; 3]],
+) -> usize {
+    triangles
+        .iter()
+        .filter(|t| {
+            let n0 = triangle_normal(reference, t);
+            let n1 = triangle_normal(deformed, t);
+            n0.dot(n1) <= 0.0
+        })
+        .count()
+}
+
+/// Width of the bounding box along x of the given vertices (model units).
+pub fn x_extent(positions: &[DVec3], range: std::ops::Range<usize>) -> f64 {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in &positions[range] {
+        lo = lo.min(p.x);
+        hi = hi.max(p.x);
+    }
+    hi - lo
+}
+
+/// Root-mean-square distance between corresponding points.
+pub fn rms_distance(a: &[DVec3], b: &[DVec3]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let sum: f64 = a.iter().zip(b).map(|(p, q)| p.distance_squared(*q)).sum();
+    (sum / a.len().max(1) as f64).sqrt()
+}
+
+/// Least-squares similarity transform (scale, rotation, translation) that maps
+/// `from` onto `to` (Umeyama 1991); returns the transformed copy of `from`.
+/// With `allow_scale = false` it is the rigid (Kabsch) fit.
+pub fn align_similarity(from: &[DVec3], to: &[DVec3], allow_scale: bool) -> Vec<DVec3> {
+    let (s, r, t) = similarity_transform(from, to, allow_scale);
+    from.iter().map(|p| s * (r * *p) + t).collect()
+}
+
+/// The similarity `(s, R, t)` minimising `sum |s R from_i + t - to_i|^2`.
+pub fn similarity_transform(
+    from: &[DVec3],
+    to: &[DVec3],
+    allow_scale: bool,
+) -> (f64, glam::DMat3, DVec3) {
+    let n = from.len().max(1) as f64;
+    let ca = from.iter().copied().sum::<DVec3>() / n;
+    let cb = to.iter().copied().sum::<DVec3>() / n;
+    let mut cov = glam::DMat3::ZERO;
+    let mut var_a = 0.0;
+    for (p, q) in from.iter().zip(to) {
+        let a = *p - ca;
+        let b = *q - cb;
+        cov += outer(b, a);
+        var_a += a.length_squared();
+    }
+    let polar = crate::deformation::polar::polar_decomposition(cov);
+    let r = polar.rotation;
+    let s = if allow_scale && var_a > 0.0 {
+        // trace(R^T cov) / var_a
+        let rt_cov = r.transpose() * cov;
+        (rt_cov.x_axis.x + rt_cov.y_axis.y + rt_cov.z_axis.z) / var_a
+    } else {
+        1.0
+    };
+    let t = cb - s * (r * ca);
+    (s, r, t)
+}
+
+/// Outer product `a b^T` as a 3x3 matrix.
+pub fn outer(a: DVec3, b: DVec3) -> glam::DMat3 {
+    glam::DMat3::from_cols(a * b.x, a * b.y, a * b.z)
+}

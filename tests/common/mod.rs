@@ -1,0 +1,41 @@
+//! Shared test fixtures: the face model in ../shared and one deformation space
+//! per test binary (cached on disk under target/ so that later runs load it).
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use caricature3d::deformation::cache::load_or_build;
+use caricature3d::deformation::{BasisSpec, DeformationSpace};
+use caricature3d::face_model::FaceModel;
+
+pub fn shared_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared")
+}
+
+pub fn face_model_path() -> PathBuf {
+    shared_dir().join("ict-facekit")
+}
+
+pub fn test_cache_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/test-cache")
+}
+
+pub fn face_model() -> &'static FaceModel {
+    static MODEL: OnceLock<FaceModel> = OnceLock::new();
+    MODEL.get_or_init(|| FaceModel::open_at(&face_model_path()).expect("ICT-FaceKit in ../shared"))
+}
+
+pub fn space() -> &'static DeformationSpace {
+    static SPACE: OnceLock<DeformationSpace> = OnceLock::new();
+    SPACE.get_or_init(|| {
+        let (space, _) = load_or_build(
+            face_model(),
+            &BasisSpec::default(),
+            &test_cache_dir(),
+            &mut |_, _, _| {},
+        )
+        .expect("deformation space");
+        space
+    })
+}

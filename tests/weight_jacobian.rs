@@ -1,0 +1,74 @@
+//! The w-step derivatives against finite differences.
+mod common;
+
+use caricature3d::deformation::Weights;
+use caricature3d::deformation::blend::blend;
+use caricature3d::deformation::extract_weights::*;
+
+fn test_point(m: usize) -> Vec<f64> {
+    (0..2 * m).map(|k| 0.3 * ((k as f64 * 0.7).sin())).collect()
+}
+
+#[test]
+fn gradient_and_jacobian_match_finite_differences() {
+    let space = common::space();
+    let m = space.basis_len();
+    // Target: a face from other weights, so the residuals are not zero.
+    let target_w: Vec<f64> = (0..2 * m).map(|k| 0.4 * ((k as f64 * 1.3).cos())).collect();
+    let target_mesh = space.reconstruct(&Weights::from_slice(&target_w)).unwrap();
+    let target = DeformationTarget::new(space, &target_mesh);
+    let theta = test_point(m);
+    let b = blend(
+        &space.log_rotations,
+        &space.stretches,
+        &Weights::from_slice(&theta),
+    );
+    let g = energy_gradient(space, &b, &target);
+    let j = residual_jacobian(space, &b, &target);
+    let (r0, offset) = residuals(space, &b, &target);
+    // E = |r|^2 + offset must be the same energy.
+    let e = deformation_energy(space, &b.gradients(), &target);
+    let e_r: f64 = r0.iter().map(|x| x * x).sum::<f64>() + offset;
+    assert!(
+        (e - e_r).abs() < 1e-8 * e,
+        "energy {e} vs residual form {e_r}"
+    );
+    let h = 1e-5;
+    for k in [0usize, 5, 40, 77, 80, 97, m, m + 3, m + 60, m + 90] {
+        let mut tp = theta.clone();
+        tp[k] += h;
+        let mut tm = theta.clone();
+        tm[k] -= h;
+        let bp = blend(
+            &space.log_rotations,
+            &space.stretches,
+            &Weights::from_slice(&tp),
+        );
+        let bm = blend(
+            &space.log_rotations,
+            &space.stretches,
+            &Weights::from_slice(&tm),
+        );
+        let ep = deformation_energy(space, &bp.gradients(), &target);
+        let em = deformation_energy(space, &bm.gradients(), &target);
+        let fd = (ep - em) / (2.0 * h);
+        assert!(
+            (fd - g[k]).abs() < 1e-5 * g[k].abs().max(1.0),
+            "gradient {k}: analytic {} fd {fd}",
+            g[k]
+        );
+        let (rp, _) = residuals(space, &bp, &target);
+        let (rm, _) = residuals(space, &bm, &target);
+        let mut worst: f64 = 0.0;
+        let mut scale: f64 = 0.0;
+        for row in 0..rp.len() {
+            let fdj = (rp[row] - rm[row]) / (2.0 * h);
+            worst = worst.max((fdj - j[(row, k)]).abs());
+            scale = scale.max(fdj.abs());
+        }
+        assert!(
+            worst < 1e-6 * scale.max(1.0),
+            "Jacobian column {k}: worst error {worst} of {scale}"
+        );
+    }
+}
