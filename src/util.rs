@@ -42,13 +42,8 @@ pub fn hash_bytes(bytes: &[u8]) -> u64 {
     h ^ (h >> 31)
 }
 
-/// Writes `path` atomically: the bytes go to a temporary file in the same
-/// folder, which is then renamed over `path`. On any error nothing is left
-/// at `path` (an older file there stays as it was).
-pub fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> std::io::Result<()> {
+/// A hidden temporary file name beside `path` (same folder, so a rename is atomic).
+pub fn temporary_sibling(path: &Path) -> std::io::Result<std::path::PathBuf> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => std::path::PathBuf::from("."),
@@ -56,11 +51,17 @@ pub fn write_atomically(
     let file_name = path
         .file_name()
         .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "no file name"))?;
-    let tmp = dir.join(format!(
-        ".{}.tmp{}",
-        file_name.to_string_lossy(),
-        std::process::id()
-    ));
+    Ok(dir.join(format!(".{}.tmp{}", file_name.to_string_lossy(), std::process::id())))
+}
+
+/// Writes `path` atomically: the bytes go to a temporary file in the same
+/// folder, which is then renamed over `path`. On any error nothing is left
+/// at `path` (an older file there stays as it was).
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let tmp = temporary_sibling(path)?;
     let result = (|| {
         let file = std::fs::File::create(&tmp)?;
         let mut buf = std::io::BufWriter::new(file);

@@ -253,6 +253,12 @@ impl QuasiNewton {
         }
     }
 
+    /// Keeps the model Hessian but forgets the last point: call it when the
+    /// energy changes (a new w-step target), so no update mixes two functions.
+    pub fn forget_last_step(&mut self) {
+        self.last = None;
+    }
+
     /// The model Hessian after a BFGS update with the step to `theta`, where
     /// the gradient is `g`: `H += y y^T / (y^T s) - (H s)(H s)^T / (s^T H s)`
     /// with `s = theta - theta_prev`, `y = g - g_prev`, skipped unless `y^T s > 0`.

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde_json::json;
 
-use super::{ExportError, ExportMesh, encode_png, sibling, write_file};
+use super::{ExportError, ExportMesh, FileSet, encode_png, sibling};
 use crate::mesh::vertex_normals;
 
 struct Packed {
@@ -150,17 +150,21 @@ pub fn write_glb(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
     out.extend_from_slice(&(packed.bin.len() as u32).to_le_bytes());
     out.extend_from_slice(b"BIN\0");
     out.extend_from_slice(&packed.bin);
-    write_file(path, &out)
+    let mut files = FileSet::default();
+    files.stage(path, &out)?;
+    files.commit()
 }
 
 /// Writes .gltf (JSON) with `<stem>.bin` and, when textured, `<stem>.png`.
 pub fn write_gltf(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
     let stem = stem_of(path);
     let packed = pack(mesh, &stem, false, Some(format!("{stem}.bin")))?;
-    write_file(&sibling(path, "bin"), &packed.bin)?;
+    let mut files = FileSet::default();
+    files.stage(&sibling(path, "bin"), &packed.bin)?;
     if let Some(png) = &packed.png {
-        write_file(&sibling(path, "png"), png)?;
+        files.stage(&sibling(path, "png"), png)?;
     }
     let text = serde_json::to_vec_pretty(&packed.json).expect("JSON value serialises");
-    write_file(path, &text)
+    files.stage(path, &text)?;
+    files.commit()
 }

@@ -85,9 +85,52 @@ pub fn sibling(path: &Path, extension: &str) -> PathBuf {
     path.with_extension(extension)
 }
 
-pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
-    crate::util::write_bytes_atomically(path, bytes).map_err(|e| ExportError::Write {
-        path: path.to_path_buf(),
-        source: e,
-    })
+/// Files written together: each goes to a temporary file first, and only
+/// when all are written are they renamed into place; dropping an uncommitted
+/// set removes its temporary files, so a failure leaves no output at all.
+#[derive(Default)]
+pub struct FileSet {
+    staged: Vec<(PathBuf, PathBuf)>,
+}
+
+impl FileSet {
+    /// Writes `bytes` to a temporary file beside `path`.
+    pub fn stage(&mut self, path: &Path, bytes: &[u8]) -> Result<(), ExportError> {
+        let err = |e| ExportError::Write {
+            path: path.to_path_buf(),
+            source: e,
+        };
+        let tmp = crate::util::temporary_sibling(path).map_err(err)?;
+        self.staged.push((tmp.clone(), path.to_path_buf()));
+        std::fs::write(&tmp, bytes).map_err(err)
+    }
+
+    /// Renames every staged file into place.
+    pub fn commit(mut self) -> Result<(), ExportError> {
+        let staged = std::mem::take(&mut self.staged);
+        for (k, (tmp, path)) in staged.iter().enumerate() {
+            if let Err(e) = std::fs::rename(tmp, path) {
+                for (t, p) in &staged[k..] {
+                    let _ = std::fs::remove_file(t);
+                    let _ = p;
+                }
+                for (_, p) in &staged[..k] {
+                    let _ = std::fs::remove_file(p);
+                }
+                return Err(ExportError::Write {
+                    path: path.clone(),
+                    source: e,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for FileSet {
+    fn drop(&mut self) {
+        for (tmp, _) in &self.staged {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
 }

@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{ExportError, ExportMesh, encode_png, sibling, write_file};
+use super::{ExportError, ExportMesh, FileSet, encode_png, sibling};
 use crate::mesh::vertex_normals;
 
 /// Writes `mesh` as OBJ (and, when textured, `<stem>.mtl` and `<stem>.png`).
@@ -14,6 +14,7 @@ pub fn write_obj(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_else(|| "mesh".into());
+    let mut files = FileSet::default();
     let mut text = String::with_capacity(mesh.positions.len() * 80);
     text.push_str("# caricature3d: 3D caricature head (ICT-FaceKit topology; units: cm, +y up)\n");
     if mesh.texture.is_some() {
@@ -38,13 +39,14 @@ pub fn write_obj(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
         let mtl = format!(
             "# caricature3d\nnewmtl caricature\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nillum 1\nmap_Kd {stem}.png\n"
         );
-        write_file(&sibling(path, "png"), &png)?;
-        write_file(&sibling(path, "mtl"), mtl.as_bytes())?;
+        files.stage(&sibling(path, "png"), &png)?;
+        files.stage(&sibling(path, "mtl"), mtl.as_bytes())?;
     } else {
         for t in mesh.triangles {
             let [a, b, c] = t.map(|i| i + 1);
             let _ = writeln!(text, "f {a}//{a} {b}//{b} {c}//{c}");
         }
     }
-    write_file(path, text.as_bytes())
+    files.stage(path, text.as_bytes())?;
+    files.commit()
 }

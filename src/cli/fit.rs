@@ -1,0 +1,309 @@
+//! `fit` (one image) and `batch` (a folder).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, Result, bail};
+use clap::Args;
+
+use caricature3d::deformation::DeformationSpace;
+use caricature3d::export::Format;
+use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
+use caricature3d::io::image_file::load_image;
+use caricature3d::io::landmarks::Landmarks;
+use caricature3d::pipeline::{fit_report, write_result};
+
+use super::Context;
+
+/// The bundled example caricature (made by `cargo run --example make_example_caricature`).
+pub fn example_paths() -> (PathBuf, PathBuf) {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/example");
+    (dir.join("caricature.png"), dir.join("caricature.txt"))
+}
+
+#[derive(Args, Clone)]
+pub struct FitOptions {
+    /// lambda of Eq. 14 on the normalised energies (paper: 0.01)
+    #[arg(long, default_value_t = 0.01)]
+    pub lambda: f64,
+    /// Iterations of Algorithm 1 (paper: 4)
+    #[arg(long, default_value_t = 4)]
+    pub iterations: usize,
+    /// Stop when |Delta E_def| < epsilon (paper: 1e-2)
+    #[arg(long, default_value_t = 1e-2)]
+    pub epsilon: f64,
+    /// Scale the fitted weights by k before writing (Fig. 2's extrapolation)
+    #[arg(long, default_value_t = 1.0, value_name = "K")]
+    pub exaggeration: f64,
+    /// The faithful plain path (refactor every iteration, dense-Jacobian LM)
+    #[arg(long)]
+    pub plain: bool,
+    /// Keep the jaw-line landmarks on fixed vertices (no silhouette update)
+    #[arg(long)]
+    pub no_silhouette: bool,
+}
+
+impl FitOptions {
+    pub fn settings(&self) -> Result<FitSettings> {
+        if !self.exaggeration.is_finite() {
+            bail!("--exaggeration must be a finite number");
+        }
+        let base = if self.plain { FitSettings::plain() } else { FitSettings::default() };
+        Ok(FitSettings {
+            lambda: self.lambda,
+            iterations: self.iterations,
+            epsilon: self.epsilon,
+            silhouette: !self.no_silhouette,
+            ..base
+        })
+    }
+}
+
+#[derive(Args)]
+pub struct FitArgs {
+    /// The caricature image (JPEG, PNG, WebP, BMP, GIF)
+    #[arg(long, value_name = "IMG", required_unless_present = "example")]
+    image: Option<PathBuf>,
+    /// Its 68 landmarks (.txt "x y" lines, iBUG .pts, or .json)
+    #[arg(long, value_name = "LMK", conflicts_with = "detect")]
+    landmarks: Option<PathBuf>,
+    /// Find the landmarks automatically instead of reading them
+    #[arg(long)]
+    detect: bool,
+    /// Fit the bundled example caricature
+    #[arg(long, conflicts_with_all = ["image", "landmarks", "detect"])]
+    example: bool,
+    /// Output mesh: .obj (+ .mtl + .png), .glb, or .gltf (+ .bin + .png)
+    #[arg(long, value_name = "OUT")]
+    out: PathBuf,
+    /// JSON report (camera, landmarks, errors, energies, weights, timing)
+    #[arg(long, value_name = "REPORT.json")]
+    report: Option<PathBuf>,
+    #[command(flatten)]
+    options: FitOptions,
+}
+
+/// Fails early (before fitting) when `path`'s folder cannot take new files.
+fn check_writable(path: &Path) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        bail!("{}: the output folder {} does not exist", path.display(), dir.display());
+    }
+    let probe = caricature3d::util::temporary_sibling(path)?;
+    std::fs::write(&probe, b"").with_context(|| format!("{}: cannot write there", path.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Reads the image and landmarks and fits.
+pub fn fit_files(
+    space: &DeformationSpace,
+    pre: &FitPrecomputation,
+    image_path: &Path,
+    landmarks: Landmarks,
+    settings: &FitSettings,
+) -> Result<(image::RgbaImage, Landmarks, FitResult)> {
+    let image = load_image(image_path)?;
+    let size = [image.width(), image.height()];
+    landmarks
+        .validate(size[0], size[1])
+        .with_context(|| format!("landmarks for {}", image_path.display()))?;
+    let result = fit(space, pre, &landmarks, size, settings, None, &|| false)?;
+    Ok((image, landmarks, result))
+}
+
+/// Writes the mesh and (optionally) the report of one fit.
+pub fn write_outputs(
+    space: &DeformationSpace,
+    image: &image::RgbaImage,
+    landmarks: &Landmarks,
+    result: &FitResult,
+    settings: &FitSettings,
+    exaggeration: f64,
+    out: &Path,
+    report: Option<&Path>,
+) -> Result<()> {
+    if let Some(report_path) = report {
+        let json = serde_json::to_vec_pretty(&fit_report(space, result, &landmarks.points, settings))?;
+        write_result(out, space, result, image, exaggeration)?;
+        caricature3d::util::write_bytes_atomically(report_path, &json)
+            .with_context(|| format!("{}: cannot write", report_path.display()))?;
+    } else {
+        write_result(out, space, result, image, exaggeration)?;
+    }
+    Ok(())
+}
+
+pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
+    let settings = args.options.settings()?;
+    Format::from_path(&args.out)?;
+    check_writable(&args.out)?;
+    if let Some(r) = &args.report {
+        check_writable(r)?;
+    }
+    let (image_path, landmarks) = if args.example {
+        let (img, lmk) = example_paths();
+        (img, Landmarks::read(&lmk)?)
+    } else {
+        let image_path = args.image.clone().expect("clap requires --image");
+        let landmarks = match (&args.landmarks, args.detect) {
+            (Some(p), _) => Landmarks::read(p)?,
+            (None, true) => detect_for_fit(&image_path)?,
+            (None, false) => bail!("give --landmarks FILE or --detect"),
+        };
+        (image_path, landmarks)
+    };
+    let model = ctx.open_model()?;
+    let space = ctx.space(&model)?;
+    let pre = FitPrecomputation::new(&space)?;
+    let (image, landmarks, result) = fit_files(&space, &pre, &image_path, landmarks, &settings)?;
+    write_outputs(
+        &space,
+        &image,
+        &landmarks,
+        &result,
+        &settings,
+        args.options.exaggeration,
+        &args.out,
+        args.report.as_deref(),
+    )?;
+    eprintln!(
+        "caricature3d: wrote {} (landmark RMS {:.3} px, inner {:.3} px, {:.0} ms)",
+        args.out.display(),
+        result.rms_px.all,
+        result.rms_px.inner,
+        result.timing_ms.total
+    );
+    Ok(())
+}
+
+#[derive(Args)]
+pub struct BatchArgs {
+    /// Folder of images, each with a landmark file of the same stem (.txt, .pts or .json)
+    #[arg(long, value_name = "DIR")]
+    dir: PathBuf,
+    /// Output folder (created): a mesh and a report per image, summary.csv and summary.md
+    #[arg(long, value_name = "OUTDIR")]
+    out: PathBuf,
+    /// Mesh format of the outputs
+    #[arg(long, default_value = "glb", value_parser = ["glb", "obj", "gltf"])]
+    format: String,
+    #[command(flatten)]
+    options: FitOptions,
+}
+
+const IMAGE_EXTENSIONS: [&str; 6] = ["jpg", "jpeg", "png", "webp", "bmp", "gif"];
+
+/// Image + landmark pairs in `dir`, sorted by name.
+pub fn find_pairs(dir: &Path) -> Result<Vec<(String, PathBuf, Option<PathBuf>)>> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).with_context(|| format!("{}: cannot read the folder", dir.display()))? {
+        let path = entry?.path();
+        let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
+        if !ext.as_deref().is_some_and(|e| IMAGE_EXTENSIONS.contains(&e)) {
+            continue;
+        }
+        let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+        let landmarks = ["txt", "pts", "json"].iter().map(|e| dir.join(format!("{stem}.{e}"))).find(|p| p.is_file());
+        out.push((stem, path, landmarks));
+    }
+    out.sort_by(|a, b| natural_key(&a.0).cmp(&natural_key(&b.0)));
+    Ok(out)
+}
+
+fn natural_key(s: &str) -> (u64, String) {
+    (s.parse::<u64>().unwrap_or(u64::MAX), s.to_string())
+}
+
+pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
+    let settings = args.options.settings()?;
+    let pairs = find_pairs(&args.dir)?;
+    if pairs.is_empty() {
+        bail!("{}: no images (jpg, png, webp, bmp, gif) found", args.dir.display());
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    let model = ctx.open_model()?;
+    let space = ctx.space(&model)?;
+    let pre = FitPrecomputation::new(&space)?;
+    let bar = indicatif::ProgressBar::new(pairs.len() as u64);
+    bar.set_style(indicatif::ProgressStyle::with_template("fitting {bar:30} {pos}/{len} {msg}").expect("template"));
+    let mut rows = Vec::new();
+    let mut failures = 0;
+    for (stem, image_path, landmarks_path) in &pairs {
+        bar.set_message(stem.clone());
+        let outcome = (|| -> Result<FitResult> {
+            let lp = landmarks_path.as_ref().with_context(|| format!("{stem}: no landmark file (.txt, .pts or .json)"))?;
+            let landmarks = Landmarks::read(lp)?;
+            let (image, landmarks, result) = fit_files(&space, &pre, image_path, landmarks, &settings)?;
+            let out = args.out.join(format!("{stem}.{}", args.format));
+            let report = args.out.join(format!("{stem}.report.json"));
+            write_outputs(&space, &image, &landmarks, &result, &settings, args.options.exaggeration, &out, Some(&report))?;
+            Ok(result)
+        })();
+        match outcome {
+            Ok(r) => rows.push((stem.clone(), None, Some(r))),
+            Err(e) => {
+                failures += 1;
+                rows.push((stem.clone(), Some(super::one_line(&e)), None));
+            }
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let mut csv = String::from("image,status,rms_all_px,rms_inner_px,rms_jaw_px,time_ms,error\n");
+    let mut md = String::from("| image | status | RMS all (px) | RMS inner (px) | RMS jaw (px) | time (ms) | error |\n| --- | --- | --- | --- | --- | --- | --- |\n");
+    for (stem, err, result) in &rows {
+        match (err, result) {
+            (None, Some(r)) => {
+                csv.push_str(&format!(
+                    "{stem},ok,{:.4},{:.4},{:.4},{:.1},\n",
+                    r.rms_px.all, r.rms_px.inner, r.rms_px.jaw, r.timing_ms.total
+                ));
+                md.push_str(&format!(
+                    "| {stem} | ok | {:.4} | {:.4} | {:.4} | {:.1} | |\n",
+                    r.rms_px.all, r.rms_px.inner, r.rms_px.jaw, r.timing_ms.total
+                ));
+            }
+            (Some(e), _) => {
+                csv.push_str(&format!("{stem},failed,,,,,\"{}\"\n", e.replace('"', "'")));
+                md.push_str(&format!("| {stem} | failed | | | | | {} |\n", e.replace('|', "/")));
+            }
+            _ => {}
+        }
+    }
+    caricature3d::util::write_bytes_atomically(&args.out.join("summary.csv"), csv.as_bytes())?;
+    caricature3d::util::write_bytes_atomically(&args.out.join("summary.md"), md.as_bytes())?;
+    eprintln!(
+        "caricature3d: fitted {} of {} images into {} (summary.csv, summary.md)",
+        rows.len() - failures,
+        rows.len(),
+        args.out.display()
+    );
+    if failures > 0 {
+        bail!("{failures} of {} images failed (see {})", rows.len(), args.out.join("summary.md").display());
+    }
+    Ok(())
+}
+
+/// `fit --detect`: the largest face's landmarks, or a clear error that
+/// points at `caricature3d detect`'s fallbacks.
+fn detect_for_fit(image_path: &Path) -> Result<Landmarks> {
+    use caricature3d::detect::{DetectOptions, detect_landmarks};
+    let image = load_image(image_path)?;
+    let detection = detect_landmarks(&image, &DetectOptions::default()).map_err(|e| {
+        anyhow::anyhow!(
+            "{e}; place the landmarks with `caricature3d detect --image {} --eyes X1,Y1,X2,Y2 --out LMK` and pass --landmarks LMK",
+            image_path.display()
+        )
+    })?;
+    if detection.faces.len() > 1 {
+        eprintln!(
+            "caricature3d: found {} faces; fitting the largest (use `caricature3d detect --face N` to choose)",
+            detection.faces.len()
+        );
+    }
+    let face = detection.faces.first().context("no face found")?;
+    Ok(face.landmarks.clone())
+}

@@ -1,0 +1,402 @@
+//! Fitting a 3D caricature to 68 image landmarks (Sec. 4, Algorithm 1):
+//! from `w = 0`, each iteration updates the scaled orthographic camera
+//! (Eq. 11, 12) and the silhouette landmark vertices, solves the P'-step
+//! (Eq. 15), stops when `|Delta E_def| < epsilon`, else solves the w-step
+//! (Sec. 3.3.2, LM).
+//!
+//! Normalisation (so that `lambda` means the same for any image size and any
+//! face model scale): `E_def` is measured with lengths in units of the
+//! reference face's width W (`E_def / W^2`), and `E_lan` with pixels in units
+//! of the face's width in the image, scaled to a canonical 1000 pixels
+//! (`E_lan * (1000 / (s W))^2`, s the camera scale in pixels per model unit).
+//! Both are then dimensionless, and `lambda = 0.01` weighs a landmark 1 px off
+//! in a 1000-pixel-wide face like 1% of one unit of squared relative
+//! edge distortion. (README: "Fitting" has the measurements behind it.)
+
+pub mod camera;
+pub mod p_step;
+pub mod silhouette;
+pub mod template;
+pub mod texture;
+
+use std::time::Instant;
+
+use glam::{DVec2, DVec3};
+use serde::Serialize;
+
+use crate::deformation::extract_weights::{
+    DeformationTarget, QuasiNewton, WStepMethod, WeightProblem, deformation_energy,
+};
+use crate::deformation::reconstruct::deformation_rhs;
+use crate::deformation::{DeformationSpace, SpaceError, Weights};
+use crate::io::landmarks::{LandmarkError, Landmarks};
+use crate::lm::{LmReport, LmSettings, levenberg_marquardt};
+pub use camera::{Camera, CameraReport, estimate_camera};
+use p_step::{GreenColumns, LandmarkTerm, p_step_refactor, p_step_woodbury};
+use silhouette::{JAW_LANDMARKS, SilhouetteLines};
+
+/// Canonical face width in pixels for normalising `E_lan`.
+pub const CANONICAL_FACE_PIXELS: f64 = 1000.0;
+
+/// How the P'-step is solved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PStepMethod {
+    /// Woodbury update of the fixed factorisation.
+    Woodbury,
+    /// Assemble and factor the full 3n x 3n matrix every iteration.
+    Refactor,
+}
+
+/// Which landmarks the camera update fits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CameraLandmarks {
+    /// All 68 (the paper).
+    All,
+    /// The inner landmarks (17-67): the jaw line is a silhouette that moves
+    /// with the pose and the jaw with expression, and fitting the pose to it
+    /// biases the pose (README, "Fitting": rotation error 2.1-3.3 degrees with
+    /// all 68, 2.4-2.8 with these).
+    Inner,
+    /// Brows, nose and eyes (17-47).
+    UpperFace,
+}
+
+impl CameraLandmarks {
+    pub fn indices(self) -> std::ops::Range<usize> {
+        match self {
+            Self::All => 0..68,
+            Self::Inner => 17..68,
+            Self::UpperFace => 17..48,
+        }
+    }
+}
+
+/// Settings of Algorithm 1.
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct FitSettings {
+    /// `lambda` of Eq. 14 (paper: 0.01), on the normalised energies.
+    pub lambda: f64,
+    /// Maximum iterations (paper: 4).
+    pub iterations: usize,
+    /// Stop when `|Delta E_def|` (normalised) falls below this (paper: 1e-2).
+    pub epsilon: f64,
+    /// Update the jaw-line landmarks along the silhouette (Sec. 5.1).
+    pub silhouette: bool,
+    /// The landmarks the camera update fits.
+    pub camera_landmarks: CameraLandmarks,
+    pub p_step: PStepMethod,
+    pub w_step: WStepMethod,
+    /// LM iterations allowed in one w-step.
+    pub w_step_iterations: usize,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        Self {
+            lambda: 0.01,
+            iterations: 4,
+            epsilon: 1e-2,
+            silhouette: true,
+            camera_landmarks: CameraLandmarks::Inner,
+            p_step: PStepMethod::Woodbury,
+            w_step: WStepMethod::FixedHessian,
+            w_step_iterations: 30,
+        }
+    }
+}
+
+impl FitSettings {
+    /// The faithful, plain path: refactor every iteration, dense-Jacobian LM.
+    pub fn plain() -> Self {
+        Self {
+            p_step: PStepMethod::Refactor,
+            w_step: WStepMethod::DenseJacobian,
+            ..Self::default()
+        }
+    }
+}
+
+/// Errors of fitting.
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    #[error(transparent)]
+    Landmarks(#[from] LandmarkError),
+    #[error(transparent)]
+    Space(#[from] SpaceError),
+    #[error(transparent)]
+    Solve(#[from] crate::deformation::reconstruct::SolveError),
+    #[error("invalid settings: {0}")]
+    Settings(String),
+    #[error("the fit diverged (non-finite result)")]
+    NonFinite,
+}
+
+/// Per-iteration figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct IterationReport {
+    /// Normalised `E_def` after the P'-step.
+    pub e_def: f64,
+    /// Normalised `E_lan` after the P'-step.
+    pub e_lan: f64,
+    /// Landmark RMS after the P'-step (pixels).
+    pub rms_px: f64,
+    pub camera_ms: f64,
+    pub p_step_ms: f64,
+    pub w_step_ms: f64,
+    pub time_ms: f64,
+    /// The w-step's LM outcome (none on the last iteration).
+    pub w_step: Option<LmReport>,
+}
+
+/// Landmark RMS (pixels).
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Rms {
+    pub all: f64,
+    /// Landmarks 17-67.
+    pub inner: f64,
+    /// Landmarks 0-16.
+    pub jaw: f64,
+}
+
+/// Time spent (milliseconds).
+#[derive(Clone, Copy, Debug, Serialize, Default, PartialEq)]
+pub struct Timing {
+    pub total: f64,
+    pub camera: f64,
+    pub p_step: f64,
+    pub w_step: f64,
+}
+
+/// The fitted caricature.
+#[derive(Clone, Debug)]
+pub struct FitResult {
+    /// P' (shape n, cm, ICT numbering), in the camera's world frame.
+    pub positions: Vec<DVec3>,
+    pub weights: Weights,
+    pub camera: Camera,
+    /// The 68 landmark vertices at the end (after the silhouette update).
+    pub landmark_vertices: [u32; 68],
+    /// Projected landmark vertices (image pixels, y down).
+    pub projected_px: Vec<[f64; 2]>,
+    pub rms_px: Rms,
+    pub iterations: Vec<IterationReport>,
+    pub timing_ms: Timing,
+    /// Stopped early by `should_stop`.
+    pub stopped: bool,
+    pub image_size: [u32; 2],
+}
+
+/// Everything about the space that fitting reuses between fits.
+pub struct FitPrecomputation {
+    pub silhouette: SilhouetteLines,
+    pub green: GreenColumns,
+}
+
+impl FitPrecomputation {
+    pub fn new(space: &DeformationSpace) -> Result<Self, FitError> {
+        let silhouette = SilhouetteLines::new(&space.reference.positions, &space.landmark_sets.landmarks);
+        let green = GreenColumns::default();
+        // The inner landmark vertices never change: solve for them now.
+        green.get(space, &space.landmark_sets.landmarks);
+        Ok(Self { silhouette, green })
+    }
+}
+
+fn rms_of(projected: &[[f64; 2]], targets: &[[f64; 2]], range: std::ops::Range<usize>) -> f64 {
+    let n = range.len().max(1) as f64;
+    (range
+        .map(|k| (projected[k][0] - targets[k][0]).powi(2) + (projected[k][1] - targets[k][1]).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt()
+}
+
+/// Landmark RMS of `projected` against `targets` (both image pixels).
+pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Rms {
+    Rms {
+        all: rms_of(projected, targets, 0..68),
+        inner: rms_of(projected, targets, 17..68),
+        jaw: rms_of(projected, targets, 0..17),
+    }
+}
+
+/// Runs Algorithm 1. `landmarks` are image pixels (y down) of an image of
+/// `image_size`; `warm_start` starts from given weights instead of `w = 0`;
+/// `should_stop` is polled between steps (the result then has `stopped`).
+pub fn fit(
+    space: &DeformationSpace,
+    pre: &FitPrecomputation,
+    landmarks: &Landmarks,
+    image_size: [u32; 2],
+    settings: &FitSettings,
+    warm_start: Option<&Weights>,
+    should_stop: &dyn Fn() -> bool,
+) -> Result<FitResult, FitError> {
+    landmarks.validate(image_size[0], image_size[1])?;
+    if !(settings.lambda.is_finite() && settings.lambda > 0.0) {
+        return Err(FitError::Settings(format!("lambda must be positive, got {}", settings.lambda)));
+    }
+    if settings.iterations == 0 {
+        return Err(FitError::Settings("at least one iteration is needed".into()));
+    }
+    if !(settings.epsilon.is_finite() && settings.epsilon >= 0.0) {
+        return Err(FitError::Settings(format!("epsilon must be >= 0, got {}", settings.epsilon)));
+    }
+    let start = Instant::now();
+    let m = space.basis_len();
+    let w_norm2 = space.face_width * space.face_width;
+    let mut weights = match warm_start {
+        Some(w) => {
+            space.check_weights(w)?;
+            w.clone()
+        }
+        None => Weights::zeros(m),
+    };
+    let targets_up: Vec<DVec2> = landmarks.points.iter().map(|p| DVec2::new(p[0], -p[1])).collect();
+    let image_height = image_size[1] as f64;
+    let mut vertices = space.landmark_sets.landmarks;
+    let mut gradients = space.blend(&weights)?.gradients();
+    let mut positions = if warm_start.is_some() {
+        space.reconstruct(&weights)?
+    } else {
+        space.reference.positions.clone()
+    };
+    let mut quasi_newton = QuasiNewton::new(&space.weight_hessian);
+    // The face the current weights describe, once a w-step has run.
+    let mut model_shape: Option<Vec<DVec3>> = None;
+    let mut timing = Timing::default();
+    let mut reports = Vec::new();
+    let mut previous_e_def: Option<f64> = None;
+    let mut stopped = false;
+    let mut camera = estimate_camera(
+        &vertices.iter().map(|&v| positions[v as usize]).collect::<Vec<_>>(),
+        &targets_up,
+        image_height,
+    );
+    for _iteration in 0..settings.iterations {
+        if should_stop() {
+            stopped = true;
+            break;
+        }
+        let t0 = Instant::now();
+        // Camera (Eq. 11-13 by linear least squares) from the landmark
+        // vertices of the face the weights describe (`shape`: the reference
+        // at w = 0, else the reconstruction from w), then the silhouette
+        // update of the jaw vertices, then the camera again. P' itself meets
+        // the landmarks almost exactly for the previous camera, so fitting
+        // the camera to P' would return that camera unchanged and freeze the
+        // pose at its first estimate (README, "Fitting").
+        let shape: &[DVec3] = match &model_shape {
+            Some(s) => s,
+            None => &positions,
+        };
+        let camera_set: Vec<usize> = settings.camera_landmarks.indices().collect();
+        let points = |vs: &[u32; 68]| camera_set.iter().map(|&k| shape[vs[k] as usize]).collect::<Vec<_>>();
+        let cam_targets: Vec<DVec2> = camera_set.iter().map(|&k| targets_up[k]).collect();
+        camera = estimate_camera(&points(&vertices), &cam_targets, image_height);
+        if settings.silhouette {
+            let jaw = pre.silhouette.update(shape, &camera);
+            vertices[..JAW_LANDMARKS].copy_from_slice(&jaw);
+            camera = estimate_camera(&points(&vertices), &cam_targets, image_height);
+        }
+        let camera_ms = t0.elapsed().as_secs_f64() * 1e3;
+        // P'-step.
+        let t1 = Instant::now();
+        let s_face = camera.scale * space.face_width;
+        let lan_norm = (CANONICAL_FACE_PIXELS / s_face).powi(2);
+        // E = E_def / W^2 + lambda E_lan lan_norm  =>  multiply by W^2:
+        let lambda_e = settings.lambda * lan_norm * w_norm2;
+        let b = deformation_rhs(&space.reference.positions, &space.edge_weights, &gradients);
+        let anchor_target = positions[space.anchor];
+        let term = LandmarkTerm {
+            camera: &camera,
+            vertices: &vertices,
+            targets_up: &targets_up,
+            weight: lambda_e,
+        };
+        positions = match settings.p_step {
+            PStepMethod::Woodbury => p_step_woodbury(space, &pre.green, b, anchor_target, &term),
+            PStepMethod::Refactor => p_step_refactor(space, &b, anchor_target, &term)?,
+        };
+        if positions.iter().any(|p| !p.is_finite()) {
+            return Err(FitError::NonFinite);
+        }
+        let p_step_ms = t1.elapsed().as_secs_f64() * 1e3;
+        let target = DeformationTarget::new(space, &positions);
+        let e_def = deformation_energy(space, &gradients, &target) / w_norm2;
+        let projected: Vec<[f64; 2]> = vertices.iter().map(|&v| camera.project(positions[v as usize])).collect();
+        let e_lan_px: f64 = projected
+            .iter()
+            .zip(&landmarks.points)
+            .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2))
+            .sum();
+        let e_lan = e_lan_px * lan_norm;
+        let rms_px = (e_lan_px / 68.0).sqrt();
+        let converged = previous_e_def.is_some_and(|prev: f64| (prev - e_def).abs() < settings.epsilon);
+        previous_e_def = Some(e_def);
+        let last = reports.len() + 1 == settings.iterations;
+        // w-step.
+        let t2 = Instant::now();
+        let mut w_report = None;
+        if !converged && !last && !should_stop() {
+            let mut theta = weights.to_vec();
+            quasi_newton.forget_last_step();
+            let mut problem = WeightProblem {
+                space,
+                target: &target,
+                method: settings.w_step,
+                quasi_newton: std::mem::take(&mut quasi_newton),
+                stop: Some(should_stop),
+            };
+            let lm = LmSettings {
+                max_iterations: settings.w_step_iterations,
+                energy_tolerance: 1e-6,
+                ..LmSettings::default()
+            };
+            let report = levenberg_marquardt(&mut problem, &mut theta, &lm);
+            quasi_newton = problem.quasi_newton;
+            weights = Weights::from_slice(&theta);
+            gradients = space.blend(&weights)?.gradients();
+            let mut rhs = deformation_rhs(&space.reference.positions, &space.edge_weights, &gradients);
+            crate::deformation::reconstruct::add_anchor(&space.precomputation, &mut rhs, positions[space.anchor]);
+            space.precomputation.solve_in_place(rhs.as_mut());
+            model_shape = Some(crate::deformation::reconstruct::mat_to_points(&rhs));
+            w_report = Some(report);
+        }
+        let w_step_ms = t2.elapsed().as_secs_f64() * 1e3;
+        timing.camera += camera_ms;
+        timing.p_step += p_step_ms;
+        timing.w_step += w_step_ms;
+        reports.push(IterationReport {
+            e_def,
+            e_lan,
+            rms_px,
+            camera_ms,
+            p_step_ms,
+            w_step_ms,
+            time_ms: t0.elapsed().as_secs_f64() * 1e3,
+            w_step: w_report,
+        });
+        if converged || should_stop() {
+            stopped = !converged && should_stop();
+            break;
+        }
+    }
+    let projected_px: Vec<[f64; 2]> = vertices.iter().map(|&v| camera.project(positions[v as usize])).collect();
+    let rms_px = landmark_rms(&projected_px, &landmarks.points);
+    timing.total = start.elapsed().as_secs_f64() * 1e3;
+    Ok(FitResult {
+        positions,
+        weights,
+        camera,
+        landmark_vertices: vertices,
+        projected_px,
+        rms_px,
+        iterations: reports,
+        timing_ms: timing,
+        stopped,
+        image_size,
+    })
+}

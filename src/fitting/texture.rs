@@ -1,0 +1,177 @@
+//! The texture of a fitted caricature, baked from the image.
+//!
+//! Texture coordinates are a fixed cylindrical unwrap of the reference head
+//! about its vertical axis (`u = 1/2 + atan2(x, z) / 2 pi`, `v` = height), so
+//! the face sits in the middle of the texture and the cylinder's seam runs
+//! down the back of the head. Each texel is baked from the surface point it
+//! covers: the point is projected with the fitted camera and takes the
+//! image's colour where the image sees it (facing the camera and not hidden,
+//! by a depth buffer in image space); elsewhere, and blended near the
+//! outline, it takes the mean colour of the visible face. The seam and the
+//! unseen back of the head are therefore a uniform fill, not image colours
+//! smeared across the head.
+
+use glam::{DVec2, DVec3};
+
+use super::FitResult;
+use crate::mesh::vertex_normals;
+
+/// Side of the baked texture (pixels).
+pub const TEXTURE_SIZE: u32 = 1024;
+
+/// Per-vertex texture coordinates (u right, v up, [0, 1]) of the cylindrical
+/// unwrap of `reference` (shape n, cm).
+pub fn cylindrical_uv(reference: &[DVec3]) -> Vec<[f32; 2]> {
+    let n = reference.len().max(1) as f64;
+    let c = reference.iter().copied().sum::<DVec3>() / n;
+    let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in reference {
+        y0 = y0.min(p.y);
+        y1 = y1.max(p.y);
+    }
+    let h = (y1 - y0).max(1e-12);
+    reference
+        .iter()
+        .map(|p| {
+            let theta = (p.x - c.x).atan2(p.z - c.z);
+            let u = 0.5 + theta / (2.0 * std::f64::consts::PI);
+            let v = (p.y - y0) / h;
+            [u.clamp(0.0, 1.0) as f32, v.clamp(0.0, 1.0) as f32]
+        })
+        .collect()
+}
+
+fn edge(a: DVec2, b: DVec2, p: DVec2) -> f64 {
+    (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+}
+
+/// Bakes the texture of `result` (its positions and camera) from `image`.
+/// Returns the per-vertex texture coordinates and the RGBA texture.
+pub fn bake_texture(
+    reference: &[DVec3],
+    triangles: &[[u32; 3]],
+    result: &FitResult,
+    image: &image::RgbaImage,
+) -> (Vec<[f32; 2]>, image::RgbaImage) {
+    let uv = cylindrical_uv(reference);
+    let positions = &result.positions;
+    let cam = &result.camera;
+    let (iw, ih) = (image.width() as usize, image.height() as usize);
+    let towards = cam.towards_viewer();
+    // Depth buffer in image space: larger depth is nearer the viewer.
+    let proj: Vec<DVec2> = positions.iter().map(|p| DVec2::from(cam.project(*p))).collect();
+    let depth: Vec<f64> = positions.iter().map(|p| p.dot(towards)).collect();
+    let mut zbuf = vec![f64::NEG_INFINITY; iw * ih];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        let (pa, pb, pc) = (proj[a], proj[b], proj[c]);
+        let area = edge(pa, pb, pc);
+        if area.abs() < 1e-12 {
+            continue;
+        }
+        let x0 = pa.x.min(pb.x).min(pc.x).floor().max(0.0) as usize;
+        let x1 = (pa.x.max(pb.x).max(pc.x).ceil() as isize).min(iw as isize - 1);
+        let y0 = pa.y.min(pb.y).min(pc.y).floor().max(0.0) as usize;
+        let y1 = (pa.y.max(pb.y).max(pc.y).ceil() as isize).min(ih as isize - 1);
+        if x1 < 0 || y1 < 0 {
+            continue;
+        }
+        for y in y0..=y1 as usize {
+            for x in x0..=x1 as usize {
+                let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                let (wa, wb, wc) = (edge(pb, pc, p) / area, edge(pc, pa, p) / area, edge(pa, pb, p) / area);
+                if wa < 0.0 || wb < 0.0 || wc < 0.0 {
+                    continue;
+                }
+                let d = wa * depth[a] + wb * depth[b] + wc * depth[c];
+                let z = &mut zbuf[y * iw + x];
+                if d > *z {
+                    *z = d;
+                }
+            }
+        }
+    }
+    let normals = vertex_normals(positions, triangles);
+    let sample = |p: DVec2| -> [f64; 4] {
+        let x = (p.x - 0.5).clamp(0.0, iw as f64 - 1.0);
+        let y = (p.y - 0.5).clamp(0.0, ih as f64 - 1.0);
+        let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+        let (x1, y1) = ((x0 + 1).min(iw as u32 - 1), (y0 + 1).min(ih as u32 - 1));
+        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+        let px = |xx, yy| image.get_pixel(xx, yy).0.map(|c| c as f64);
+        let (a, b, c, d) = (px(x0, y0), px(x1, y0), px(x0, y1), px(x1, y1));
+        std::array::from_fn(|k| {
+            a[k] * (1.0 - fx) * (1.0 - fy) + b[k] * fx * (1.0 - fy) + c[k] * (1.0 - fx) * fy + d[k] * fx * fy
+        })
+    };
+    let size = TEXTURE_SIZE as usize;
+    let tol = 0.01 * result.camera.scale.recip().max(0.0) + 1e-3;
+    let depth_tol = 0.3; // cm: surface points this close behind the front surface count as seen
+    // Rasterise in texture space: per texel the visibility weight and colour.
+    let mut colour = vec![[0.0f64; 3]; size * size];
+    let mut weight = vec![-1.0f64; size * size];
+    let to_tex = |k: usize| DVec2::new(uv[k][0] as f64 * size as f64, (1.0 - uv[k][1] as f64) * size as f64);
+    let (mut sum, mut count) = ([0.0f64; 3], 0.0f64);
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        let (ta, tb, tc) = (to_tex(a), to_tex(b), to_tex(c));
+        // Triangles across the seam at the back wrap around the texture: they
+        // stay uniform fill.
+        if (ta.x - tb.x).abs().max((tb.x - tc.x).abs()).max((ta.x - tc.x).abs()) > 0.5 * size as f64 {
+            continue;
+        }
+        let area = edge(ta, tb, tc);
+        if area.abs() < 1e-12 {
+            continue;
+        }
+        let x0 = ta.x.min(tb.x).min(tc.x).floor().max(0.0) as usize;
+        let x1 = (ta.x.max(tb.x).max(tc.x).ceil() as usize).min(size - 1);
+        let y0 = ta.y.min(tb.y).min(tc.y).floor().max(0.0) as usize;
+        let y1 = (ta.y.max(tb.y).max(tc.y).ceil() as usize).min(size - 1);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                let (wa, wb, wc) = (edge(tb, tc, p) / area, edge(tc, ta, p) / area, edge(ta, tb, p) / area);
+                if wa < -tol || wb < -tol || wc < -tol {
+                    continue;
+                }
+                let point = positions[a] * wa + positions[b] * wb + positions[c] * wc;
+                let normal = (normals[a] * wa + normals[b] * wb + normals[c] * wc).normalize_or_zero();
+                let facing = normal.dot(towards);
+                let q = DVec2::from(cam.project(point));
+                let inside = q.x >= 0.0 && q.y >= 0.0 && q.x < iw as f64 && q.y < ih as f64;
+                let mut w = 0.0;
+                if facing > 0.0 && inside {
+                    let zi = (q.y as usize).min(ih - 1) * iw + (q.x as usize).min(iw - 1);
+                    if point.dot(towards) >= zbuf[zi] - depth_tol {
+                        w = ((facing - 0.05) / 0.25).clamp(0.0, 1.0);
+                    }
+                }
+                let k = y * size + x;
+                if w > 0.0 {
+                    let s = sample(q);
+                    colour[k] = [s[0], s[1], s[2]];
+                    if w >= 1.0 {
+                        for (acc, v) in sum.iter_mut().zip(&colour[k]) {
+                            *acc += v;
+                        }
+                        count += 1.0;
+                    }
+                }
+                weight[k] = weight[k].max(w);
+            }
+        }
+    }
+    let fill = if count > 0.0 {
+        sum.map(|v| v / count)
+    } else {
+        [200.0, 170.0, 150.0]
+    };
+    let mut tex = image::RgbaImage::new(TEXTURE_SIZE, TEXTURE_SIZE);
+    for (k, px) in tex.pixels_mut().enumerate() {
+        let w = weight[k].max(0.0);
+        let c: [f64; 3] = std::array::from_fn(|i| colour[k][i] * w + fill[i] * (1.0 - w));
+        *px = image::Rgba([c[0].round() as u8, c[1].round() as u8, c[2].round() as u8, 255]);
+    }
+    (uv, tex)
+}

@@ -1,0 +1,78 @@
+//! Caricature images through the image crate: JPEG, PNG, WebP, BMP, GIF;
+//! EXIF orientation applied; decoded size limited against decompression bombs.
+
+use std::path::{Path, PathBuf};
+
+/// Largest accepted width or height (pixels).
+pub const MAX_DIMENSION: u32 = 16_384;
+/// Largest accepted decoded size (bytes).
+pub const MAX_DECODED_BYTES: u64 = 512 * 1024 * 1024;
+
+/// Errors of reading an image.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    #[error("{path}: cannot read ({source})")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: not a readable image ({what})")]
+    Decode { path: PathBuf, what: String },
+    #[error("{path}: the image is too large ({width}x{height}; at most {MAX_DIMENSION} pixels a side)")]
+    TooLarge { path: PathBuf, width: u32, height: u32 },
+}
+
+/// Reads an image as RGBA8 (EXIF orientation applied).
+pub fn load_image(path: &Path) -> Result<image::RgbaImage, ImageError> {
+    let bytes = std::fs::read(path).map_err(|e| ImageError::Read {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    decode_image(&bytes, path)
+}
+
+/// Decodes image bytes; `path` names the file in errors.
+pub fn decode_image(bytes: &[u8], path: &Path) -> Result<image::RgbaImage, ImageError> {
+    use image::ImageDecoder;
+    let derr = |e: image::ImageError| ImageError::Decode {
+        path: path.to_path_buf(),
+        what: e.to_string(),
+    };
+    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| ImageError::Decode {
+            path: path.to_path_buf(),
+            what: e.to_string(),
+        })?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_DIMENSION);
+    limits.max_image_height = Some(MAX_DIMENSION);
+    limits.max_alloc = Some(MAX_DECODED_BYTES);
+    let mut decoder = reader.into_decoder().map_err(derr)?;
+    let (width, height) = decoder.dimensions();
+    if width > MAX_DIMENSION || height > MAX_DIMENSION {
+        return Err(ImageError::TooLarge {
+            path: path.to_path_buf(),
+            width,
+            height,
+        });
+    }
+    if width == 0 || height == 0 {
+        return Err(ImageError::Decode {
+            path: path.to_path_buf(),
+            what: "the image is empty".into(),
+        });
+    }
+    decoder.set_limits(limits).map_err(|e| match e {
+        image::ImageError::Limits(_) => ImageError::TooLarge {
+            path: path.to_path_buf(),
+            width,
+            height,
+        },
+        other => derr(other),
+    })?;
+    let orientation = decoder.orientation().unwrap_or(image::metadata::Orientation::NoTransforms);
+    let mut img = image::DynamicImage::from_decoder(decoder).map_err(derr)?;
+    img.apply_orientation(orientation);
+    Ok(img.to_rgba8())
+}
