@@ -97,6 +97,15 @@ fn check_writable(path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Reads the image and checks the landmarks against it.
+pub fn read_inputs(image_path: &Path, landmarks: &Landmarks) -> Result<image::RgbaImage> {
+    let image = load_image(image_path)?;
+    landmarks
+        .validate(image.width(), image.height())
+        .with_context(|| format!("landmarks for {}", image_path.display()))?;
+    Ok(image)
+}
+
 /// Reads the image and landmarks and fits.
 pub fn fit_files(
     space: &DeformationSpace,
@@ -105,11 +114,8 @@ pub fn fit_files(
     landmarks: Landmarks,
     settings: &FitSettings,
 ) -> Result<(image::RgbaImage, Landmarks, FitResult)> {
-    let image = load_image(image_path)?;
+    let image = read_inputs(image_path, &landmarks)?;
     let size = [image.width(), image.height()];
-    landmarks
-        .validate(size[0], size[1])
-        .with_context(|| format!("landmarks for {}", image_path.display()))?;
     let result = fit(space, pre, &landmarks, size, settings, None, &|| false)?;
     Ok((image, landmarks, result))
 }
@@ -155,10 +161,13 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
         };
         (image_path, landmarks)
     };
+    // Bad input fails here, before the face model is loaded.
+    let image = read_inputs(&image_path, &landmarks)?;
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
     let pre = FitPrecomputation::new(&space)?;
-    let (image, landmarks, result) = fit_files(&space, &pre, &image_path, landmarks, &settings)?;
+    let size = [image.width(), image.height()];
+    let result = fit(&space, &pre, &landmarks, size, &settings, None, &|| false)?;
     write_outputs(
         &space,
         &image,

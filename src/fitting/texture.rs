@@ -7,9 +7,11 @@
 //! covers: the point is projected with the fitted camera and takes the
 //! image's colour where the image sees it (facing the camera and not hidden,
 //! by a depth buffer in image space); elsewhere, and blended near the
-//! outline, it takes the mean colour of the visible face. The seam and the
-//! unseen back of the head are therefore a uniform fill, not image colours
-//! smeared across the head.
+//! outline, it takes the mean colour of the visible face. Image colours are
+//! taken only inside the drawn face (the jaw line closed over the forehead,
+//! above the brows), so the drawing's background does not land on the neck
+//! or the hair line. The seam and the unseen back of the head are therefore a
+//! uniform fill, not image colours smeared across the head.
 
 use glam::{DVec2, DVec3};
 
@@ -39,6 +41,35 @@ pub fn cylindrical_uv(reference: &[DVec3]) -> Vec<[f32; 2]> {
             [u.clamp(0.0, 1.0) as f32, v.clamp(0.0, 1.0) as f32]
         })
         .collect()
+}
+
+/// The drawn face's outline (image pixels): the jaw line (landmarks 0-16)
+/// closed by the brows (26 back to 17) raised by half the brow-to-chin height.
+pub fn face_outline(landmarks_px: &[[f64; 2]]) -> Vec<DVec2> {
+    let p = |k: usize| DVec2::from(landmarks_px[k]);
+    let brows = (17..27).map(p).sum::<DVec2>() / 10.0;
+    let lift = 0.5 * (p(8) - brows).length();
+    let up = (brows - p(8)).normalize_or(DVec2::new(0.0, -1.0));
+    let mut outline: Vec<DVec2> = (0..17).map(p).collect();
+    outline.extend((17..27).rev().map(|k| p(k) + up * lift));
+    outline
+}
+
+/// Signed distance-like weight of `q` inside `polygon`: 1 well inside,
+/// 0 outside, ramping over `feather` pixels at the edge.
+fn inside_weight(polygon: &[DVec2], q: DVec2, feather: f64) -> f64 {
+    let mut inside = false;
+    let mut nearest = f64::INFINITY;
+    for i in 0..polygon.len() {
+        let (a, b) = (polygon[i], polygon[(i + 1) % polygon.len()]);
+        if (a.y > q.y) != (b.y > q.y) && q.x < a.x + (q.y - a.y) / (b.y - a.y) * (b.x - a.x) {
+            inside = !inside;
+        }
+        let d = b - a;
+        let t = ((q - a).dot(d) / d.length_squared().max(1e-12)).clamp(0.0, 1.0);
+        nearest = nearest.min((a + d * t - q).length());
+    }
+    if inside { (nearest / feather.max(1e-9)).min(1.0) } else { 0.0 }
 }
 
 fn edge(a: DVec2, b: DVec2, p: DVec2) -> f64 {
@@ -104,6 +135,8 @@ pub fn bake_texture(
             a[k] * (1.0 - fx) * (1.0 - fy) + b[k] * fx * (1.0 - fy) + c[k] * (1.0 - fx) * fy + d[k] * fx * fy
         })
     };
+    let outline = face_outline(&result.projected_px);
+    let feather = 0.03 * result.camera.scale * 18.0;
     let size = TEXTURE_SIZE as usize;
     let tol = 0.01 * result.camera.scale.recip().max(0.0) + 1e-3;
     let depth_tol = 0.3; // cm: surface points this close behind the front surface count as seen
@@ -144,7 +177,7 @@ pub fn bake_texture(
                 if facing > 0.0 && inside {
                     let zi = (q.y as usize).min(ih - 1) * iw + (q.x as usize).min(iw - 1);
                     if point.dot(towards) >= zbuf[zi] - depth_tol {
-                        w = ((facing - 0.05) / 0.25).clamp(0.0, 1.0);
+                        w = ((facing - 0.05) / 0.25).clamp(0.0, 1.0) * inside_weight(&outline, q, feather);
                     }
                 }
                 let k = y * size + x;

@@ -38,6 +38,30 @@ pub fn decode_image(bytes: &[u8], path: &Path) -> Result<image::RgbaImage, Image
         path: path.to_path_buf(),
         what: e.to_string(),
     };
+    // A PNG states its size in its first chunk: refuse a huge one before any
+    // decoding (a decompression bomb needs only a few bytes of header).
+    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() >= 24 && &bytes[12..16] == b"IHDR" {
+        let width = u32::from_be_bytes(bytes[16..20].try_into().expect("4 bytes"));
+        let height = u32::from_be_bytes(bytes[20..24].try_into().expect("4 bytes"));
+        if width > MAX_DIMENSION || height > MAX_DIMENSION {
+            return Err(ImageError::TooLarge {
+                path: path.to_path_buf(),
+                width,
+                height,
+            });
+        }
+    }
+    // JPEG decoders accept a file cut short and fill the rest with grey; a
+    // complete JPEG ends with the EOI marker (trailing padding aside).
+    if bytes.starts_with(&[0xFF, 0xD8]) {
+        let end = bytes.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
+        if end < 4 || bytes[..end].windows(2).rev().take(64).all(|w| w != [0xFF, 0xD9]) {
+            return Err(ImageError::Decode {
+                path: path.to_path_buf(),
+                what: "truncated JPEG (no end-of-image marker)".into(),
+            });
+        }
+    }
     let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| ImageError::Decode {

@@ -1,0 +1,218 @@
+//! `caricature3d fit` on good and bad input: exit status, one clear line on
+//! stderr, no output file unless it succeeded, byte-identical repeats, and
+//! the .glb through the Khronos glTF Validator.
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn example() -> (PathBuf, PathBuf) {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/example");
+    (dir.join("caricature.png"), dir.join("caricature.txt"))
+}
+
+fn run(args: &[&str]) -> (bool, String) {
+    // Build or load the cached space first, in-process, so the binary finds it.
+    common::space();
+    let out = Command::new(env!("CARGO_BIN_EXE_caricature3d"))
+        .args(args)
+        .arg("--cache-dir")
+        .arg(common::test_cache_dir())
+        .output()
+        .expect("run the binary");
+    (out.status.success(), String::from_utf8_lossy(&out.stderr).to_string())
+}
+
+/// A bad input: non-zero exit, exactly one line on stderr naming `expect`,
+/// no panic, and no output file (nor its siblings or temporaries).
+fn assert_refused(image: &Path, landmarks: &Path, out: &Path, expect: &str) {
+    let (ok, stderr) = run(&[
+        "fit",
+        "--image",
+        image.to_str().unwrap(),
+        "--landmarks",
+        landmarks.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok, "succeeded on bad input ({expect})");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "expected one line, got {stderr:?}");
+    assert!(lines[0].starts_with("caricature3d: error: "), "{stderr}");
+    assert!(lines[0].to_lowercase().contains(&expect.to_lowercase()), "expected {expect:?} in {stderr:?}");
+    assert!(!stderr.contains("panicked"));
+    if let Some(dir) = out.parent()
+        && dir.is_dir()
+    {
+        let left: Vec<_> = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name()).collect();
+        let stem = out.file_stem().unwrap().to_string_lossy().to_string();
+        assert!(
+            !left.iter().any(|n| n.to_string_lossy().contains(&stem)),
+            "output left behind: {left:?}"
+        );
+    }
+}
+
+fn write_landmarks(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xffff_ffffu32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 { 0xedb8_8320 ^ (c >> 1) } else { c >> 1 };
+        }
+    }
+    !c
+}
+
+#[test]
+fn bad_inputs_fail_with_one_line_and_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (image, landmarks) = example();
+    let out = d.join("out.glb");
+    let good: Vec<String> = std::fs::read_to_string(&landmarks).unwrap().lines().map(str::to_string).collect();
+
+    assert_refused(&d.join("missing.png"), &landmarks, &out, "missing.png");
+
+    let corrupt = d.join("corrupt.jpg");
+    std::fs::write(&corrupt, b"\xff\xd8\xff\xe0 this is not really a JPEG").unwrap();
+    assert_refused(&corrupt, &landmarks, &out, "corrupt.jpg");
+
+    let img = image::open(&image).unwrap();
+    let mut jpeg = Vec::new();
+    img.to_rgb8().write_to(&mut std::io::Cursor::new(&mut jpeg), image::ImageFormat::Jpeg).unwrap();
+    let truncated = d.join("truncated.jpg");
+    std::fs::write(&truncated, &jpeg[..jpeg.len() / 3]).unwrap();
+    assert_refused(&truncated, &landmarks, &out, "truncated.jpg");
+
+    // A PNG whose header claims 100000 x 100000 pixels (a decompression bomb).
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut ihdr = b"IHDR".to_vec();
+    ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+    ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 6, 0, 0, 0]);
+    png.extend_from_slice(&13u32.to_be_bytes());
+    png.extend_from_slice(&ihdr);
+    png.extend_from_slice(&crc32(&ihdr).to_be_bytes());
+    let bomb = d.join("bomb.png");
+    std::fs::write(&bomb, &png).unwrap();
+    assert_refused(&bomb, &landmarks, &out, "too large");
+
+    let short = write_landmarks(d, "short.txt", &good[..67].join("\n"));
+    assert_refused(&image, &short, &out, "expected 68 landmarks, found 67");
+
+    let mut nan = good.clone();
+    nan[30] = "NaN 12".into();
+    let nan = write_landmarks(d, "nan.txt", &nan.join("\n"));
+    assert_refused(&image, &nan, &out, "not a finite number");
+
+    let same = write_landmarks(d, "same.txt", &vec!["100 100"; 68].join("\n"));
+    assert_refused(&image, &same, &out, "coincide");
+
+    let mut far = good.clone();
+    far[5] = "90000 40".into();
+    let far = write_landmarks(d, "far.txt", &far.join("\n"));
+    assert_refused(&image, &far, &out, "far outside");
+
+    let unwritable = d.join("no/such/folder/out.glb");
+    assert_refused(&image, &landmarks, &unwritable, "does not exist");
+}
+
+#[test]
+fn the_same_input_gives_byte_identical_output_and_a_report() {
+    let dirs = [tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap()];
+    let (image, landmarks) = example();
+    let mut outputs = Vec::new();
+    for dir in &dirs {
+        // The same file name: the name is written inside the glTF.
+        let out = dir.path().join("face.glb");
+        let report = dir.path().join("face.json");
+        let (ok, stderr) = run(&[
+            "fit",
+            "--image",
+            image.to_str().unwrap(),
+            "--landmarks",
+            landmarks.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ]);
+        assert!(ok, "{stderr}");
+        let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+        // The projection matrix takes the landmark vertices of the written
+        // mesh to the projected pixels.
+        assert_eq!(r["landmark_vertices"].as_array().unwrap().len(), 68);
+        assert!(r["rms_px"]["inner"].as_f64().unwrap() <= 0.05);
+        assert!(r["camera"]["projection"].as_array().unwrap().len() == 2);
+        assert!(r["timing_ms"]["total"].as_f64().unwrap() > 0.0);
+        outputs.push(std::fs::read(&out).unwrap());
+    }
+    assert_eq!(outputs[0], outputs[1], "two runs wrote different meshes");
+}
+
+#[test]
+fn obj_and_gltf_outputs_come_with_their_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let (image, landmarks) = example();
+    for name in ["face.obj", "face.gltf"] {
+        let out = dir.path().join(name);
+        let (ok, stderr) = run(&["fit", "--image", image.to_str().unwrap(), "--landmarks", landmarks.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert!(ok, "{stderr}");
+    }
+    for f in ["face.obj", "face.mtl", "face.png", "face.gltf", "face.bin"] {
+        assert!(dir.path().join(f).is_file(), "{f} missing");
+    }
+    let obj = std::fs::read_to_string(dir.path().join("face.obj")).unwrap();
+    assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), 11248);
+    assert_eq!(obj.lines().filter(|l| l.starts_with("vn ")).count(), 11248);
+    assert_eq!(obj.lines().filter(|l| l.starts_with("vt ")).count(), 11248);
+    assert!(obj.contains("mtllib face.mtl"));
+    // The texture is the caricature's colours on the face, not one flat colour.
+    let tex = image::open(dir.path().join("face.png")).unwrap().to_rgb8();
+    let centre = tex.get_pixel(tex.width() / 2, tex.height() * 2 / 5).0;
+    let corner = tex.get_pixel(5, tex.height() - 5).0;
+    let distinct: std::collections::HashSet<[u8; 3]> = tex.pixels().map(|p| p.0).collect();
+    assert!(distinct.len() > 500, "texture has {} colours", distinct.len());
+    assert_ne!(centre, corner);
+}
+
+/// The Khronos glTF Validator (npm package gltf-validator), installed on
+/// first use under target/.
+#[test]
+fn the_glb_passes_the_khronos_gltf_validator() {
+    let dir = tempfile::tempdir().unwrap();
+    let (image, landmarks) = example();
+    let out = dir.path().join("face.glb");
+    let (ok, stderr) = run(&["fit", "--image", image.to_str().unwrap(), "--landmarks", landmarks.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    let tools = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/npm-tools");
+    if !tools.join("node_modules/gltf-validator").is_dir() {
+        std::fs::create_dir_all(&tools).unwrap();
+        let status = Command::new("npm")
+            .args(["install", "--no-audit", "--no-fund", "--prefix"])
+            .arg(&tools)
+            .arg("gltf-validator@2.0.0-dev.3.10")
+            .status()
+            .expect("npm is needed for the glTF validator test (see .ci/run)");
+        assert!(status.success(), "npm install gltf-validator failed");
+    }
+    let script = r#"
+        const fs = require('fs');
+        const validator = require(process.argv[1] + '/node_modules/gltf-validator');
+        validator.validateBytes(new Uint8Array(fs.readFileSync(process.argv[2])))
+          .then(r => { console.log(JSON.stringify(r.issues)); })
+          .catch(e => { console.error(e); process.exit(2); });
+    "#;
+    let res = Command::new("node").arg("-e").arg(script).arg(&tools).arg(&out).output().expect("node");
+    assert!(res.status.success(), "{}", String::from_utf8_lossy(&res.stderr));
+    let issues: serde_json::Value = serde_json::from_slice(&res.stdout).unwrap();
+    assert_eq!(issues["numErrors"], 0, "validator errors: {issues}");
+    eprintln!("glTF validator: {} errors, {} warnings", issues["numErrors"], issues["numWarnings"]);
+}
