@@ -101,6 +101,40 @@ fn local_basis(blend: &Blend, i: usize, sym: &[DMat3; 6]) -> [DMat3; 9] {
     e
 }
 
+/// Per-vertex gradients of `E_def` in the local parameters: `g_phi_i`
+/// (rotation vector, shape n x 3) and `g_s_i` (six stretch entries, n x 6).
+///
+/// With `G = dE_i/dT_i = 2 (T_i A_i - B_i)`: `dE = <G, R [J_r d]_x S> + <G, R dS>`,
+/// so `g_phi = J_r^T (-2 vee(S G^T R))` and `g_s` the symmetric pairing of `R^T G`.
+pub fn local_gradients(
+    space: &DeformationSpace,
+    blend: &Blend,
+    target: &DeformationTarget,
+) -> (Vec<[f64; 3]>, Vec<[f64; 6]>) {
+    let n = space.vertex_count();
+    let mut g_phi = Vec::with_capacity(n);
+    let mut g_s = Vec::with_capacity(n);
+    for i in 0..n {
+        let r = blend.rotations[i];
+        let s = blend.stretches[i];
+        let g_t = (r * s * space.edge_moments[i] - target.cross_moments[i]) * 2.0;
+        let x = s * g_t.transpose() * r;
+        let g_u = super::rotation_log::vee_antisymmetric(x) * -2.0;
+        let g = right_jacobian(blend.rotation_vectors[i]).transpose() * g_u;
+        g_phi.push(g.to_array());
+        let h = r.transpose() * g_t;
+        g_s.push([
+            h.x_axis.x,
+            h.y_axis.y,
+            h.z_axis.z,
+            h.y_axis.x + h.x_axis.y,
+            h.z_axis.x + h.x_axis.z,
+            h.z_axis.y + h.y_axis.z,
+        ]);
+    }
+    (g_phi, g_s)
+}
+
 /// Gradient of `E_def` with respect to `theta = (w_R, w_S)` (shape 2m).
 pub fn energy_gradient(
     space: &DeformationSpace,
@@ -236,6 +270,19 @@ pub struct WeightProblem<'a> {
     pub stop: Option<&'a dyn Fn() -> bool>,
 }
 
+/// The last blend evaluated: LM evaluates the energy at a trial point and,
+/// when it accepts the step, linearises at the same point.
+/// Keyed by the space's address, the method and the point.
+#[allow(clippy::type_complexity)]
+mod memo {
+    use super::{Blend, WStepMethod};
+    thread_local! {
+        pub static LAST_BLEND: std::cell::RefCell<Option<((usize, WStepMethod, Vec<f64>), std::sync::Arc<Blend>)>> =
+            const { std::cell::RefCell::new(None) };
+    }
+}
+use memo::LAST_BLEND;
+
 /// The quasi-Newton state of the fast w-step: the current model Hessian and
 /// the last point and gradient, for the BFGS update.
 #[derive(Clone, Debug, Default)]
@@ -293,12 +340,28 @@ impl QuasiNewton {
 }
 
 impl WeightProblem<'_> {
-    fn blend_at(&self, theta: &[f64]) -> Blend {
-        blend(
-            &self.space.log_rotations,
-            &self.space.stretches,
-            &Weights::from_slice(theta),
-        )
+    /// Eq. 5 at `theta`: the f32 compact basis on the fast path, the f64
+    /// matrices on the plain path; the last result is kept, since LM
+    /// linearises at the very point whose energy accepted the step.
+    fn blend_at(&self, theta: &[f64]) -> std::sync::Arc<Blend> {
+        let space_id = self.space as *const DeformationSpace as usize;
+        let hit = LAST_BLEND.with(|m| {
+            m.borrow()
+                .as_ref()
+                .filter(|((id, method, t), _)| *id == space_id && *method == self.method && t.as_slice() == theta)
+                .map(|(_, b)| b.clone())
+        });
+        if let Some(b) = hit {
+            return b;
+        }
+        let b = std::sync::Arc::new(match self.method {
+            WStepMethod::FixedHessian => self.space.compact.blend(theta),
+            WStepMethod::DenseJacobian => {
+                blend(&self.space.log_rotations, &self.space.stretches, &Weights::from_slice(theta))
+            }
+        });
+        LAST_BLEND.with(|m| *m.borrow_mut() = Some(((space_id, self.method, theta.to_vec()), b.clone())));
+        b
     }
 }
 
@@ -315,7 +378,8 @@ impl LeastSquaresProblem for WeightProblem<'_> {
         let e = deformation_energy(self.space, &b.gradients(), self.target);
         match self.method {
             WStepMethod::FixedHessian => {
-                let g = energy_gradient(self.space, &b, self.target);
+                let (g_phi, g_s) = local_gradients(self.space, &b, self.target);
+                let g = self.space.compact.pull_back(&g_phi, &g_s);
                 let h = self.quasi_newton.update(theta, &g);
                 (e, g, h)
             }

@@ -82,6 +82,8 @@ pub struct DeformationSpace {
     /// Gauss-Newton Hessian of `E_def` in `w` at `w = 0` (2m x 2m), the fixed
     /// model Hessian of the fast w-step.
     pub weight_hessian: Mat<f64>,
+    /// The basis in the fast w-step's layout.
+    pub compact: super::compact_basis::CompactBasis,
 }
 
 /// What `build` reports while it works: (done, total, current model name).
@@ -199,6 +201,7 @@ impl DeformationSpace {
             .unwrap_or(0);
         let precomputation = ReconstructionPrecomputation::new(n, &edge_weights, anchor)?;
         let m = basis_names.len();
+        let compact = super::compact_basis::CompactBasis::new(&log_rotations, &stretches);
         let mut space = Self {
             reference,
             landmark_sets,
@@ -212,6 +215,7 @@ impl DeformationSpace {
             anchor,
             precomputation,
             weight_hessian: Mat::zeros(2 * m, 2 * m),
+            compact,
         };
         space.weight_hessian = match weight_hessian {
             Some(h) => h,
