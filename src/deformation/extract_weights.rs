@@ -343,7 +343,7 @@ impl WeightProblem<'_> {
     /// Eq. 5 at `theta`: the f32 compact basis on the fast path, the f64
     /// matrices on the plain path; the last result is kept, since LM
     /// linearises at the very point whose energy accepted the step.
-    fn blend_at(&self, theta: &[f64]) -> std::sync::Arc<Blend> {
+    pub fn blend_at(&self, theta: &[f64]) -> std::sync::Arc<Blend> {
         let space_id = self.space as *const DeformationSpace as usize;
         let hit = LAST_BLEND.with(|m| {
             m.borrow()

@@ -90,6 +90,9 @@ pub struct FitSettings {
     pub w_step: WStepMethod,
     /// LM iterations allowed in one w-step.
     pub w_step_iterations: usize,
+    /// A w-step's LM stops when an accepted step lowers E_def by less than
+    /// this fraction.
+    pub w_step_tolerance: f64,
 }
 
 impl Default for FitSettings {
@@ -103,6 +106,7 @@ impl Default for FitSettings {
             p_step: PStepMethod::Woodbury,
             w_step: WStepMethod::FixedHessian,
             w_step_iterations: 30,
+            w_step_tolerance: 1e-4,
         }
     }
 }
@@ -352,13 +356,14 @@ pub fn fit(
             };
             let lm = LmSettings {
                 max_iterations: settings.w_step_iterations,
-                energy_tolerance: 1e-6,
+                energy_tolerance: settings.w_step_tolerance,
                 ..LmSettings::default()
             };
             let report = levenberg_marquardt(&mut problem, &mut theta, &lm);
+            // The blend at the final weights is the one LM evaluated last.
+            gradients = problem.blend_at(&theta).gradients();
             quasi_newton = problem.quasi_newton;
             weights = Weights::from_slice(&theta);
-            gradients = space.blend(&weights)?.gradients();
             let mut rhs = deformation_rhs(&space.reference.positions, &space.edge_weights, &gradients);
             crate::deformation::reconstruct::add_anchor(&space.precomputation, &mut rhs, positions[space.anchor]);
             space.precomputation.solve_in_place(rhs.as_mut());
