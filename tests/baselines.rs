@@ -1,0 +1,58 @@
+//! The Sec. 5.2 baselines on dev caricatures: ours meets the landmarks far
+//! better than every linear model; ARAP then pulls a baseline onto them.
+mod common;
+
+use caricature3d::baselines::arap::{ArapConstraints, ArapPrecomputation};
+use caricature3d::baselines::linear_model::{LinearFitSettings, LinearModel, fit_linear};
+use caricature3d::fitting::{CameraLandmarks, FitPrecomputation, FitSettings, fit, landmark_rms};
+use caricature3d::io::landmarks::Landmarks;
+use glam::DVec2;
+
+#[test]
+fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
+    let space = common::space();
+    let model = common::face_model();
+    let pre = FitPrecomputation::new(space).unwrap();
+    let linear = LinearModel::load(model, 100).unwrap();
+    let dev = common::shared_dir().join("caricature-data/dev");
+    let settings = |lambda_reg: f64, expression_box: bool| LinearFitSettings {
+        lambda_reg,
+        expression_box,
+        iterations: 6,
+        camera_landmarks: CameraLandmarks::Inner,
+    };
+    for id in ["1", "13", "30"] {
+        let landmarks = Landmarks::read(&dev.join(format!("{id}.txt"))).unwrap();
+        let (w, h) = image::image_dimensions(dev.join(format!("{id}.jpg"))).unwrap();
+        let ours = fit(space, &pre, &landmarks, [w, h], &FitSettings::default(), None, &|| false).unwrap();
+        for (name, s) in [("3DMM", settings(3000.0, false)), ("3DMM(-)", settings(0.0, false)), ("FWH", settings(3000.0, true))] {
+            let base = fit_linear(&linear, &pre, &space.landmark_sets.landmarks, &landmarks, [w, h], &s);
+            eprintln!("{id} {name}: RMS {:.3} px (ours {:.4})", base.rms_px.all, ours.rms_px.all);
+            assert!(base.positions.iter().all(|p| p.is_finite()));
+            assert!(ours.rms_px.all < base.rms_px.all, "{id}: {name} {} <= ours {}", base.rms_px.all, ours.rms_px.all);
+            if name == "3DMM" {
+                // ARAP onto the landmarks (Fig. 7).
+                let targets: Vec<(u32, DVec2)> = base
+                    .landmark_vertices
+                    .iter()
+                    .zip(&landmarks.points)
+                    .map(|(&v, p)| (v, DVec2::new(p[0], -p[1])))
+                    .collect();
+                let c = ArapConstraints {
+                    handles: &[],
+                    landmarks: &targets,
+                    camera: Some(&base.camera),
+                    handle_weight: 0.0,
+                    landmark_weight: 1e4,
+                };
+                let arap = ArapPrecomputation::new(&base.positions, &space.reference.triangles, &c).unwrap();
+                let moved = arap.solve(&base.positions, 10);
+                let projected: Vec<[f64; 2]> =
+                    base.landmark_vertices.iter().map(|&v| base.camera.project(moved[v as usize])).collect();
+                let rms = landmark_rms(&projected, &landmarks.points);
+                eprintln!("{id} {name}+ARAP: RMS {:.3} px", rms.all);
+                assert!(rms.all < 0.1 * base.rms_px.all, "ARAP left RMS {} of {}", rms.all, base.rms_px.all);
+            }
+        }
+    }
+}
