@@ -1,0 +1,170 @@
+//! `eval`: our method and the Sec. 5.2 baselines on every image + landmark
+//! pair of a folder, with a table like the paper's Table 1.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context as _, Result, bail};
+use clap::Args;
+use glam::{DVec2, DVec3};
+
+use caricature3d::baselines::arap::{ArapConstraints, ArapPrecomputation};
+use caricature3d::baselines::linear_model::{LinearFitSettings, LinearModel, fit_linear};
+use caricature3d::fitting::{Camera, FitPrecomputation, FitSettings, fit, landmark_rms};
+use caricature3d::io::landmarks::Landmarks;
+use caricature3d::mesh::count_inverted_triangles;
+
+use super::Context;
+use super::fit::{find_pairs, read_inputs};
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// Folder of images, each with a landmark file of the same stem
+    #[arg(long, value_name = "DIR")]
+    dir: PathBuf,
+    /// Output folder (created): table.csv, table.md
+    #[arg(long, value_name = "OUTDIR")]
+    out: PathBuf,
+    /// Use at most this many images (sorted by name)
+    #[arg(long)]
+    limit: Option<usize>,
+}
+
+struct Row {
+    image: String,
+    method: &'static str,
+    rms_px: f64,
+    inverted: usize,
+    time_ms: f64,
+}
+
+fn arap_onto_landmarks(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    vertices: &[u32; 68],
+    camera: &Camera,
+    landmarks: &Landmarks,
+) -> Result<(Vec<DVec3>, f64)> {
+    let targets: Vec<(u32, DVec2)> =
+        vertices.iter().zip(&landmarks.points).map(|(&v, p)| (v, DVec2::new(p[0], -p[1]))).collect();
+    let c = ArapConstraints {
+        handles: &[],
+        landmarks: &targets,
+        camera: Some(camera),
+        handle_weight: 0.0,
+        landmark_weight: 1e4,
+    };
+    let pre = ArapPrecomputation::new(positions, triangles, &c)?;
+    let moved = pre.solve(positions, 10);
+    let projected: Vec<[f64; 2]> = vertices.iter().map(|&v| camera.project(moved[v as usize])).collect();
+    let rms = landmark_rms(&projected, &landmarks.points).all;
+    Ok((moved, rms))
+}
+
+pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
+    let mut pairs = find_pairs(&args.dir)?;
+    pairs.retain(|p| p.2.is_some());
+    if let Some(k) = args.limit {
+        pairs.truncate(k);
+    }
+    if pairs.is_empty() {
+        bail!("{}: no image + landmark pairs found", args.dir.display());
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    let model = ctx.open_model()?;
+    let space = ctx.space(&model)?;
+    let pre = FitPrecomputation::new(&space)?;
+    eprintln!("caricature3d: loading the linear model (100 identity modes, {} expressions)", model.expression_names.len());
+    let linear = LinearModel::load(&model, 100)?;
+    let reference = &space.reference.positions;
+    let triangles = &space.reference.triangles;
+    let bar = indicatif::ProgressBar::new(pairs.len() as u64);
+    bar.set_style(indicatif::ProgressStyle::with_template("evaluating {bar:30} {pos}/{len} {msg}").expect("template"));
+    let mut rows = Vec::new();
+    let baselines: [(&'static str, &'static str, f64, bool); 3] = [
+        ("3DMM", "3DMM+ARAP", 3000.0, false),
+        ("3DMM(-)", "3DMM(-)+ARAP", 0.0, false),
+        ("FWH", "FWH+ARAP", 3000.0, true),
+    ];
+    for (stem, image_path, lmk) in &pairs {
+        bar.set_message(stem.clone());
+        let landmarks = Landmarks::read(lmk.as_ref().expect("kept pairs have landmarks"))?;
+        let image = read_inputs(image_path, &landmarks)?;
+        let size = [image.width(), image.height()];
+        let t = Instant::now();
+        let ours = fit(&space, &pre, &landmarks, size, &FitSettings::default(), None, &|| false)?;
+        rows.push(Row {
+            image: stem.clone(),
+            method: "Ours",
+            rms_px: ours.rms_px.all,
+            inverted: count_inverted_triangles(reference, &ours.positions, triangles),
+            time_ms: t.elapsed().as_secs_f64() * 1e3,
+        });
+        for (name, arap_name, lambda_reg, expression_box) in baselines {
+            let t = Instant::now();
+            let settings = LinearFitSettings {
+                lambda_reg,
+                expression_box,
+                iterations: 6,
+                camera_landmarks: FitSettings::default().camera_landmarks,
+            };
+            let base = fit_linear(&linear, &pre, &space.landmark_sets.landmarks, &landmarks, size, &settings);
+            rows.push(Row {
+                image: stem.clone(),
+                method: name,
+                rms_px: base.rms_px.all,
+                inverted: count_inverted_triangles(reference, &base.positions, triangles),
+                time_ms: t.elapsed().as_secs_f64() * 1e3,
+            });
+            let t = Instant::now();
+            let (moved, rms) = arap_onto_landmarks(&base.positions, triangles, &base.landmark_vertices, &base.camera, &landmarks)?;
+            rows.push(Row {
+                image: stem.clone(),
+                method: arap_name,
+                rms_px: rms,
+                inverted: count_inverted_triangles(reference, &moved, triangles),
+                time_ms: t.elapsed().as_secs_f64() * 1e3,
+            });
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let methods = ["Ours", "3DMM", "3DMM(-)", "FWH", "3DMM+ARAP", "3DMM(-)+ARAP", "FWH+ARAP"];
+    let mut csv = String::from("image,method,rms_px,inverted_triangles,time_ms\n");
+    for r in &rows {
+        csv.push_str(&format!("{},{},{:.5},{},{:.1}\n", r.image, r.method, r.rms_px, r.inverted, r.time_ms));
+    }
+    let mut md = String::from("## Mean landmark RMS (E_error = sqrt(E_lan / 68), pixels)\n\n| method | mean RMS (px) | mean inverted triangles | mean time (ms) |\n| --- | --- | --- | --- |\n");
+    for m in methods {
+        let sel: Vec<&Row> = rows.iter().filter(|r| r.method == m).collect();
+        let k = sel.len().max(1) as f64;
+        md.push_str(&format!(
+            "| {m} | {:.4} | {:.1} | {:.0} |\n",
+            sel.iter().map(|r| r.rms_px).sum::<f64>() / k,
+            sel.iter().map(|r| r.inverted as f64).sum::<f64>() / k,
+            sel.iter().map(|r| r.time_ms).sum::<f64>() / k
+        ));
+    }
+    md.push_str("\n## Per image (RMS px / inverted triangles)\n\n| image |");
+    for m in methods {
+        md.push_str(&format!(" {m} |"));
+    }
+    md.push_str("\n| --- |");
+    for _ in methods {
+        md.push_str(" --- |");
+    }
+    md.push('\n');
+    for (stem, _, _) in &pairs {
+        md.push_str(&format!("| {stem} |"));
+        for m in methods {
+            if let Some(r) = rows.iter().find(|r| &r.image == stem && r.method == m) {
+                md.push_str(&format!(" {:.4} / {} |", r.rms_px, r.inverted));
+            }
+        }
+        md.push('\n');
+    }
+    caricature3d::util::write_bytes_atomically(&args.out.join("table.csv"), csv.as_bytes())?;
+    caricature3d::util::write_bytes_atomically(&args.out.join("table.md"), md.as_bytes())?;
+    eprintln!("caricature3d: wrote {} and {}", args.out.join("table.csv").display(), args.out.join("table.md").display());
+    Ok(())
+}

@@ -1,0 +1,37 @@
+//! `caricature3d eval` on three dev caricatures: tables written, numbers
+//! finite, ours below every baseline without ARAP.
+mod common;
+
+use std::process::Command;
+
+#[test]
+fn eval_writes_a_table_where_ours_beats_the_baselines() {
+    common::space();
+    let out = tempfile::tempdir().unwrap();
+    let res = Command::new(env!("CARGO_BIN_EXE_caricature3d"))
+        .args(["eval", "--limit", "3", "--dir"])
+        .arg(common::shared_dir().join("caricature-data/dev"))
+        .arg("--out")
+        .arg(out.path())
+        .arg("--cache-dir")
+        .arg(common::test_cache_dir())
+        .output()
+        .unwrap();
+    assert!(res.status.success(), "{}", String::from_utf8_lossy(&res.stderr));
+    let csv = std::fs::read_to_string(out.path().join("table.csv")).unwrap();
+    assert!(out.path().join("table.md").is_file());
+    let rows: Vec<Vec<String>> = csv.lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect();
+    assert_eq!(rows.len(), 3 * 7, "{csv}");
+    for r in &rows {
+        let rms: f64 = r[2].parse().unwrap();
+        assert!(rms.is_finite() && rms >= 0.0, "{r:?}");
+    }
+    for image in ["1", "3", "6"] {
+        let rms = |m: &str| -> f64 {
+            rows.iter().find(|r| r[0] == image && r[1] == m).unwrap_or_else(|| panic!("{image} {m}"))[2].parse().unwrap()
+        };
+        for baseline in ["3DMM", "3DMM(-)", "FWH"] {
+            assert!(rms("Ours") < rms(baseline), "{image}: ours {} vs {baseline} {}", rms("Ours"), rms(baseline));
+        }
+    }
+}
