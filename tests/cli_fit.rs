@@ -216,3 +216,24 @@ fn the_glb_passes_the_khronos_gltf_validator() {
     assert_eq!(issues["numErrors"], 0, "validator errors: {issues}");
     eprintln!("glTF validator: {} errors, {} warnings", issues["numErrors"], issues["numWarnings"]);
 }
+
+/// `fit --detect` finds the landmarks itself, and says what to do when the
+/// detector finds no face.
+#[test]
+fn fit_detects_landmarks_when_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let image = common::shared_dir().join("caricature-data/dev/1.jpg");
+    let out = dir.path().join("face.glb");
+    let (ok, stderr) = run(&["fit", "--image", image.to_str().unwrap(), "--detect", "--out", out.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    assert!(out.is_file());
+    // A flat grey picture has no face.
+    let blank = dir.path().join("blank.png");
+    image::RgbaImage::from_pixel(300, 300, image::Rgba([128, 128, 128, 255])).save(&blank).unwrap();
+    let out2 = dir.path().join("blank.glb");
+    let (ok, stderr) = run(&["fit", "--image", blank.to_str().unwrap(), "--detect", "--out", out2.to_str().unwrap()]);
+    assert!(!ok);
+    assert_eq!(stderr.lines().filter(|l| !l.trim().is_empty()).count(), 1, "{stderr}");
+    assert!(stderr.contains("--eyes"), "{stderr}");
+    assert!(!out2.exists());
+}
