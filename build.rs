@@ -19,7 +19,10 @@ fn find_model() -> Option<PathBuf> {
         .iter()
         .filter_map(|r| std::fs::read_dir(r).ok())
         .flat_map(|d| d.filter_map(|e| e.ok()).map(|e| e.path()))
-        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("rustface-")))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("rustface-"))
+        })
         .map(|p| p.join("model").join(MODEL))
         .filter(|p| p.is_file())
         .collect();

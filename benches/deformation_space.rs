@@ -29,9 +29,7 @@ fn benches(c: &mut Criterion) {
     let (space, _) = load_or_build(&model, &spec, dir.path(), &mut |_, _, _| {}).expect("space");
     let key = cache_key(&model, &spec).expect("key");
     let path = dir.path().join(format!("space-{key:016x}.bin"));
-    group.bench_function("load_cache", |b| {
-        b.iter(|| load(&path, key).expect("load"))
-    });
+    group.bench_function("load_cache", |b| b.iter(|| load(&path, key).expect("load")));
     group.finish();
 
     let mut group = c.benchmark_group("reconstruction");

@@ -20,7 +20,8 @@ fn benches(c: &mut Criterion) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let model = FaceModel::open_at(&root.join("../shared/ict-facekit")).expect("ICT-FaceKit");
     let cache = root.join("target/test-cache");
-    let (space, _) = load_or_build(&model, &BasisSpec::default(), &cache, &mut |_, _, _| {}).expect("space");
+    let (space, _) =
+        load_or_build(&model, &BasisSpec::default(), &cache, &mut |_, _, _| {}).expect("space");
     let pre = FitPrecomputation::new(&space).expect("precomputation");
     let dev = root.join("../shared/caricature-data/dev");
     let landmarks = Landmarks::read(&dev.join("1.txt")).expect("landmarks");
@@ -28,14 +29,38 @@ fn benches(c: &mut Criterion) {
     let size = [w, h];
 
     // The plain path, once, for the comparison.
-    let fast = fit(&space, &pre, &landmarks, size, &FitSettings::default(), None, &|| false).expect("fit");
+    let fast = fit(
+        &space,
+        &pre,
+        &landmarks,
+        size,
+        &FitSettings::default(),
+        None,
+        &|| false,
+    )
+    .expect("fit");
     let t = Instant::now();
-    let plain = fit(&space, &pre, &landmarks, size, &FitSettings::plain(), None, &|| false).expect("plain fit");
+    let plain = fit(
+        &space,
+        &pre,
+        &landmarks,
+        size,
+        &FitSettings::plain(),
+        None,
+        &|| false,
+    )
+    .expect("plain fit");
     let plain_ms = t.elapsed().as_secs_f64() * 1e3;
-    let last = |r: &caricature3d::fitting::FitResult| r.iterations.last().map(|i| i.e_def).unwrap_or(f64::NAN);
+    let last = |r: &caricature3d::fitting::FitResult| {
+        r.iterations.last().map(|i| i.e_def).unwrap_or(f64::NAN)
+    };
     eprintln!(
         "plain path: {plain_ms:.0} ms (camera {:.1}, P'-step {:.1}, w-step {:.1}), final E_def {:.5}, RMS {:.4} px",
-        plain.timing_ms.camera, plain.timing_ms.p_step, plain.timing_ms.w_step, last(&plain), plain.rms_px.all
+        plain.timing_ms.camera,
+        plain.timing_ms.p_step,
+        plain.timing_ms.w_step,
+        last(&plain),
+        plain.rms_px.all
     );
     eprintln!(
         "fast path:  {:.0} ms (camera {:.1}, P'-step {:.1}, w-step {:.1}), final E_def {:.5}, RMS {:.4} px; ratio {:.1}x",
@@ -49,15 +74,42 @@ fn benches(c: &mut Criterion) {
     );
 
     let mut group = c.benchmark_group("fit");
-    group.sample_size(10).measurement_time(Duration::from_secs(10));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10));
     group.bench_function("full_fit_dev1", |b| {
-        b.iter(|| fit(&space, &pre, &landmarks, size, &FitSettings::default(), None, &|| false).expect("fit"))
+        b.iter(|| {
+            fit(
+                &space,
+                &pre,
+                &landmarks,
+                size,
+                &FitSettings::default(),
+                None,
+                &|| false,
+            )
+            .expect("fit")
+        })
     });
-    let targets: Vec<DVec2> = landmarks.points.iter().map(|p| DVec2::new(p[0], -p[1])).collect();
-    let points: Vec<_> = space.landmark_sets.landmarks.iter().map(|&v| space.reference.positions[v as usize]).collect();
-    group.bench_function("camera", |b| b.iter(|| estimate_camera(&points, &targets, h as f64)));
+    let targets: Vec<DVec2> = landmarks
+        .points
+        .iter()
+        .map(|p| DVec2::new(p[0], -p[1]))
+        .collect();
+    let points: Vec<_> = space
+        .landmark_sets
+        .landmarks
+        .iter()
+        .map(|&v| space.reference.positions[v as usize])
+        .collect();
+    group.bench_function("camera", |b| {
+        b.iter(|| estimate_camera(&points, &targets, h as f64))
+    });
     let camera = estimate_camera(&points, &targets, h as f64);
-    let t = space.blend(&Weights::zeros(space.basis_len())).expect("blend").gradients();
+    let t = space
+        .blend(&Weights::zeros(space.basis_len()))
+        .expect("blend")
+        .gradients();
     let term = LandmarkTerm {
         camera: &camera,
         vertices: &space.landmark_sets.landmarks,

@@ -26,11 +26,17 @@ fn landmarks() -> Vec<P> {
     // Brows 17-21 (image left), 22-26 (image right): high, arched.
     for k in 0..5 {
         let u = k as f64 / 4.0;
-        pts.push([148.0 + 86.0 * u, 172.0 - 22.0 * (PI * (0.15 + 0.7 * u)).sin() + 6.0 * u]);
+        pts.push([
+            148.0 + 86.0 * u,
+            172.0 - 22.0 * (PI * (0.15 + 0.7 * u)).sin() + 6.0 * u,
+        ]);
     }
     for k in 0..5 {
         let u = k as f64 / 4.0;
-        pts.push([278.0 + 86.0 * u, 178.0 - 22.0 * (PI * (0.15 + 0.7 * (1.0 - u))).sin() - 6.0 * (1.0 - u)]);
+        pts.push([
+            278.0 + 86.0 * u,
+            178.0 - 22.0 * (PI * (0.15 + 0.7 * (1.0 - u))).sin() - 6.0 * (1.0 - u),
+        ]);
     }
     // Nose bridge 27-30: a long nose.
     for k in 0..4 {
@@ -46,7 +52,14 @@ fn landmarks() -> Vec<P> {
     // face's right eye, 42: inner corner of the left eye) and go over the top.
     let eye = |cx: f64, cy: f64| -> Vec<P> {
         let (rx, ry) = (27.0, 15.0);
-        let order = [PI, 2.0 * PI / 3.0, PI / 3.0, 0.0, -PI / 3.0, -2.0 * PI / 3.0];
+        let order = [
+            PI,
+            2.0 * PI / 3.0,
+            PI / 3.0,
+            0.0,
+            -PI / 3.0,
+            -2.0 * PI / 3.0,
+        ];
         order
             .iter()
             .map(|&t| [cx + rx * t.cos(), cy - ry * t.sin()])
@@ -61,7 +74,10 @@ fn landmarks() -> Vec<P> {
         let x = mx - mw + 2.0 * mw * u;
         // Upper lip: raised towards the middle, with a dip (the cupid's bow) at 51.
         let bow = if k == 3 { 6.0 } else { 0.0 };
-        pts.push([x, my - 18.0 * (PI * u).sin() - 12.0 * (1.0 - (2.0 * u - 1.0).abs()).sqrt() + bow]);
+        pts.push([
+            x,
+            my - 18.0 * (PI * u).sin() - 12.0 * (1.0 - (2.0 * u - 1.0).abs()).sqrt() + bow,
+        ]);
     }
     for k in 1..6 {
         let u = 1.0 - k as f64 / 6.0;
@@ -70,11 +86,17 @@ fn landmarks() -> Vec<P> {
     // Inner lips 60-67: an open mouth.
     for k in 0..5 {
         let u = k as f64 / 4.0;
-        pts.push([mx - 0.8 * mw + 1.6 * mw * u, my + 4.0 - 6.0 * (PI * u).sin()]);
+        pts.push([
+            mx - 0.8 * mw + 1.6 * mw * u,
+            my + 4.0 - 6.0 * (PI * u).sin(),
+        ]);
     }
     for k in 1..4 {
         let u = 1.0 - k as f64 / 4.0;
-        pts.push([mx - 0.8 * mw + 1.6 * mw * u, my + 4.0 + 24.0 * (PI * u).sin()]);
+        pts.push([
+            mx - 0.8 * mw + 1.6 * mw * u,
+            my + 4.0 + 24.0 * (PI * u).sin(),
+        ]);
     }
     assert_eq!(pts.len(), 68);
     pts
@@ -85,8 +107,8 @@ fn blend(img: &mut RgbaImage, x: i64, y: i64, c: [u8; 3], a: f64) {
         return;
     }
     let p = img.get_pixel_mut(x as u32, y as u32);
-    for k in 0..3 {
-        p.0[k] = (p.0[k] as f64 * (1.0 - a) + c[k] as f64 * a).round() as u8;
+    for (channel, target) in p.0.iter_mut().zip(c) {
+        *channel = (*channel as f64 * (1.0 - a) + target as f64 * a).round() as u8;
     }
 }
 
@@ -115,7 +137,10 @@ fn fill(img: &mut RgbaImage, poly: &[P], c: [u8; 3]) {
             let mut n = 0;
             for sy in 0..4 {
                 for sx in 0..4 {
-                    if inside(x as f64 + (sx as f64 + 0.5) / 4.0, y as f64 + (sy as f64 + 0.5) / 4.0) {
+                    if inside(
+                        x as f64 + (sx as f64 + 0.5) / 4.0,
+                        y as f64 + (sy as f64 + 0.5) / 4.0,
+                    ) {
                         n += 1;
                     }
                 }
@@ -174,10 +199,30 @@ fn main() {
     });
     let ink = [40, 30, 35];
     // Ears, hair, face.
-    fill(&mut img, &ellipse(108.0, 262.0, 26.0, 44.0, 48), [233, 180, 150]);
-    fill(&mut img, &ellipse(404.0, 262.0, 26.0, 44.0, 48), [233, 180, 150]);
-    stroke(&mut img, &ellipse(108.0, 262.0, 26.0, 44.0, 48), 3.0, ink, true);
-    stroke(&mut img, &ellipse(404.0, 262.0, 26.0, 44.0, 48), 3.0, ink, true);
+    fill(
+        &mut img,
+        &ellipse(108.0, 262.0, 26.0, 44.0, 48),
+        [233, 180, 150],
+    );
+    fill(
+        &mut img,
+        &ellipse(404.0, 262.0, 26.0, 44.0, 48),
+        [233, 180, 150],
+    );
+    stroke(
+        &mut img,
+        &ellipse(108.0, 262.0, 26.0, 44.0, 48),
+        3.0,
+        ink,
+        true,
+    );
+    stroke(
+        &mut img,
+        &ellipse(404.0, 262.0, 26.0, 44.0, 48),
+        3.0,
+        ink,
+        true,
+    );
     let mut face: Vec<P> = pts[..17].to_vec();
     for k in 1..16 {
         let t = k as f64 * PI / 16.0;
@@ -187,7 +232,10 @@ fn main() {
     let hair: Vec<P> = (0..=24)
         .map(|k| {
             let t = PI + k as f64 * PI / 24.0;
-            [256.0 + 160.0 * t.cos(), 205.0 + 150.0 * t.sin() + 14.0 * (6.0 * t).sin()]
+            [
+                256.0 + 160.0 * t.cos(),
+                205.0 + 150.0 * t.sin() + 14.0 * (6.0 * t).sin(),
+            ]
         })
         .chain((0..=12).map(|k| {
             let t = k as f64 * PI / 12.0;
@@ -197,34 +245,76 @@ fn main() {
     fill(&mut img, &hair, [92, 58, 40]);
     stroke(&mut img, &pts[..17], 4.0, ink, false);
     // Cheeks.
-    fill(&mut img, &ellipse(170.0, 320.0, 30.0, 18.0, 40), [236, 160, 140]);
-    fill(&mut img, &ellipse(342.0, 320.0, 30.0, 18.0, 40), [236, 160, 140]);
+    fill(
+        &mut img,
+        &ellipse(170.0, 320.0, 30.0, 18.0, 40),
+        [236, 160, 140],
+    );
+    fill(
+        &mut img,
+        &ellipse(342.0, 320.0, 30.0, 18.0, 40),
+        [236, 160, 140],
+    );
     // Brows.
     stroke(&mut img, &pts[17..22], 9.0, [70, 45, 30], false);
     stroke(&mut img, &pts[22..27], 9.0, [70, 45, 30], false);
     // Eyes.
     for e in [&pts[36..42], &pts[42..48]] {
         fill(&mut img, e, [250, 250, 250]);
-        let c = [(e[1][0] + e[2][0] + e[4][0] + e[5][0]) / 4.0, (e[0][1] + e[3][1]) / 2.0];
+        let c = [
+            (e[1][0] + e[2][0] + e[4][0] + e[5][0]) / 4.0,
+            (e[0][1] + e[3][1]) / 2.0,
+        ];
         fill(&mut img, &ellipse(c[0], c[1], 9.0, 9.0, 24), [60, 90, 60]);
         fill(&mut img, &ellipse(c[0], c[1], 4.0, 4.0, 16), [10, 10, 10]);
         stroke(&mut img, e, 3.0, ink, true);
     }
     // Nose.
-    let nose: Vec<P> = vec![pts[27], [pts[31][0] + 6.0, pts[30][1]], pts[31], pts[32], pts[33], pts[34], pts[35], [pts[35][0] - 6.0, pts[30][1]]];
+    let nose: Vec<P> = vec![
+        pts[27],
+        [pts[31][0] + 6.0, pts[30][1]],
+        pts[31],
+        pts[32],
+        pts[33],
+        pts[34],
+        pts[35],
+        [pts[35][0] - 6.0, pts[30][1]],
+    ];
     fill(&mut img, &nose, [226, 170, 140]);
-    stroke(&mut img, &[pts[31], pts[32], pts[33], pts[34], pts[35]], 3.5, ink, false);
-    stroke(&mut img, &[pts[27], [pts[31][0] + 10.0, pts[30][1] - 6.0], pts[31]], 2.5, ink, false);
+    stroke(
+        &mut img,
+        &[pts[31], pts[32], pts[33], pts[34], pts[35]],
+        3.5,
+        ink,
+        false,
+    );
+    stroke(
+        &mut img,
+        &[pts[27], [pts[31][0] + 10.0, pts[30][1] - 6.0], pts[31]],
+        2.5,
+        ink,
+        false,
+    );
     // Mouth.
     fill(&mut img, &pts[48..60], [190, 60, 70]);
     fill(&mut img, &pts[60..68], [90, 25, 35]);
-    let teeth: Vec<P> = pts[60..65].to_vec().into_iter().chain([[pts[64][0] - 10.0, pts[64][1] + 8.0], [pts[60][0] + 10.0, pts[60][1] + 8.0]]).collect();
+    let teeth: Vec<P> = pts[60..65]
+        .iter()
+        .copied()
+        .chain([
+            [pts[64][0] - 10.0, pts[64][1] + 8.0],
+            [pts[60][0] + 10.0, pts[60][1] + 8.0],
+        ])
+        .collect();
     fill(&mut img, &teeth, [245, 245, 240]);
     stroke(&mut img, &pts[48..60], 3.5, ink, true);
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/example");
     std::fs::create_dir_all(&dir).expect("assets folder");
     img.save(dir.join("caricature.png")).expect("write PNG");
-    let text: String = pts.iter().map(|p| format!("{:.2} {:.2}\n", p[0], p[1])).collect();
+    let text: String = pts
+        .iter()
+        .map(|p| format!("{:.2} {:.2}\n", p[0], p[1]))
+        .collect();
     std::fs::write(dir.join("caricature.txt"), text).expect("write landmarks");
     println!("wrote {}", dir.display());
 }

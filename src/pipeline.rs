@@ -68,7 +68,12 @@ pub fn write_result(
     image: &image::RgbaImage,
     exaggeration: f64,
 ) -> Result<(), PipelineError> {
-    let (uv, texture) = bake_texture(&space.reference.positions, &space.reference.triangles, result, image);
+    let (uv, texture) = bake_texture(
+        &space.reference.positions,
+        &space.reference.triangles,
+        result,
+        image,
+    );
     let positions = if (exaggeration - 1.0).abs() > 1e-12 {
         exaggerated_positions(space, result, exaggeration)?
     } else {
@@ -78,7 +83,10 @@ pub fn write_result(
         &ExportMesh {
             positions: &positions,
             triangles: &space.reference.triangles,
-            texture: Some(Texture { uv: &uv, image: &texture }),
+            texture: Some(Texture {
+                uv: &uv,
+                image: &texture,
+            }),
         },
         path,
     )?;
@@ -93,8 +101,16 @@ pub fn exaggerated_positions(
     k: f64,
 ) -> Result<Vec<glam::DVec3>, PipelineError> {
     let p = space.reconstruct(&result.weights.scaled(k))?;
-    let from: Vec<glam::DVec3> = result.landmark_vertices.iter().map(|&v| p[v as usize]).collect();
-    let to: Vec<glam::DVec3> = result.landmark_vertices.iter().map(|&v| result.positions[v as usize]).collect();
+    let from: Vec<glam::DVec3> = result
+        .landmark_vertices
+        .iter()
+        .map(|&v| p[v as usize])
+        .collect();
+    let to: Vec<glam::DVec3> = result
+        .landmark_vertices
+        .iter()
+        .map(|&v| result.positions[v as usize])
+        .collect();
     let (s, r, t) = crate::mesh::similarity_transform(&from, &to, true);
     Ok(p.iter().map(|q| s * (r * *q) + t).collect())
 }

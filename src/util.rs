@@ -51,7 +51,11 @@ pub fn temporary_sibling(path: &Path) -> std::io::Result<std::path::PathBuf> {
     let file_name = path
         .file_name()
         .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "no file name"))?;
-    Ok(dir.join(format!(".{}.tmp{}", file_name.to_string_lossy(), std::process::id())))
+    Ok(dir.join(format!(
+        ".{}.tmp{}",
+        file_name.to_string_lossy(),
+        std::process::id()
+    )))
 }
 
 /// Writes `path` atomically: the bytes go to a temporary file in the same

@@ -24,12 +24,40 @@ fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
     for id in ["1", "13", "30"] {
         let landmarks = Landmarks::read(&dev.join(format!("{id}.txt"))).unwrap();
         let (w, h) = image::image_dimensions(dev.join(format!("{id}.jpg"))).unwrap();
-        let ours = fit(space, &pre, &landmarks, [w, h], &FitSettings::default(), None, &|| false).unwrap();
-        for (name, s) in [("3DMM", settings(3000.0, false)), ("3DMM(-)", settings(0.0, false)), ("FWH", settings(3000.0, true))] {
-            let base = fit_linear(&linear, &pre, &space.landmark_sets.landmarks, &landmarks, [w, h], &s);
-            eprintln!("{id} {name}: RMS {:.3} px (ours {:.4})", base.rms_px.all, ours.rms_px.all);
+        let ours = fit(
+            space,
+            &pre,
+            &landmarks,
+            [w, h],
+            &FitSettings::default(),
+            None,
+            &|| false,
+        )
+        .unwrap();
+        for (name, s) in [
+            ("3DMM", settings(3000.0, false)),
+            ("3DMM(-)", settings(0.0, false)),
+            ("FWH", settings(3000.0, true)),
+        ] {
+            let base = fit_linear(
+                &linear,
+                &pre,
+                &space.landmark_sets.landmarks,
+                &landmarks,
+                [w, h],
+                &s,
+            );
+            eprintln!(
+                "{id} {name}: RMS {:.3} px (ours {:.4})",
+                base.rms_px.all, ours.rms_px.all
+            );
             assert!(base.positions.iter().all(|p| p.is_finite()));
-            assert!(ours.rms_px.all < base.rms_px.all, "{id}: {name} {} <= ours {}", base.rms_px.all, ours.rms_px.all);
+            assert!(
+                ours.rms_px.all < base.rms_px.all,
+                "{id}: {name} {} <= ours {}",
+                base.rms_px.all,
+                ours.rms_px.all
+            );
             if name == "3DMM" {
                 // ARAP onto the landmarks (Fig. 7).
                 let targets: Vec<(u32, DVec2)> = base
@@ -45,13 +73,22 @@ fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
                     handle_weight: 0.0,
                     landmark_weight: 1e4,
                 };
-                let arap = ArapPrecomputation::new(&base.positions, &space.reference.triangles, &c).unwrap();
+                let arap = ArapPrecomputation::new(&base.positions, &space.reference.triangles, &c)
+                    .unwrap();
                 let moved = arap.solve(&base.positions, 10);
-                let projected: Vec<[f64; 2]> =
-                    base.landmark_vertices.iter().map(|&v| base.camera.project(moved[v as usize])).collect();
+                let projected: Vec<[f64; 2]> = base
+                    .landmark_vertices
+                    .iter()
+                    .map(|&v| base.camera.project(moved[v as usize]))
+                    .collect();
                 let rms = landmark_rms(&projected, &landmarks.points);
                 eprintln!("{id} {name}+ARAP: RMS {:.3} px", rms.all);
-                assert!(rms.all < 0.1 * base.rms_px.all, "ARAP left RMS {} of {}", rms.all, base.rms_px.all);
+                assert!(
+                    rms.all < 0.1 * base.rms_px.all,
+                    "ARAP left RMS {} of {}",
+                    rms.all,
+                    base.rms_px.all
+                );
             }
         }
     }

@@ -17,10 +17,18 @@ fn eval_writes_a_table_where_ours_beats_the_baselines() {
         .arg(common::test_cache_dir())
         .output()
         .unwrap();
-    assert!(res.status.success(), "{}", String::from_utf8_lossy(&res.stderr));
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
     let csv = std::fs::read_to_string(out.path().join("table.csv")).unwrap();
     assert!(out.path().join("table.md").is_file());
-    let rows: Vec<Vec<String>> = csv.lines().skip(1).map(|l| l.split(',').map(str::to_string).collect()).collect();
+    let rows: Vec<Vec<String>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
     assert_eq!(rows.len(), 3 * 7, "{csv}");
     for r in &rows {
         let rms: f64 = r[2].parse().unwrap();
@@ -28,10 +36,19 @@ fn eval_writes_a_table_where_ours_beats_the_baselines() {
     }
     for image in ["1", "3", "6"] {
         let rms = |m: &str| -> f64 {
-            rows.iter().find(|r| r[0] == image && r[1] == m).unwrap_or_else(|| panic!("{image} {m}"))[2].parse().unwrap()
+            rows.iter()
+                .find(|r| r[0] == image && r[1] == m)
+                .unwrap_or_else(|| panic!("{image} {m}"))[2]
+                .parse()
+                .unwrap()
         };
         for baseline in ["3DMM", "3DMM(-)", "FWH"] {
-            assert!(rms("Ours") < rms(baseline), "{image}: ours {} vs {baseline} {}", rms("Ours"), rms(baseline));
+            assert!(
+                rms("Ours") < rms(baseline),
+                "{image}: ours {} vs {baseline} {}",
+                rms("Ours"),
+                rms(baseline)
+            );
         }
     }
 }

@@ -20,7 +20,10 @@ fn run(args: &[&str]) -> (bool, String) {
         .arg(common::test_cache_dir())
         .output()
         .expect("run the binary");
-    (out.status.success(), String::from_utf8_lossy(&out.stderr).to_string())
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
 }
 
 /// A bad input: non-zero exit, exactly one line on stderr naming `expect`,
@@ -39,12 +42,19 @@ fn assert_refused(image: &Path, landmarks: &Path, out: &Path, expect: &str) {
     let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "expected one line, got {stderr:?}");
     assert!(lines[0].starts_with("caricature3d: error: "), "{stderr}");
-    assert!(lines[0].to_lowercase().contains(&expect.to_lowercase()), "expected {expect:?} in {stderr:?}");
+    assert!(
+        lines[0].to_lowercase().contains(&expect.to_lowercase()),
+        "expected {expect:?} in {stderr:?}"
+    );
     assert!(!stderr.contains("panicked"));
     if let Some(dir) = out.parent()
         && dir.is_dir()
     {
-        let left: Vec<_> = std::fs::read_dir(dir).unwrap().filter_map(|e| e.ok()).map(|e| e.file_name()).collect();
+        let left: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name())
+            .collect();
         let stem = out.file_stem().unwrap().to_string_lossy().to_string();
         assert!(
             !left.iter().any(|n| n.to_string_lossy().contains(&stem)),
@@ -64,7 +74,11 @@ fn crc32(bytes: &[u8]) -> u32 {
     for &b in bytes {
         c ^= b as u32;
         for _ in 0..8 {
-            c = if c & 1 != 0 { 0xedb8_8320 ^ (c >> 1) } else { c >> 1 };
+            c = if c & 1 != 0 {
+                0xedb8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
         }
     }
     !c
@@ -76,7 +90,11 @@ fn bad_inputs_fail_with_one_line_and_no_output() {
     let d = dir.path();
     let (image, landmarks) = example();
     let out = d.join("out.glb");
-    let good: Vec<String> = std::fs::read_to_string(&landmarks).unwrap().lines().map(str::to_string).collect();
+    let good: Vec<String> = std::fs::read_to_string(&landmarks)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect();
 
     assert_refused(&d.join("missing.png"), &landmarks, &out, "missing.png");
 
@@ -86,7 +104,12 @@ fn bad_inputs_fail_with_one_line_and_no_output() {
 
     let img = image::open(&image).unwrap();
     let mut jpeg = Vec::new();
-    img.to_rgb8().write_to(&mut std::io::Cursor::new(&mut jpeg), image::ImageFormat::Jpeg).unwrap();
+    img.to_rgb8()
+        .write_to(
+            &mut std::io::Cursor::new(&mut jpeg),
+            image::ImageFormat::Jpeg,
+        )
+        .unwrap();
     let truncated = d.join("truncated.jpg");
     std::fs::write(&truncated, &jpeg[..jpeg.len() / 3]).unwrap();
     assert_refused(&truncated, &landmarks, &out, "truncated.jpg");
@@ -145,7 +168,8 @@ fn the_same_input_gives_byte_identical_output_and_a_report() {
             report.to_str().unwrap(),
         ]);
         assert!(ok, "{stderr}");
-        let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+        let r: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
         // The projection matrix takes the landmark vertices of the written
         // mesh to the projected pixels.
         assert_eq!(r["landmark_vertices"].as_array().unwrap().len(), 68);
@@ -163,7 +187,15 @@ fn obj_and_gltf_outputs_come_with_their_files() {
     let (image, landmarks) = example();
     for name in ["face.obj", "face.gltf"] {
         let out = dir.path().join(name);
-        let (ok, stderr) = run(&["fit", "--image", image.to_str().unwrap(), "--landmarks", landmarks.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let (ok, stderr) = run(&[
+            "fit",
+            "--image",
+            image.to_str().unwrap(),
+            "--landmarks",
+            landmarks.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         assert!(ok, "{stderr}");
     }
     for f in ["face.obj", "face.mtl", "face.png", "face.gltf", "face.bin"] {
@@ -179,7 +211,11 @@ fn obj_and_gltf_outputs_come_with_their_files() {
     let centre = tex.get_pixel(tex.width() / 2, tex.height() * 2 / 5).0;
     let corner = tex.get_pixel(5, tex.height() - 5).0;
     let distinct: std::collections::HashSet<[u8; 3]> = tex.pixels().map(|p| p.0).collect();
-    assert!(distinct.len() > 500, "texture has {} colours", distinct.len());
+    assert!(
+        distinct.len() > 500,
+        "texture has {} colours",
+        distinct.len()
+    );
     assert_ne!(centre, corner);
 }
 
@@ -190,7 +226,15 @@ fn the_glb_passes_the_khronos_gltf_validator() {
     let dir = tempfile::tempdir().unwrap();
     let (image, landmarks) = example();
     let out = dir.path().join("face.glb");
-    let (ok, stderr) = run(&["fit", "--image", image.to_str().unwrap(), "--landmarks", landmarks.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let (ok, stderr) = run(&[
+        "fit",
+        "--image",
+        image.to_str().unwrap(),
+        "--landmarks",
+        landmarks.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(ok, "{stderr}");
     let tools = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/npm-tools");
     if !tools.join("node_modules/gltf-validator").is_dir() {
@@ -210,11 +254,24 @@ fn the_glb_passes_the_khronos_gltf_validator() {
           .then(r => { console.log(JSON.stringify(r.issues)); })
           .catch(e => { console.error(e); process.exit(2); });
     "#;
-    let res = Command::new("node").arg("-e").arg(script).arg(&tools).arg(&out).output().expect("node");
-    assert!(res.status.success(), "{}", String::from_utf8_lossy(&res.stderr));
+    let res = Command::new("node")
+        .arg("-e")
+        .arg(script)
+        .arg(&tools)
+        .arg(&out)
+        .output()
+        .expect("node");
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
     let issues: serde_json::Value = serde_json::from_slice(&res.stdout).unwrap();
     assert_eq!(issues["numErrors"], 0, "validator errors: {issues}");
-    eprintln!("glTF validator: {} errors, {} warnings", issues["numErrors"], issues["numWarnings"]);
+    eprintln!(
+        "glTF validator: {} errors, {} warnings",
+        issues["numErrors"], issues["numWarnings"]
+    );
 }
 
 /// `fit --detect` finds the landmarks itself, and says what to do when the
@@ -224,16 +281,36 @@ fn fit_detects_landmarks_when_asked() {
     let dir = tempfile::tempdir().unwrap();
     let image = common::shared_dir().join("caricature-data/dev/1.jpg");
     let out = dir.path().join("face.glb");
-    let (ok, stderr) = run(&["fit", "--image", image.to_str().unwrap(), "--detect", "--out", out.to_str().unwrap()]);
+    let (ok, stderr) = run(&[
+        "fit",
+        "--image",
+        image.to_str().unwrap(),
+        "--detect",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(ok, "{stderr}");
     assert!(out.is_file());
     // A flat grey picture has no face.
     let blank = dir.path().join("blank.png");
-    image::RgbaImage::from_pixel(300, 300, image::Rgba([128, 128, 128, 255])).save(&blank).unwrap();
+    image::RgbaImage::from_pixel(300, 300, image::Rgba([128, 128, 128, 255]))
+        .save(&blank)
+        .unwrap();
     let out2 = dir.path().join("blank.glb");
-    let (ok, stderr) = run(&["fit", "--image", blank.to_str().unwrap(), "--detect", "--out", out2.to_str().unwrap()]);
+    let (ok, stderr) = run(&[
+        "fit",
+        "--image",
+        blank.to_str().unwrap(),
+        "--detect",
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
     assert!(!ok);
-    assert_eq!(stderr.lines().filter(|l| !l.trim().is_empty()).count(), 1, "{stderr}");
+    assert_eq!(
+        stderr.lines().filter(|l| !l.trim().is_empty()).count(),
+        1,
+        "{stderr}"
+    );
     assert!(stderr.contains("--eyes"), "{stderr}");
     assert!(!out2.exists());
 }

@@ -78,21 +78,36 @@ fn the_fast_f32_path_matches_the_f64_blend_and_gradient() {
     let space = common::space();
     let m = space.basis_len();
     let target_w: Vec<f64> = (0..2 * m).map(|k| 0.4 * ((k as f64 * 1.3).cos())).collect();
-    let target = DeformationTarget::new(space, &space.reconstruct(&Weights::from_slice(&target_w)).unwrap());
+    let target = DeformationTarget::new(
+        space,
+        &space.reconstruct(&Weights::from_slice(&target_w)).unwrap(),
+    );
     let theta = test_point(m);
-    let exact = blend(&space.log_rotations, &space.stretches, &Weights::from_slice(&theta));
+    let exact = blend(
+        &space.log_rotations,
+        &space.stretches,
+        &Weights::from_slice(&theta),
+    );
     let fast = space.compact.blend(&theta);
     let worst = exact
         .gradients()
         .iter()
         .zip(fast.gradients())
-        .map(|(a, b)| (*a - b).to_cols_array().iter().fold(0.0f64, |x, y| x.max(y.abs())))
+        .map(|(a, b)| {
+            (*a - b)
+                .to_cols_array()
+                .iter()
+                .fold(0.0f64, |x, y| x.max(y.abs()))
+        })
         .fold(0.0, f64::max);
     assert!(worst < 1e-5, "blend differs by {worst}");
     let g = energy_gradient(space, &exact, &target);
     let (g_phi, g_s) = local_gradients(space, &exact, &target);
     let g_fast = space.compact.pull_back(&g_phi, &g_s);
     let scale = g.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-    let diff = g.iter().zip(&g_fast).fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    let diff = g
+        .iter()
+        .zip(&g_fast)
+        .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
     assert!(diff < 1e-4 * scale, "gradient differs by {diff} of {scale}");
 }

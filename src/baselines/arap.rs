@@ -46,7 +46,11 @@ pub struct ArapPrecomputation {
 
 impl ArapPrecomputation {
     /// Assembles and factors the global step's matrix.
-    pub fn new(rest: &[DVec3], triangles: &[[u32; 3]], c: &ArapConstraints) -> Result<Self, SolveError> {
+    pub fn new(
+        rest: &[DVec3],
+        triangles: &[[u32; 3]],
+        c: &ArapConstraints,
+    ) -> Result<Self, SolveError> {
         let n = rest.len();
         let weights = cotangent_weights(rest, triangles);
         let mut diag = vec![0.0; n];
@@ -69,7 +73,11 @@ impl ArapPrecomputation {
             }
         }
         // With no handle the translation is free: pin the mean softly.
-        let pin = if c.handles.is_empty() { 1e-6 * mean } else { 0.0 };
+        let pin = if c.handles.is_empty() {
+            1e-6 * mean
+        } else {
+            0.0
+        };
         for (v, dv) in diag.iter().enumerate() {
             for d in 0..3 {
                 triplets.push(Triplet::new(3 * v + d, 3 * v + d, *dv + pin));
@@ -83,7 +91,11 @@ impl ArapPrecomputation {
                 let v = v as usize;
                 for a in 0..3 {
                     for b in 0..=a {
-                        triplets.push(Triplet::new(3 * v + a, 3 * v + b, wl * (m0[a] * m0[b] + m1[a] * m1[b])));
+                        triplets.push(Triplet::new(
+                            3 * v + a,
+                            3 * v + b,
+                            wl * (m0[a] * m0[b] + m1[a] * m1[b]),
+                        ));
                     }
                 }
                 let qq = q - cam.translation_up;
@@ -95,8 +107,8 @@ impl ArapPrecomputation {
         }
         let a = SparseColMat::<usize, f64>::try_new_from_triplets(3 * n, 3 * n, &triplets)
             .map_err(|e| SolveError::Build(format!("{e:?}")))?;
-        let symbolic =
-            SymbolicLlt::try_new(a.symbolic(), Side::Lower).map_err(|e| SolveError::Build(format!("{e:?}")))?;
+        let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
+            .map_err(|e| SolveError::Build(format!("{e:?}")))?;
         let llt = Llt::try_new_with_symbolic(symbolic, a.as_ref(), Side::Lower)
             .map_err(|e| SolveError::NotPositiveDefinite(format!("{e:?}")))?;
         Ok(Self {
@@ -113,7 +125,10 @@ impl ArapPrecomputation {
         if handles.len() < 3 {
             return self.rest.clone();
         }
-        let from: Vec<DVec3> = handles.iter().map(|(v, _)| self.rest[*v as usize]).collect();
+        let from: Vec<DVec3> = handles
+            .iter()
+            .map(|(v, _)| self.rest[*v as usize])
+            .collect();
         let to: Vec<DVec3> = handles.iter().map(|(_, a)| *a).collect();
         let (_, r, t) = crate::mesh::similarity_transform(&from, &to, false);
         self.rest.iter().map(|p| r * *p + t).collect()
@@ -139,7 +154,9 @@ impl ArapPrecomputation {
                 }
             }
             self.llt.solve_in_place(b.as_mut());
-            p = (0..n).map(|i| DVec3::new(b[(3 * i, 0)], b[(3 * i + 1, 0)], b[(3 * i + 2, 0)])).collect();
+            p = (0..n)
+                .map(|i| DVec3::new(b[(3 * i, 0)], b[(3 * i + 1, 0)], b[(3 * i + 2, 0)]))
+                .collect();
         }
         p
     }

@@ -16,7 +16,9 @@ use glam::{DVec2, DVec3};
 
 use crate::face_model::{FaceModel, FaceModelError};
 use crate::fitting::silhouette::JAW_LANDMARKS;
-use crate::fitting::{Camera, CameraLandmarks, FitPrecomputation, Rms, estimate_camera, landmark_rms};
+use crate::fitting::{
+    Camera, CameraLandmarks, FitPrecomputation, Rms, estimate_camera, landmark_rms,
+};
 use crate::io::landmarks::Landmarks;
 
 /// The linear model: mean and (3n x K) basis, identities first.
@@ -72,7 +74,11 @@ impl LinearModel {
     }
 
     fn rows(&self, v: usize) -> [Vec<f64>; 3] {
-        std::array::from_fn(|k| (0..self.basis.ncols()).map(|c| self.basis[(3 * v + k, c)]).collect())
+        std::array::from_fn(|k| {
+            (0..self.basis.ncols())
+                .map(|c| self.basis[(3 * v + k, c)])
+                .collect()
+        })
     }
 }
 
@@ -107,18 +113,28 @@ pub fn fit_linear(
     settings: &LinearFitSettings,
 ) -> LinearFit {
     let k = model.basis.ncols();
-    let targets: Vec<DVec2> = landmarks.points.iter().map(|p| DVec2::new(p[0], -p[1])).collect();
+    let targets: Vec<DVec2> = landmarks
+        .points
+        .iter()
+        .map(|p| DVec2::new(p[0], -p[1]))
+        .collect();
     let mut vertices = *landmark_vertices;
     let mut alpha = vec![0.0; k];
     let mut shape = model.mean.clone();
     let set: Vec<usize> = settings.camera_landmarks.indices().collect();
     let mut camera = estimate_camera(
-        &set.iter().map(|&i| shape[vertices[i] as usize]).collect::<Vec<_>>(),
+        &set.iter()
+            .map(|&i| shape[vertices[i] as usize])
+            .collect::<Vec<_>>(),
         &set.iter().map(|&i| targets[i]).collect::<Vec<_>>(),
         image_size[1] as f64,
     );
     for _ in 0..settings.iterations.max(1) {
-        let pts = |vs: &[u32; 68]| set.iter().map(|&i| shape[vs[i] as usize]).collect::<Vec<_>>();
+        let pts = |vs: &[u32; 68]| {
+            set.iter()
+                .map(|&i| shape[vs[i] as usize])
+                .collect::<Vec<_>>()
+        };
         let tg: Vec<DVec2> = set.iter().map(|&i| targets[i]).collect();
         camera = estimate_camera(&pts(&vertices), &tg, image_size[1] as f64);
         let jaw = pre.silhouette.update(&shape, &camera);
@@ -133,7 +149,9 @@ pub fn fit_linear(
             let base = model.mean[v as usize];
             let q = targets[kk] - camera.translation_up;
             for (m, qv) in [(m0, q.x), (m1, q.y)] {
-                let r: Vec<f64> = (0..k).map(|c| m.x * rows[0][c] + m.y * rows[1][c] + m.z * rows[2][c]).collect();
+                let r: Vec<f64> = (0..k)
+                    .map(|c| m.x * rows[0][c] + m.y * rows[1][c] + m.z * rows[2][c])
+                    .collect();
                 let y = qv - m.dot(base);
                 for a in 0..k {
                     rhs[a] += r[a] * y;
@@ -146,7 +164,10 @@ pub fn fit_linear(
         alpha = solve_coefficients(&n_mat, &rhs, settings, model.identity_count);
         shape = model.shape(&alpha);
     }
-    let projected: Vec<[f64; 2]> = vertices.iter().map(|&v| camera.project(shape[v as usize])).collect();
+    let projected: Vec<[f64; 2]> = vertices
+        .iter()
+        .map(|&v| camera.project(shape[v as usize]))
+        .collect();
     LinearFit {
         rms_px: landmark_rms(&projected, &landmarks.points),
         positions: shape,
@@ -158,9 +179,17 @@ pub fn fit_linear(
 
 /// Ridge solution; with `expression_box`, active-set iterations clamp the
 /// expression weights into [0, 1] and re-solve the rest.
-fn solve_coefficients(n_mat: &Mat<f64>, rhs: &[f64], s: &LinearFitSettings, identities: usize) -> Vec<f64> {
+fn solve_coefficients(
+    n_mat: &Mat<f64>,
+    rhs: &[f64],
+    s: &LinearFitSettings,
+    identities: usize,
+) -> Vec<f64> {
     let k = rhs.len();
-    let scale = (0..k).map(|i| n_mat[(i, i)]).fold(0.0f64, f64::max).max(1e-300);
+    let scale = (0..k)
+        .map(|i| n_mat[(i, i)])
+        .fold(0.0f64, f64::max)
+        .max(1e-300);
     let mut fixed: Vec<Option<f64>> = vec![None; k];
     let mut alpha = vec![0.0; k];
     for _ in 0..(if s.expression_box { 20 } else { 1 }) {

@@ -45,8 +45,11 @@ fn arap_onto_landmarks(
     camera: &Camera,
     landmarks: &Landmarks,
 ) -> Result<(Vec<DVec3>, f64)> {
-    let targets: Vec<(u32, DVec2)> =
-        vertices.iter().zip(&landmarks.points).map(|(&v, p)| (v, DVec2::new(p[0], -p[1]))).collect();
+    let targets: Vec<(u32, DVec2)> = vertices
+        .iter()
+        .zip(&landmarks.points)
+        .map(|(&v, p)| (v, DVec2::new(p[0], -p[1])))
+        .collect();
     let c = ArapConstraints {
         handles: &[],
         landmarks: &targets,
@@ -56,7 +59,10 @@ fn arap_onto_landmarks(
     };
     let pre = ArapPrecomputation::new(positions, triangles, &c)?;
     let moved = pre.solve(positions, 10);
-    let projected: Vec<[f64; 2]> = vertices.iter().map(|&v| camera.project(moved[v as usize])).collect();
+    let projected: Vec<[f64; 2]> = vertices
+        .iter()
+        .map(|&v| camera.project(moved[v as usize]))
+        .collect();
     let rms = landmark_rms(&projected, &landmarks.points).all;
     Ok((moved, rms))
 }
@@ -70,16 +76,23 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
     if pairs.is_empty() {
         bail!("{}: no image + landmark pairs found", args.dir.display());
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
     let pre = FitPrecomputation::new(&space)?;
-    eprintln!("caricature3d: loading the linear model (100 identity modes, {} expressions)", model.expression_names.len());
+    eprintln!(
+        "caricature3d: loading the linear model (100 identity modes, {} expressions)",
+        model.expression_names.len()
+    );
     let linear = LinearModel::load(&model, 100)?;
     let reference = &space.reference.positions;
     let triangles = &space.reference.triangles;
     let bar = indicatif::ProgressBar::new(pairs.len() as u64);
-    bar.set_style(indicatif::ProgressStyle::with_template("evaluating {bar:30} {pos}/{len} {msg}").expect("template"));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("evaluating {bar:30} {pos}/{len} {msg}")
+            .expect("template"),
+    );
     let mut rows = Vec::new();
     let baselines: [(&'static str, &'static str, f64, bool); 3] = [
         ("3DMM", "3DMM+ARAP", 3000.0, false),
@@ -92,7 +105,15 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
         let image = read_inputs(image_path, &landmarks)?;
         let size = [image.width(), image.height()];
         let t = Instant::now();
-        let ours = fit(&space, &pre, &landmarks, size, &FitSettings::default(), None, &|| false)?;
+        let ours = fit(
+            &space,
+            &pre,
+            &landmarks,
+            size,
+            &FitSettings::default(),
+            None,
+            &|| false,
+        )?;
         rows.push(Row {
             image: stem.clone(),
             method: "Ours",
@@ -108,7 +129,14 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
                 iterations: 6,
                 camera_landmarks: FitSettings::default().camera_landmarks,
             };
-            let base = fit_linear(&linear, &pre, &space.landmark_sets.landmarks, &landmarks, size, &settings);
+            let base = fit_linear(
+                &linear,
+                &pre,
+                &space.landmark_sets.landmarks,
+                &landmarks,
+                size,
+                &settings,
+            );
             rows.push(Row {
                 image: stem.clone(),
                 method: name,
@@ -117,7 +145,13 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
                 time_ms: t.elapsed().as_secs_f64() * 1e3,
             });
             let t = Instant::now();
-            let (moved, rms) = arap_onto_landmarks(&base.positions, triangles, &base.landmark_vertices, &base.camera, &landmarks)?;
+            let (moved, rms) = arap_onto_landmarks(
+                &base.positions,
+                triangles,
+                &base.landmark_vertices,
+                &base.camera,
+                &landmarks,
+            )?;
             rows.push(Row {
                 image: stem.clone(),
                 method: arap_name,
@@ -129,12 +163,25 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let methods = ["Ours", "3DMM", "3DMM(-)", "FWH", "3DMM+ARAP", "3DMM(-)+ARAP", "FWH+ARAP"];
+    let methods = [
+        "Ours",
+        "3DMM",
+        "3DMM(-)",
+        "FWH",
+        "3DMM+ARAP",
+        "3DMM(-)+ARAP",
+        "FWH+ARAP",
+    ];
     let mut csv = String::from("image,method,rms_px,inverted_triangles,time_ms\n");
     for r in &rows {
-        csv.push_str(&format!("{},{},{:.5},{},{:.1}\n", r.image, r.method, r.rms_px, r.inverted, r.time_ms));
+        csv.push_str(&format!(
+            "{},{},{:.5},{},{:.1}\n",
+            r.image, r.method, r.rms_px, r.inverted, r.time_ms
+        ));
     }
-    let mut md = String::from("## Mean landmark RMS (E_error = sqrt(E_lan / 68), pixels)\n\n| method | mean RMS (px) | mean inverted triangles | mean time (ms) |\n| --- | --- | --- | --- |\n");
+    let mut md = String::from(
+        "## Mean landmark RMS (E_error = sqrt(E_lan / 68), pixels)\n\n| method | mean RMS (px) | mean inverted triangles | mean time (ms) |\n| --- | --- | --- | --- |\n",
+    );
     for m in methods {
         let sel: Vec<&Row> = rows.iter().filter(|r| r.method == m).collect();
         let k = sel.len().max(1) as f64;
@@ -165,6 +212,10 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
     }
     caricature3d::util::write_bytes_atomically(&args.out.join("table.csv"), csv.as_bytes())?;
     caricature3d::util::write_bytes_atomically(&args.out.join("table.md"), md.as_bytes())?;
-    eprintln!("caricature3d: wrote {} and {}", args.out.join("table.csv").display(), args.out.join("table.md").display());
+    eprintln!(
+        "caricature3d: wrote {} and {}",
+        args.out.join("table.csv").display(),
+        args.out.join("table.md").display()
+    );
     Ok(())
 }

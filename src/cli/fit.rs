@@ -47,7 +47,11 @@ impl FitOptions {
         if !self.exaggeration.is_finite() {
             bail!("--exaggeration must be a finite number");
         }
-        let base = if self.plain { FitSettings::plain() } else { FitSettings::default() };
+        let base = if self.plain {
+            FitSettings::plain()
+        } else {
+            FitSettings::default()
+        };
         Ok(FitSettings {
             lambda: self.lambda,
             iterations: self.iterations,
@@ -89,10 +93,15 @@ fn check_writable(path: &Path) -> Result<()> {
         _ => PathBuf::from("."),
     };
     if !dir.is_dir() {
-        bail!("{}: the output folder {} does not exist", path.display(), dir.display());
+        bail!(
+            "{}: the output folder {} does not exist",
+            path.display(),
+            dir.display()
+        );
     }
     let probe = caricature3d::util::temporary_sibling(path)?;
-    std::fs::write(&probe, b"").with_context(|| format!("{}: cannot write there", path.display()))?;
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("{}: cannot write there", path.display()))?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
 }
@@ -120,6 +129,14 @@ pub fn fit_files(
     Ok((image, landmarks, result))
 }
 
+/// Where one fit's files go.
+pub struct OutputPaths<'a> {
+    pub mesh: &'a Path,
+    pub report: Option<&'a Path>,
+    /// Weights scale of the written mesh (Fig. 2).
+    pub exaggeration: f64,
+}
+
 /// Writes the mesh and (optionally) the report of one fit.
 pub fn write_outputs(
     space: &DeformationSpace,
@@ -127,12 +144,12 @@ pub fn write_outputs(
     landmarks: &Landmarks,
     result: &FitResult,
     settings: &FitSettings,
-    exaggeration: f64,
-    out: &Path,
-    report: Option<&Path>,
+    paths: &OutputPaths,
 ) -> Result<()> {
+    let (out, report, exaggeration) = (paths.mesh, paths.report, paths.exaggeration);
     if let Some(report_path) = report {
-        let json = serde_json::to_vec_pretty(&fit_report(space, result, &landmarks.points, settings))?;
+        let json =
+            serde_json::to_vec_pretty(&fit_report(space, result, &landmarks.points, settings))?;
         write_result(out, space, result, image, exaggeration)?;
         caricature3d::util::write_bytes_atomically(report_path, &json)
             .with_context(|| format!("{}: cannot write", report_path.display()))?;
@@ -168,16 +185,12 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     let pre = FitPrecomputation::new(&space)?;
     let size = [image.width(), image.height()];
     let result = fit(&space, &pre, &landmarks, size, &settings, None, &|| false)?;
-    write_outputs(
-        &space,
-        &image,
-        &landmarks,
-        &result,
-        &settings,
-        args.options.exaggeration,
-        &args.out,
-        args.report.as_deref(),
-    )?;
+    let paths = OutputPaths {
+        mesh: &args.out,
+        report: args.report.as_deref(),
+        exaggeration: args.options.exaggeration,
+    };
+    write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
     eprintln!(
         "caricature3d: wrote {} (landmark RMS {:.3} px, inner {:.3} px, {:.0} ms)",
         args.out.display(),
@@ -208,17 +221,31 @@ const IMAGE_EXTENSIONS: [&str; 6] = ["jpg", "jpeg", "png", "webp", "bmp", "gif"]
 /// Image + landmark pairs in `dir`, sorted by name.
 pub fn find_pairs(dir: &Path) -> Result<Vec<(String, PathBuf, Option<PathBuf>)>> {
     let mut out = Vec::new();
-    for entry in std::fs::read_dir(dir).with_context(|| format!("{}: cannot read the folder", dir.display()))? {
+    for entry in std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot read the folder", dir.display()))?
+    {
         let path = entry?.path();
-        let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase());
-        if !ext.as_deref().is_some_and(|e| IMAGE_EXTENSIONS.contains(&e)) {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase());
+        if !ext
+            .as_deref()
+            .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e))
+        {
             continue;
         }
-        let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-        let landmarks = ["txt", "pts", "json"].iter().map(|e| dir.join(format!("{stem}.{e}"))).find(|p| p.is_file());
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default();
+        let landmarks = ["txt", "pts", "json"]
+            .iter()
+            .map(|e| dir.join(format!("{stem}.{e}")))
+            .find(|p| p.is_file());
         out.push((stem, path, landmarks));
     }
-    out.sort_by(|a, b| natural_key(&a.0).cmp(&natural_key(&b.0)));
+    out.sort_by_key(|a| natural_key(&a.0));
     Ok(out)
 }
 
@@ -230,25 +257,40 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
     let settings = args.options.settings()?;
     let pairs = find_pairs(&args.dir)?;
     if pairs.is_empty() {
-        bail!("{}: no images (jpg, png, webp, bmp, gif) found", args.dir.display());
+        bail!(
+            "{}: no images (jpg, png, webp, bmp, gif) found",
+            args.dir.display()
+        );
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("{}: cannot create", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
     let pre = FitPrecomputation::new(&space)?;
     let bar = indicatif::ProgressBar::new(pairs.len() as u64);
-    bar.set_style(indicatif::ProgressStyle::with_template("fitting {bar:30} {pos}/{len} {msg}").expect("template"));
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("fitting {bar:30} {pos}/{len} {msg}")
+            .expect("template"),
+    );
     let mut rows = Vec::new();
     let mut failures = 0;
     for (stem, image_path, landmarks_path) in &pairs {
         bar.set_message(stem.clone());
         let outcome = (|| -> Result<FitResult> {
-            let lp = landmarks_path.as_ref().with_context(|| format!("{stem}: no landmark file (.txt, .pts or .json)"))?;
+            let lp = landmarks_path
+                .as_ref()
+                .with_context(|| format!("{stem}: no landmark file (.txt, .pts or .json)"))?;
             let landmarks = Landmarks::read(lp)?;
-            let (image, landmarks, result) = fit_files(&space, &pre, image_path, landmarks, &settings)?;
+            let (image, landmarks, result) =
+                fit_files(&space, &pre, image_path, landmarks, &settings)?;
             let out = args.out.join(format!("{stem}.{}", args.format));
             let report = args.out.join(format!("{stem}.report.json"));
-            write_outputs(&space, &image, &landmarks, &result, &settings, args.options.exaggeration, &out, Some(&report))?;
+            let paths = OutputPaths {
+                mesh: &out,
+                report: Some(&report),
+                exaggeration: args.options.exaggeration,
+            };
+            write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
             Ok(result)
         })();
         match outcome {
@@ -262,7 +304,9 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
     }
     bar.finish_and_clear();
     let mut csv = String::from("image,status,rms_all_px,rms_inner_px,rms_jaw_px,time_ms,error\n");
-    let mut md = String::from("| image | status | RMS all (px) | RMS inner (px) | RMS jaw (px) | time (ms) | error |\n| --- | --- | --- | --- | --- | --- | --- |\n");
+    let mut md = String::from(
+        "| image | status | RMS all (px) | RMS inner (px) | RMS jaw (px) | time (ms) | error |\n| --- | --- | --- | --- | --- | --- | --- |\n",
+    );
     for (stem, err, result) in &rows {
         match (err, result) {
             (None, Some(r)) => {
@@ -277,7 +321,10 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
             }
             (Some(e), _) => {
                 csv.push_str(&format!("{stem},failed,,,,,\"{}\"\n", e.replace('"', "'")));
-                md.push_str(&format!("| {stem} | failed | | | | | {} |\n", e.replace('|', "/")));
+                md.push_str(&format!(
+                    "| {stem} | failed | | | | | {} |\n",
+                    e.replace('|', "/")
+                ));
             }
             _ => {}
         }
@@ -291,7 +338,11 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
         args.out.display()
     );
     if failures > 0 {
-        bail!("{failures} of {} images failed (see {})", rows.len(), args.out.join("summary.md").display());
+        bail!(
+            "{failures} of {} images failed (see {})",
+            rows.len(),
+            args.out.join("summary.md").display()
+        );
     }
     Ok(())
 }

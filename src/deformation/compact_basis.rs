@@ -28,7 +28,9 @@ pub struct CompactBasis {
 
 fn ranges(n: usize) -> Vec<std::ops::Range<usize>> {
     let chunk = n.div_ceil(THREADS);
-    (0..THREADS).map(|t| (t * chunk).min(n)..((t + 1) * chunk).min(n)).collect()
+    (0..THREADS)
+        .map(|t| (t * chunk).min(n)..((t + 1) * chunk).min(n))
+        .collect()
 }
 
 /// `sum_l a_l b_l` with eight independent lanes (vectorises without fast-math).
@@ -109,7 +111,10 @@ impl CompactBasis {
                     })
                 })
                 .collect();
-            handles.into_iter().map(|h| h.join().expect("blend thread")).collect()
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("blend thread"))
+                .collect()
         });
         let mut all = Blend {
             rotation_vectors: Vec::with_capacity(n),
@@ -143,13 +148,16 @@ impl CompactBasis {
                             let (acc_r, acc_s) = acc.split_at_mut(stride);
                             for k in 0..3 {
                                 let g = g_phi[i][k] as f32;
-                                for (a, x) in acc_r.iter_mut().zip(&b[k * stride..(k + 1) * stride]) {
+                                for (a, x) in acc_r.iter_mut().zip(&b[k * stride..(k + 1) * stride])
+                                {
                                     *a += x * g;
                                 }
                             }
                             for k in 0..6 {
                                 let g = g_s[i][k] as f32;
-                                for (a, x) in acc_s.iter_mut().zip(&b[(3 + k) * stride..(4 + k) * stride]) {
+                                for (a, x) in
+                                    acc_s.iter_mut().zip(&b[(3 + k) * stride..(4 + k) * stride])
+                                {
                                     *a += x * g;
                                 }
                             }
@@ -167,7 +175,10 @@ impl CompactBasis {
                     })
                 })
                 .collect();
-            handles.into_iter().map(|h| h.join().expect("pull-back thread")).collect()
+            handles
+                .into_iter()
+                .map(|h| h.join().expect("pull-back thread"))
+                .collect()
         });
         let mut out = vec![0.0f64; 2 * m];
         for p in parts {

@@ -348,7 +348,9 @@ impl WeightProblem<'_> {
         let hit = LAST_BLEND.with(|m| {
             m.borrow()
                 .as_ref()
-                .filter(|((id, method, t), _)| *id == space_id && *method == self.method && t.as_slice() == theta)
+                .filter(|((id, method, t), _)| {
+                    *id == space_id && *method == self.method && t.as_slice() == theta
+                })
                 .map(|(_, b)| b.clone())
         });
         if let Some(b) = hit {
@@ -356,11 +358,14 @@ impl WeightProblem<'_> {
         }
         let b = std::sync::Arc::new(match self.method {
             WStepMethod::FixedHessian => self.space.compact.blend(theta),
-            WStepMethod::DenseJacobian => {
-                blend(&self.space.log_rotations, &self.space.stretches, &Weights::from_slice(theta))
-            }
+            WStepMethod::DenseJacobian => blend(
+                &self.space.log_rotations,
+                &self.space.stretches,
+                &Weights::from_slice(theta),
+            ),
         });
-        LAST_BLEND.with(|m| *m.borrow_mut() = Some(((space_id, self.method, theta.to_vec()), b.clone())));
+        LAST_BLEND
+            .with(|m| *m.borrow_mut() = Some(((space_id, self.method, theta.to_vec()), b.clone())));
         b
     }
 }

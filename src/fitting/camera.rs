@@ -65,7 +65,11 @@ impl Camera {
 
     pub fn report(&self) -> CameraReport {
         let r = self.rotation.transpose(); // columns = rows of R
-        let rows = [r.x_axis.to_array(), r.y_axis.to_array(), r.z_axis.to_array()];
+        let rows = [
+            r.x_axis.to_array(),
+            r.y_axis.to_array(),
+            r.z_axis.to_array(),
+        ];
         let [m0, m1] = self.linear();
         let t = self.translation_up;
         // y_down = -(m1 . p + t.y)
@@ -128,8 +132,22 @@ pub fn refine_camera(camera: &mut Camera, points: &[DVec3], targets: &[DVec2], i
             let rp = camera.rotation * *p;
             let r = DVec2::new(rp.x, rp.y) * camera.scale + camera.translation_up - *q;
             // d(Pi exp([d]) R p)/dd = Pi (-[Rp]_x) = rows (0, z, -y), (-z, 0, x)
-            let jx = [rp.x, 0.0, camera.scale * rp.z, -camera.scale * rp.y, 1.0, 0.0];
-            let jy = [rp.y, -camera.scale * rp.z, 0.0, camera.scale * rp.x, 0.0, 1.0];
+            let jx = [
+                rp.x,
+                0.0,
+                camera.scale * rp.z,
+                -camera.scale * rp.y,
+                1.0,
+                0.0,
+            ];
+            let jy = [
+                rp.y,
+                -camera.scale * rp.z,
+                0.0,
+                camera.scale * rp.x,
+                0.0,
+                1.0,
+            ];
             for a in 0..6 {
                 g[a] += jx[a] * r.x + jy[a] * r.y;
                 for b in 0..6 {
@@ -140,10 +158,12 @@ pub fn refine_camera(camera: &mut Camera, points: &[DVec3], targets: &[DVec2], i
         let Some(step) = solve6(h, g) else { return };
         let mut trial = *camera;
         trial.scale -= step[0];
-        trial.rotation = crate::deformation::rotation_log::exp_rotation(DVec3::new(-step[1], -step[2], -step[3])) * camera.rotation;
+        trial.rotation = crate::deformation::rotation_log::exp_rotation(DVec3::new(
+            -step[1], -step[2], -step[3],
+        )) * camera.rotation;
         trial.translation_up -= DVec2::new(step[4], step[5]);
         let e = lan_energy(&trial, points, targets);
-        if !(e < energy) || trial.scale <= 0.0 {
+        if e.is_nan() || e >= energy || trial.scale <= 0.0 {
             return;
         }
         let done = energy - e <= 1e-12 * energy;
@@ -156,6 +176,7 @@ pub fn refine_camera(camera: &mut Camera, points: &[DVec3], targets: &[DVec2], i
 }
 
 /// Solves the 6x6 system `h x = g` by Gaussian elimination with pivoting.
+#[allow(clippy::needless_range_loop)] // index form mirrors the elimination
 fn solve6(mut h: [[f64; 6]; 6], mut g: [f64; 6]) -> Option<[f64; 6]> {
     for c in 0..6 {
         let p = (c..6).max_by(|&a, &b| h[a][c].abs().total_cmp(&h[b][c].abs()))?;
@@ -211,7 +232,11 @@ pub fn linear_camera(points: &[DVec3], targets: &[DVec2], image_height: f64) -> 
     );
     let (lambda, v) = symmetric_eigen(m);
     let inv_sqrt = |x: f64| if x > 1e-300 { 1.0 / x.sqrt() } else { 0.0 };
-    let d = DMat3::from_diagonal(DVec3::new(inv_sqrt(lambda.x), inv_sqrt(lambda.y), inv_sqrt(lambda.z)));
+    let d = DMat3::from_diagonal(DVec3::new(
+        inv_sqrt(lambda.x),
+        inv_sqrt(lambda.y),
+        inv_sqrt(lambda.z),
+    ));
     let w = v * d * v.transpose(); // (A A^T)^(-1/2) in its top-left 2x2
     let mut r0 = a0 * w.x_axis.x + a1 * w.y_axis.x;
     let mut r1 = a0 * w.x_axis.y + a1 * w.y_axis.y;
@@ -228,7 +253,11 @@ pub fn linear_camera(points: &[DVec3], targets: &[DVec2], image_height: f64) -> 
         num += u.dot(*q - qc);
         den += u.length_squared();
     }
-    let scale = if den > 0.0 { (num / den).max(1e-12) } else { 1.0 };
+    let scale = if den > 0.0 {
+        (num / den).max(1e-12)
+    } else {
+        1.0
+    };
     let translation_up = qc - DVec2::new(r0.dot(pc), r1.dot(pc)) * scale;
     Camera {
         scale,

@@ -200,7 +200,8 @@ pub struct FitPrecomputation {
 
 impl FitPrecomputation {
     pub fn new(space: &DeformationSpace) -> Result<Self, FitError> {
-        let silhouette = SilhouetteLines::new(&space.reference.positions, &space.landmark_sets.landmarks);
+        let silhouette =
+            SilhouetteLines::new(&space.reference.positions, &space.landmark_sets.landmarks);
         let green = GreenColumns::default();
         // The inner landmark vertices never change: solve for them now.
         green.get(space, &space.landmark_sets.landmarks);
@@ -211,7 +212,9 @@ impl FitPrecomputation {
 fn rms_of(projected: &[[f64; 2]], targets: &[[f64; 2]], range: std::ops::Range<usize>) -> f64 {
     let n = range.len().max(1) as f64;
     (range
-        .map(|k| (projected[k][0] - targets[k][0]).powi(2) + (projected[k][1] - targets[k][1]).powi(2))
+        .map(|k| {
+            (projected[k][0] - targets[k][0]).powi(2) + (projected[k][1] - targets[k][1]).powi(2)
+        })
         .sum::<f64>()
         / n)
         .sqrt()
@@ -240,13 +243,21 @@ pub fn fit(
 ) -> Result<FitResult, FitError> {
     landmarks.validate(image_size[0], image_size[1])?;
     if !(settings.lambda.is_finite() && settings.lambda > 0.0) {
-        return Err(FitError::Settings(format!("lambda must be positive, got {}", settings.lambda)));
+        return Err(FitError::Settings(format!(
+            "lambda must be positive, got {}",
+            settings.lambda
+        )));
     }
     if settings.iterations == 0 {
-        return Err(FitError::Settings("at least one iteration is needed".into()));
+        return Err(FitError::Settings(
+            "at least one iteration is needed".into(),
+        ));
     }
     if !(settings.epsilon.is_finite() && settings.epsilon >= 0.0) {
-        return Err(FitError::Settings(format!("epsilon must be >= 0, got {}", settings.epsilon)));
+        return Err(FitError::Settings(format!(
+            "epsilon must be >= 0, got {}",
+            settings.epsilon
+        )));
     }
     let start = Instant::now();
     let m = space.basis_len();
@@ -258,7 +269,11 @@ pub fn fit(
         }
         None => Weights::zeros(m),
     };
-    let targets_up: Vec<DVec2> = landmarks.points.iter().map(|p| DVec2::new(p[0], -p[1])).collect();
+    let targets_up: Vec<DVec2> = landmarks
+        .points
+        .iter()
+        .map(|p| DVec2::new(p[0], -p[1]))
+        .collect();
     let image_height = image_size[1] as f64;
     let mut vertices = space.landmark_sets.landmarks;
     let mut gradients = space.blend(&weights)?.gradients();
@@ -275,7 +290,10 @@ pub fn fit(
     let mut previous_e_def: Option<f64> = None;
     let mut stopped = false;
     let mut camera = estimate_camera(
-        &vertices.iter().map(|&v| positions[v as usize]).collect::<Vec<_>>(),
+        &vertices
+            .iter()
+            .map(|&v| positions[v as usize])
+            .collect::<Vec<_>>(),
         &targets_up,
         image_height,
     );
@@ -297,7 +315,12 @@ pub fn fit(
             None => &positions,
         };
         let camera_set: Vec<usize> = settings.camera_landmarks.indices().collect();
-        let points = |vs: &[u32; 68]| camera_set.iter().map(|&k| shape[vs[k] as usize]).collect::<Vec<_>>();
+        let points = |vs: &[u32; 68]| {
+            camera_set
+                .iter()
+                .map(|&k| shape[vs[k] as usize])
+                .collect::<Vec<_>>()
+        };
         let cam_targets: Vec<DVec2> = camera_set.iter().map(|&k| targets_up[k]).collect();
         camera = estimate_camera(&points(&vertices), &cam_targets, image_height);
         if settings.silhouette {
@@ -330,7 +353,10 @@ pub fn fit(
         let p_step_ms = t1.elapsed().as_secs_f64() * 1e3;
         let target = DeformationTarget::new(space, &positions);
         let e_def = deformation_energy(space, &gradients, &target) / w_norm2;
-        let projected: Vec<[f64; 2]> = vertices.iter().map(|&v| camera.project(positions[v as usize])).collect();
+        let projected: Vec<[f64; 2]> = vertices
+            .iter()
+            .map(|&v| camera.project(positions[v as usize]))
+            .collect();
         let e_lan_px: f64 = projected
             .iter()
             .zip(&landmarks.points)
@@ -338,7 +364,8 @@ pub fn fit(
             .sum();
         let e_lan = e_lan_px * lan_norm;
         let rms_px = (e_lan_px / 68.0).sqrt();
-        let converged = previous_e_def.is_some_and(|prev: f64| (prev - e_def).abs() < settings.epsilon);
+        let converged =
+            previous_e_def.is_some_and(|prev: f64| (prev - e_def).abs() < settings.epsilon);
         previous_e_def = Some(e_def);
         let last = reports.len() + 1 == settings.iterations;
         // w-step.
@@ -364,8 +391,13 @@ pub fn fit(
             gradients = problem.blend_at(&theta).gradients();
             quasi_newton = problem.quasi_newton;
             weights = Weights::from_slice(&theta);
-            let mut rhs = deformation_rhs(&space.reference.positions, &space.edge_weights, &gradients);
-            crate::deformation::reconstruct::add_anchor(&space.precomputation, &mut rhs, positions[space.anchor]);
+            let mut rhs =
+                deformation_rhs(&space.reference.positions, &space.edge_weights, &gradients);
+            crate::deformation::reconstruct::add_anchor(
+                &space.precomputation,
+                &mut rhs,
+                positions[space.anchor],
+            );
             space.precomputation.solve_in_place(rhs.as_mut());
             model_shape = Some(crate::deformation::reconstruct::mat_to_points(&rhs));
             w_report = Some(report);
@@ -389,7 +421,10 @@ pub fn fit(
             break;
         }
     }
-    let projected_px: Vec<[f64; 2]> = vertices.iter().map(|&v| camera.project(positions[v as usize])).collect();
+    let projected_px: Vec<[f64; 2]> = vertices
+        .iter()
+        .map(|&v| camera.project(positions[v as usize]))
+        .collect();
     let rms_px = landmark_rms(&projected_px, &landmarks.points);
     timing.total = start.elapsed().as_secs_f64() * 1e3;
     Ok(FitResult {

@@ -36,7 +36,11 @@ impl GreenColumns {
     pub fn get(&self, space: &DeformationSpace, vertices: &[u32]) -> Vec<Arc<Vec<f64>>> {
         let missing: Vec<u32> = {
             let have = self.columns.read().unwrap_or_else(|e| e.into_inner());
-            let mut m: Vec<u32> = vertices.iter().copied().filter(|v| !have.contains_key(v)).collect();
+            let mut m: Vec<u32> = vertices
+                .iter()
+                .copied()
+                .filter(|v| !have.contains_key(v))
+                .collect();
             m.sort_unstable();
             m.dedup();
             m
@@ -136,7 +140,9 @@ pub fn p_step_woodbury(
             x[(i, 2)] -= gi * v.z;
         }
     }
-    (0..n).map(|i| DVec3::new(x[(i, 0)], x[(i, 1)], x[(i, 2)])).collect()
+    (0..n)
+        .map(|i| DVec3::new(x[(i, 0)], x[(i, 1)], x[(i, 2)]))
+        .collect()
 }
 
 /// Plain P'-step: assembles the 3n x 3n matrix of Eq. 15 (x, y, z of vertex i
@@ -152,8 +158,14 @@ pub fn p_step_refactor(
     let [m0, m1] = lm.camera.linear();
     let t = lm.camera.translation_up;
     let mut diag = vec![0.0; n];
-    let mut triplets = Vec::with_capacity(3 * (space.edge_weights.edges.len() + n) + 9 * lm.vertices.len());
-    for (&[i, j], &c) in space.edge_weights.edges.iter().zip(&space.edge_weights.weights) {
+    let mut triplets =
+        Vec::with_capacity(3 * (space.edge_weights.edges.len() + n) + 9 * lm.vertices.len());
+    for (&[i, j], &c) in space
+        .edge_weights
+        .edges
+        .iter()
+        .zip(&space.edge_weights.weights)
+    {
         diag[i as usize] += 2.0 * c;
         diag[j as usize] += 2.0 * c;
         let (r, col) = (i.max(j) as usize, i.min(j) as usize);
@@ -192,7 +204,8 @@ pub fn p_step_refactor(
     }
     let a = SparseColMat::<usize, f64>::try_new_from_triplets(3 * n, 3 * n, &triplets)
         .map_err(|e| SolveError::Build(format!("{e:?}")))?;
-    let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower).map_err(|e| SolveError::Build(format!("{e:?}")))?;
+    let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
+        .map_err(|e| SolveError::Build(format!("{e:?}")))?;
     let llt = Llt::try_new_with_symbolic(symbolic, a.as_ref(), Side::Lower)
         .map_err(|e| SolveError::NotPositiveDefinite(format!("{e:?}")))?;
     llt.solve_in_place(rhs.as_mut());

@@ -61,7 +61,10 @@ impl SilhouetteLines {
             candidates.push(line);
             outward.push(normal.extend(0.0));
         }
-        Self { candidates, outward }
+        Self {
+            candidates,
+            outward,
+        }
     }
 
     /// The jaw landmark vertices for `camera` on the mesh `positions` (cm):
@@ -69,7 +72,7 @@ impl SilhouetteLines {
     pub fn update(&self, positions: &[DVec3], camera: &Camera) -> [u32; JAW_LANDMARKS] {
         let [m0, m1] = camera.linear();
         let mut out = [0u32; JAW_LANDMARKS];
-        for k in 0..JAW_LANDMARKS {
+        for (k, slot) in out.iter_mut().enumerate() {
             let d = self.outward[k];
             let dir = DVec2::new(m0.dot(d), m1.dot(d)).normalize_or(DVec2::X);
             let best = self.candidates[k]
@@ -83,7 +86,7 @@ impl SilhouetteLines {
                     sa.total_cmp(&sb).then(b.cmp(&a))
                 })
                 .expect("every line has its landmark vertex");
-            out[k] = best;
+            *slot = best;
         }
         out
     }

@@ -22,7 +22,12 @@ pub fn mean_template(space: &DeformationSpace) -> Vec<[f64; 2]> {
 }
 
 fn normalise_to_unit_box(pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in pts {
         x0 = x0.min(p[0]);
         y0 = y0.min(p[1]);
@@ -30,7 +35,9 @@ fn normalise_to_unit_box(pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
         y1 = y1.max(p[1]);
     }
     let (w, h) = ((x1 - x0).max(1e-12), (y1 - y0).max(1e-12));
-    pts.iter().map(|p| [(p[0] - x0) / w, (p[1] - y0) / h]).collect()
+    pts.iter()
+        .map(|p| [(p[0] - x0) / w, (p[1] - y0) / h])
+        .collect()
 }
 
 /// The template stretched onto the box `[x0, y0, x1, y1]` (image pixels).
@@ -46,16 +53,29 @@ pub fn place_in_box(template: &[[f64; 2]], face_box: [f64; 4]) -> Landmarks {
 
 /// The template on a box centred in a `width x height` image, half the
 /// image's smaller side wide, with the template's aspect ratio.
-pub fn place_in_image_centre(template: &[[f64; 2]], width: u32, height: u32, aspect: f64) -> Landmarks {
+pub fn place_in_image_centre(
+    template: &[[f64; 2]],
+    width: u32,
+    height: u32,
+    aspect: f64,
+) -> Landmarks {
     let side = 0.5 * width.min(height) as f64;
     let (w, h) = (side, side * aspect);
     let (cx, cy) = (0.5 * width as f64, 0.5 * height as f64);
-    place_in_box(template, [cx - 0.5 * w, cy - 0.5 * h, cx + 0.5 * w, cy + 0.5 * h])
+    place_in_box(
+        template,
+        [cx - 0.5 * w, cy - 0.5 * h, cx + 0.5 * w, cy + 0.5 * h],
+    )
 }
 
 /// Height over width of the reference's landmark box.
 pub fn template_aspect(space: &DeformationSpace) -> f64 {
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &v in &space.landmark_sets.landmarks {
         let p = space.reference.positions[v as usize];
         x0 = x0.min(p.x);

@@ -69,7 +69,11 @@ fn inside_weight(polygon: &[DVec2], q: DVec2, feather: f64) -> f64 {
         let t = ((q - a).dot(d) / d.length_squared().max(1e-12)).clamp(0.0, 1.0);
         nearest = nearest.min((a + d * t - q).length());
     }
-    if inside { (nearest / feather.max(1e-9)).min(1.0) } else { 0.0 }
+    if inside {
+        (nearest / feather.max(1e-9)).min(1.0)
+    } else {
+        0.0
+    }
 }
 
 fn edge(a: DVec2, b: DVec2, p: DVec2) -> f64 {
@@ -90,7 +94,10 @@ pub fn bake_texture(
     let (iw, ih) = (image.width() as usize, image.height() as usize);
     let towards = cam.towards_viewer();
     // Depth buffer in image space: larger depth is nearer the viewer.
-    let proj: Vec<DVec2> = positions.iter().map(|p| DVec2::from(cam.project(*p))).collect();
+    let proj: Vec<DVec2> = positions
+        .iter()
+        .map(|p| DVec2::from(cam.project(*p)))
+        .collect();
     let depth: Vec<f64> = positions.iter().map(|p| p.dot(towards)).collect();
     let mut zbuf = vec![f64::NEG_INFINITY; iw * ih];
     for t in triangles {
@@ -110,7 +117,11 @@ pub fn bake_texture(
         for y in y0..=y1 as usize {
             for x in x0..=x1 as usize {
                 let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
-                let (wa, wb, wc) = (edge(pb, pc, p) / area, edge(pc, pa, p) / area, edge(pa, pb, p) / area);
+                let (wa, wb, wc) = (
+                    edge(pb, pc, p) / area,
+                    edge(pc, pa, p) / area,
+                    edge(pa, pb, p) / area,
+                );
                 if wa < 0.0 || wb < 0.0 || wc < 0.0 {
                     continue;
                 }
@@ -132,7 +143,10 @@ pub fn bake_texture(
         let px = |xx, yy| image.get_pixel(xx, yy).0.map(|c| c as f64);
         let (a, b, c, d) = (px(x0, y0), px(x1, y0), px(x0, y1), px(x1, y1));
         std::array::from_fn(|k| {
-            a[k] * (1.0 - fx) * (1.0 - fy) + b[k] * fx * (1.0 - fy) + c[k] * (1.0 - fx) * fy + d[k] * fx * fy
+            a[k] * (1.0 - fx) * (1.0 - fy)
+                + b[k] * fx * (1.0 - fy)
+                + c[k] * (1.0 - fx) * fy
+                + d[k] * fx * fy
         })
     };
     let outline = face_outline(&result.projected_px);
@@ -143,14 +157,24 @@ pub fn bake_texture(
     // Rasterise in texture space: per texel the visibility weight and colour.
     let mut colour = vec![[0.0f64; 3]; size * size];
     let mut weight = vec![-1.0f64; size * size];
-    let to_tex = |k: usize| DVec2::new(uv[k][0] as f64 * size as f64, (1.0 - uv[k][1] as f64) * size as f64);
+    let to_tex = |k: usize| {
+        DVec2::new(
+            uv[k][0] as f64 * size as f64,
+            (1.0 - uv[k][1] as f64) * size as f64,
+        )
+    };
     let (mut sum, mut count) = ([0.0f64; 3], 0.0f64);
     for t in triangles {
         let [a, b, c] = t.map(|i| i as usize);
         let (ta, tb, tc) = (to_tex(a), to_tex(b), to_tex(c));
         // Triangles across the seam at the back wrap around the texture: they
         // stay uniform fill.
-        if (ta.x - tb.x).abs().max((tb.x - tc.x).abs()).max((ta.x - tc.x).abs()) > 0.5 * size as f64 {
+        if (ta.x - tb.x)
+            .abs()
+            .max((tb.x - tc.x).abs())
+            .max((ta.x - tc.x).abs())
+            > 0.5 * size as f64
+        {
             continue;
         }
         let area = edge(ta, tb, tc);
@@ -164,12 +188,17 @@ pub fn bake_texture(
         for y in y0..=y1 {
             for x in x0..=x1 {
                 let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
-                let (wa, wb, wc) = (edge(tb, tc, p) / area, edge(tc, ta, p) / area, edge(ta, tb, p) / area);
+                let (wa, wb, wc) = (
+                    edge(tb, tc, p) / area,
+                    edge(tc, ta, p) / area,
+                    edge(ta, tb, p) / area,
+                );
                 if wa < -tol || wb < -tol || wc < -tol {
                     continue;
                 }
                 let point = positions[a] * wa + positions[b] * wb + positions[c] * wc;
-                let normal = (normals[a] * wa + normals[b] * wb + normals[c] * wc).normalize_or_zero();
+                let normal =
+                    (normals[a] * wa + normals[b] * wb + normals[c] * wc).normalize_or_zero();
                 let facing = normal.dot(towards);
                 let q = DVec2::from(cam.project(point));
                 let inside = q.x >= 0.0 && q.y >= 0.0 && q.x < iw as f64 && q.y < ih as f64;
@@ -177,7 +206,8 @@ pub fn bake_texture(
                 if facing > 0.0 && inside {
                     let zi = (q.y as usize).min(ih - 1) * iw + (q.x as usize).min(iw - 1);
                     if point.dot(towards) >= zbuf[zi] - depth_tol {
-                        w = ((facing - 0.05) / 0.25).clamp(0.0, 1.0) * inside_weight(&outline, q, feather);
+                        w = ((facing - 0.05) / 0.25).clamp(0.0, 1.0)
+                            * inside_weight(&outline, q, feather);
                     }
                 }
                 let k = y * size + x;
@@ -204,7 +234,12 @@ pub fn bake_texture(
     for (k, px) in tex.pixels_mut().enumerate() {
         let w = weight[k].max(0.0);
         let c: [f64; 3] = std::array::from_fn(|i| colour[k][i] * w + fill[i] * (1.0 - w));
-        *px = image::Rgba([c[0].round() as u8, c[1].round() as u8, c[2].round() as u8, 255]);
+        *px = image::Rgba([
+            c[0].round() as u8,
+            c[1].round() as u8,
+            c[2].round() as u8,
+            255,
+        ]);
     }
     (uv, tex)
 }

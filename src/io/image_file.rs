@@ -18,8 +18,14 @@ pub enum ImageError {
     },
     #[error("{path}: not a readable image ({what})")]
     Decode { path: PathBuf, what: String },
-    #[error("{path}: the image is too large ({width}x{height}; at most {MAX_DIMENSION} pixels a side)")]
-    TooLarge { path: PathBuf, width: u32, height: u32 },
+    #[error(
+        "{path}: the image is too large ({width}x{height}; at most {MAX_DIMENSION} pixels a side)"
+    )]
+    TooLarge {
+        path: PathBuf,
+        width: u32,
+        height: u32,
+    },
 }
 
 /// Reads an image as RGBA8 (EXIF orientation applied).
@@ -55,7 +61,13 @@ pub fn decode_image(bytes: &[u8], path: &Path) -> Result<image::RgbaImage, Image
     // complete JPEG ends with the EOI marker (trailing padding aside).
     if bytes.starts_with(&[0xFF, 0xD8]) {
         let end = bytes.iter().rposition(|&b| b != 0).map_or(0, |i| i + 1);
-        if end < 4 || bytes[..end].windows(2).rev().take(64).all(|w| w != [0xFF, 0xD9]) {
+        if end < 4
+            || bytes[..end]
+                .windows(2)
+                .rev()
+                .take(64)
+                .all(|w| w != [0xFF, 0xD9])
+        {
             return Err(ImageError::Decode {
                 path: path.to_path_buf(),
                 what: "truncated JPEG (no end-of-image marker)".into(),
@@ -95,7 +107,9 @@ pub fn decode_image(bytes: &[u8], path: &Path) -> Result<image::RgbaImage, Image
         },
         other => derr(other),
     })?;
-    let orientation = decoder.orientation().unwrap_or(image::metadata::Orientation::NoTransforms);
+    let orientation = decoder
+        .orientation()
+        .unwrap_or(image::metadata::Orientation::NoTransforms);
     let mut img = image::DynamicImage::from_decoder(decoder).map_err(derr)?;
     img.apply_orientation(orientation);
     Ok(img.to_rgba8())

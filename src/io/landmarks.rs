@@ -159,7 +159,10 @@ impl Landmarks {
                     if t.is_empty() || t.starts_with('#') {
                         continue;
                     }
-                    let toks: Vec<&str> = t.split(|c: char| c.is_whitespace() || c == ',').filter(|s| !s.is_empty()).collect();
+                    let toks: Vec<&str> = t
+                        .split(|c: char| c.is_whitespace() || c == ',')
+                        .filter(|s| !s.is_empty())
+                        .collect();
                     if toks.len() != 2 {
                         return Err(perr(i + 1, format!("expected \"x y\", found {t:?}")));
                     }
@@ -178,11 +181,9 @@ impl Landmarks {
                     }
                     if !inside {
                         if let Some(n) = t.strip_prefix("n_points:") {
-                            declared = Some(
-                                n.trim()
-                                    .parse::<usize>()
-                                    .map_err(|_| perr(i + 1, format!("bad n_points {:?}", n.trim())))?,
-                            );
+                            declared = Some(n.trim().parse::<usize>().map_err(|_| {
+                                perr(i + 1, format!("bad n_points {:?}", n.trim()))
+                            })?);
                         } else if t == "{" {
                             inside = true;
                         } else if !t.starts_with("version") {
@@ -204,12 +205,16 @@ impl Landmarks {
                 if let Some(n) = declared
                     && n != pts.len()
                 {
-                    return Err(perr(0, format!("n_points says {n}, the file has {}", pts.len())));
+                    return Err(perr(
+                        0,
+                        format!("n_points says {n}, the file has {}", pts.len()),
+                    ));
                 }
                 pts
             }
             LandmarkFormat::Json => {
-                let parsed: JsonLandmarks = serde_json::from_str(text).map_err(|e| perr(e.line(), e.to_string()))?;
+                let parsed: JsonLandmarks =
+                    serde_json::from_str(text).map_err(|e| perr(e.line(), e.to_string()))?;
                 for (k, p) in parsed.points.iter().enumerate() {
                     if !p[0].is_finite() || !p[1].is_finite() {
                         return Err(perr(0, format!("point {k} is not finite")));
@@ -221,7 +226,10 @@ impl Landmarks {
         if points.len() != LANDMARK_COUNT {
             return Err(perr(
                 0,
-                format!("expected {LANDMARK_COUNT} landmarks, found {}", points.len()),
+                format!(
+                    "expected {LANDMARK_COUNT} landmarks, found {}",
+                    points.len()
+                ),
             ));
         }
         Ok(Self { points })
@@ -230,7 +238,11 @@ impl Landmarks {
     /// The file text in `format`.
     pub fn to_text(&self, format: LandmarkFormat, image_size: Option<[u32; 2]>) -> String {
         match format {
-            LandmarkFormat::Plain => self.points.iter().map(|p| format!("{} {}\n", p[0], p[1])).collect(),
+            LandmarkFormat::Plain => self
+                .points
+                .iter()
+                .map(|p| format!("{} {}\n", p[0], p[1]))
+                .collect(),
             LandmarkFormat::Pts => {
                 let mut s = format!("version: 1\nn_points: {}\n{{\n", self.points.len());
                 for p in &self.points {
@@ -252,12 +264,11 @@ impl Landmarks {
     /// Writes the landmarks (format by extension), atomically.
     pub fn write(&self, path: &Path, image_size: Option<[u32; 2]>) -> Result<(), LandmarkError> {
         let format = LandmarkFormat::from_path(path)?;
-        crate::util::write_bytes_atomically(path, self.to_text(format, image_size).as_bytes()).map_err(|e| {
-            LandmarkError::Write {
+        crate::util::write_bytes_atomically(path, self.to_text(format, image_size).as_bytes())
+            .map_err(|e| LandmarkError::Write {
                 path: path.to_path_buf(),
                 source: e,
-            }
-        })
+            })
     }
 
     /// Checks the landmarks against an image of `width x height` pixels: 68
@@ -272,7 +283,9 @@ impl Landmarks {
         }
         for (k, p) in self.points.iter().enumerate() {
             if !p[0].is_finite() || !p[1].is_finite() {
-                return Err(LandmarkError::Invalid(format!("landmark {k} is not a finite number")));
+                return Err(LandmarkError::Invalid(format!(
+                    "landmark {k} is not a finite number"
+                )));
             }
         }
         let (w, h) = (width as f64, height as f64);
@@ -287,7 +300,13 @@ impl Landmarks {
         let n = self.points.len() as f64;
         let cx = self.points.iter().map(|p| p[0]).sum::<f64>() / n;
         let cy = self.points.iter().map(|p| p[1]).sum::<f64>() / n;
-        let spread = (self.points.iter().map(|p| (p[0] - cx).powi(2) + (p[1] - cy).powi(2)).sum::<f64>() / n).sqrt();
+        let spread = (self
+            .points
+            .iter()
+            .map(|p| (p[0] - cx).powi(2) + (p[1] - cy).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
         if spread < 0.01 * w.max(h).max(1.0) {
             return Err(LandmarkError::Invalid(format!(
                 "the landmarks (nearly) coincide: spread {spread:.2} px"
@@ -298,7 +317,12 @@ impl Landmarks {
 
     /// Axis-aligned bounding box `[x0, y0, x1, y1]` (pixels).
     pub fn bounding_box(&self) -> [f64; 4] {
-        let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+        let mut b = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
         for p in &self.points {
             b[0] = b[0].min(p[0]);
             b[1] = b[1].min(p[1]);
