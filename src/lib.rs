@@ -5,9 +5,16 @@
 //! deformation space of Sec. 3) -> fitting (Sec. 4) -> export. The math
 //! modules never depend on the UI.
 
+pub mod app;
+pub mod baselines;
 pub mod deformation;
+pub mod detect;
 pub mod export;
 pub mod face_model;
+pub mod fitting;
+pub mod io;
 pub mod lm;
 pub mod mesh;
+pub mod pipeline;
+pub mod render;
 pub mod util;

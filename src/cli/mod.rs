@@ -1,5 +1,9 @@
 //! Subcommands. Errors are `anyhow` here, at the binary's edge.
 
+mod detect;
+mod edit;
+mod eval;
+mod fit;
 mod model;
 
 use std::path::PathBuf;
@@ -24,12 +28,21 @@ pub struct Cli {
     /// Where the built deformation space is cached (default: $CARICATURE3D_CACHE_DIR or ~/.cache/caricature3d)
     #[arg(long, global = true, value_name = "DIR")]
     cache_dir: Option<PathBuf>,
+    /// With no subcommand the editor opens (as `caricature3d edit`).
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// The editor: the caricature with draggable landmarks beside a live 3D preview
+    Edit(edit::EditArgs),
+    /// Fit a 3D caricature to an image's 68 landmarks (Algorithm 1) and write it textured
+    Fit(fit::FitArgs),
+    /// Fit every image + landmark pair in a folder, with a report each and a summary
+    Batch(fit::BatchArgs),
+    /// Our method and the Sec. 5.2 baselines (3DMM, 3DMM(-), FWH stand-in, each with ARAP) on a folder, as a table like Table 1
+    Eval(eval::EvalArgs),
     /// The face model and the deformation space
     Model {
         #[command(subcommand)]
@@ -37,6 +50,8 @@ enum Command {
     },
     /// Make a face from deformation weights (Eq. 5, 7, 8) and write it as OBJ or glTF
     Morph(model::MorphArgs),
+    /// 68 landmarks for an image: found automatically (SeetaFace + dlib's regression trees), or placed from two eye centres (--eyes) or a face box (--box)
+    Detect(detect::DetectArgs),
 }
 
 pub fn run() -> Result<()> {
@@ -45,9 +60,17 @@ pub fn run() -> Result<()> {
         face_model: cli.face_model,
         cache_dir: cli.cache_dir.unwrap_or_else(default_cache_dir),
     };
-    match cli.command {
+    match cli
+        .command
+        .unwrap_or_else(|| Command::Edit(edit::EditArgs::default()))
+    {
+        Command::Edit(args) => edit::run(&ctx, args),
+        Command::Fit(args) => fit::run(&ctx, args),
+        Command::Batch(args) => fit::batch(&ctx, args),
+        Command::Eval(args) => eval::run(&ctx, args),
         Command::Model { command } => model::run(&ctx, command),
         Command::Morph(args) => model::morph(&ctx, args),
+        Command::Detect(args) => detect::run(&ctx, args),
     }
 }
 

@@ -278,7 +278,14 @@ pub fn fit(
     let mut vertices = space.landmark_sets.landmarks;
     let mut gradients = space.blend(&weights)?.gradients();
     let mut positions = if warm_start.is_some() {
-        space.reconstruct(&weights)?
+        // The warm start's face, from the gradients just blended.
+        crate::deformation::reconstruct::reconstruct_from_gradients(
+            &space.precomputation,
+            &space.reference.positions,
+            &space.edge_weights,
+            &gradients,
+            space.reference.positions[space.anchor],
+        )
     } else {
         space.reference.positions.clone()
     };

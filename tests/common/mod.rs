@@ -39,3 +39,27 @@ pub fn space() -> &'static DeformationSpace {
         space
     })
 }
+
+/// The deformation space behind an `Arc` (for the editor's solver thread),
+/// loaded once per test binary from the same cache as [`space`].
+pub fn shared_space() -> std::sync::Arc<DeformationSpace> {
+    static SPACE: OnceLock<std::sync::Arc<DeformationSpace>> = OnceLock::new();
+    SPACE
+        .get_or_init(|| {
+            let (space, _) = load_or_build(
+                face_model(),
+                &BasisSpec::default(),
+                &test_cache_dir(),
+                &mut |_, _, _| {},
+            )
+            .expect("deformation space");
+            std::sync::Arc::new(space)
+        })
+        .clone()
+}
+
+/// A development caricature in ../shared (image, landmarks), read in place.
+pub fn dev_caricature(n: u32) -> (PathBuf, PathBuf) {
+    let dir = shared_dir().join("caricature-data/dev");
+    (dir.join(format!("{n}.jpg")), dir.join(format!("{n}.txt")))
+}

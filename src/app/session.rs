@@ -1,0 +1,220 @@
+//! The editor session as JSON: the image's path, the landmarks and the
+//! settings. Also the autosave file.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::fitting::FitSettings;
+use crate::io::landmarks::{LANDMARK_COUNT, Landmarks};
+
+/// Session files end with this (so that `.json` landmark files stay apart).
+pub const SESSION_SUFFIX: &str = ".session.json";
+pub const SESSION_VERSION: u32 = 1;
+
+/// The editor's settings that a session keeps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EditorSettings {
+    /// `lambda` of Eq. 14.
+    pub lambda: f64,
+    /// Maximum iterations of Algorithm 1.
+    pub iterations: usize,
+    /// The exaggeration factor k (the fitted weights times k).
+    pub exaggeration: f64,
+    /// The symmetry switch of the landmark editor.
+    pub symmetry: bool,
+}
+
+impl Default for EditorSettings {
+    fn default() -> Self {
+        let fit = FitSettings::default();
+        Self {
+            lambda: fit.lambda,
+            iterations: fit.iterations,
+            exaggeration: 1.0,
+            symmetry: false,
+        }
+    }
+}
+
+impl EditorSettings {
+    /// The fit settings (defaults apart from lambda and the iterations).
+    pub fn fit_settings(&self) -> FitSettings {
+        FitSettings {
+            lambda: self.lambda,
+            iterations: self.iterations,
+            ..FitSettings::default()
+        }
+    }
+
+    fn check(&self) -> Result<(), String> {
+        if !(self.lambda.is_finite() && self.lambda > 0.0) {
+            return Err(format!("lambda must be positive, got {}", self.lambda));
+        }
+        if !(1..=100).contains(&self.iterations) {
+            return Err(format!(
+                "iterations must be 1 to 100, got {}",
+                self.iterations
+            ));
+        }
+        if !(self.exaggeration.is_finite() && (0.0..=10.0).contains(&self.exaggeration)) {
+            return Err(format!(
+                "the exaggeration must be 0 to 10, got {}",
+                self.exaggeration
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Session {
+    pub version: u32,
+    /// The caricature image (absolute, or relative to the session file).
+    pub image_path: Option<PathBuf>,
+    /// Image pixels (x right, y down).
+    pub landmarks: Vec<[f64; 2]>,
+    pub settings: EditorSettings,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    #[error("{path}: cannot read ({source})")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: cannot write ({source})")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: not a session file ({what})")]
+    Invalid { path: PathBuf, what: String },
+}
+
+impl Session {
+    pub fn new(
+        image_path: Option<PathBuf>,
+        landmarks: &Landmarks,
+        settings: EditorSettings,
+    ) -> Self {
+        Self {
+            version: SESSION_VERSION,
+            image_path,
+            landmarks: landmarks.points.clone(),
+            settings,
+        }
+    }
+
+    pub fn landmarks(&self) -> Landmarks {
+        Landmarks {
+            points: self.landmarks.clone(),
+        }
+    }
+
+    /// Reads and checks a session; a relative image path is resolved
+    /// against the session file's folder.
+    pub fn read(path: &Path) -> Result<Self, SessionError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SessionError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let invalid = |what: String| SessionError::Invalid {
+            path: path.to_path_buf(),
+            what,
+        };
+        let mut session: Session =
+            serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        if session.version != SESSION_VERSION {
+            return Err(invalid(format!("version {}", session.version)));
+        }
+        if session.landmarks.len() != LANDMARK_COUNT {
+            return Err(invalid(format!(
+                "{} landmarks, expected {LANDMARK_COUNT}",
+                session.landmarks.len()
+            )));
+        }
+        if session.landmarks.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(invalid("a landmark is not a finite number".into()));
+        }
+        session.settings.check().map_err(invalid)?;
+        if let Some(image) = &session.image_path
+            && image.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            session.image_path = Some(dir.join(image));
+        }
+        Ok(session)
+    }
+
+    /// Writes atomically (an older file stays whole if writing fails).
+    pub fn write(&self, path: &Path) -> Result<(), SessionError> {
+        let text = serde_json::to_string_pretty(self).expect("a session serialises");
+        if let Some(dir) = path.parent()
+            && !dir.as_os_str().is_empty()
+        {
+            std::fs::create_dir_all(dir).map_err(|source| SessionError::Write {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        }
+        crate::util::write_bytes_atomically(path, text.as_bytes()).map_err(|source| {
+            SessionError::Write {
+                path: path.to_path_buf(),
+                source,
+            }
+        })
+    }
+}
+
+/// Whether `path` names a session file.
+pub fn is_session_path(path: &Path) -> bool {
+    path.file_name()
+        .map(|n| n.to_string_lossy().to_lowercase().ends_with(SESSION_SUFFIX))
+        .unwrap_or(false)
+}
+
+/// Where the editor autosaves by default: in the cache folder.
+pub fn default_autosave_path() -> PathBuf {
+    autosave_path_in(&crate::deformation::cache::default_cache_dir())
+}
+
+/// The autosave file in `cache_dir`.
+pub fn autosave_path_in(cache_dir: &Path) -> PathBuf {
+    cache_dir.join(format!("editor-autosave{SESSION_SUFFIX}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_session_round_trips_and_bad_files_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(format!("a{SESSION_SUFFIX}"));
+        let landmarks = Landmarks {
+            points: (0..68).map(|k| [k as f64, 2.0 * k as f64]).collect(),
+        };
+        let session = Session::new(
+            Some("face.png".into()),
+            &landmarks,
+            EditorSettings::default(),
+        );
+        session.write(&path).unwrap();
+        let back = Session::read(&path).unwrap();
+        assert_eq!(back.landmarks, session.landmarks);
+        assert_eq!(back.image_path, Some(dir.path().join("face.png")));
+        assert!(is_session_path(&path));
+
+        std::fs::write(&path, "{\"version\": 1}").unwrap();
+        assert!(matches!(
+            Session::read(&path),
+            Err(SessionError::Invalid { .. })
+        ));
+        let mut short = session.clone();
+        short.landmarks.pop();
+        short.write(&path).unwrap();
+        assert!(Session::read(&path).is_err());
+    }
+}

@@ -1,0 +1,230 @@
+//! The 3D viewport inside egui. The mesh is drawn by [`crate::render`] into
+//! its own offscreen target (multisampled colour, depth buffer, resolved to
+//! a single-sample texture) that is registered with egui-wgpu as a native
+//! texture and shown as an image. It therefore looks the same in the window
+//! and in egui_kittest, whose target is colour-only and single-sample. The
+//! pass is recorded only when something changed (mesh, camera, mode, size),
+//! and vertex data is uploaded only when a new mesh arrives.
+
+use std::sync::Arc;
+
+use egui::{Color32, Rect, Sense, Vec2};
+
+use crate::render::{
+    GpuContext, MeshRenderer, OffscreenTarget, OrbitCamera, RenderMesh, ShadingMode, ViewPreset,
+};
+
+pub struct Viewport {
+    gpu: GpuContext,
+    egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
+    renderer: MeshRenderer,
+    target: Option<OffscreenTarget>,
+    texture_id: Option<egui::TextureId>,
+    pub camera: OrbitCamera,
+    pub mode: ShadingMode,
+    framed: bool,
+    dirty: bool,
+    renders: u64,
+    last_rect: Rect,
+}
+
+impl Viewport {
+    pub fn new(render_state: &egui_wgpu::RenderState) -> Self {
+        let gpu = GpuContext::new(render_state.device.clone(), render_state.queue.clone());
+        let renderer = MeshRenderer::new(&gpu);
+        Self {
+            gpu,
+            egui_renderer: render_state.renderer.clone(),
+            renderer,
+            target: None,
+            texture_id: None,
+            camera: OrbitCamera::framing(glam::Vec3::ZERO, 12.0),
+            mode: ShadingMode::Shaded,
+            framed: false,
+            dirty: true,
+            renders: 0,
+            last_rect: Rect::NOTHING,
+        }
+    }
+
+    /// The triangles (once per space).
+    pub fn set_topology(&mut self, triangles: &[[u32; 3]]) {
+        self.renderer.set_topology(&self.gpu, triangles);
+        self.dirty = true;
+    }
+
+    /// A new mesh to show (uploads its vertices now). The first one frames
+    /// the camera.
+    pub fn set_mesh(
+        &mut self,
+        mesh: &RenderMesh,
+        markers_in_world: &[[f32; 3]],
+    ) -> Result<(), String> {
+        self.renderer
+            .set_vertices(&self.gpu, mesh)
+            .map_err(|e| e.to_string())?;
+        self.renderer.set_markers(&self.gpu, markers_in_world);
+        if !self.framed {
+            let mut camera = OrbitCamera::framing_points(&mesh.positions_vec3());
+            camera.yaw_rad = self.camera.yaw_rad;
+            camera.pitch_rad = self.camera.pitch_rad;
+            self.camera = camera;
+            self.framed = true;
+        }
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// Frames the next mesh again (a new image).
+    pub fn reframe(&mut self) {
+        self.framed = false;
+    }
+
+    pub fn set_texture(&mut self, image: &image::RgbaImage) {
+        self.renderer.set_texture(&self.gpu, image);
+        self.dirty = true;
+    }
+
+    pub fn vertex_upload_count(&self) -> u64 {
+        self.renderer.vertex_upload_count()
+    }
+
+    /// How many times the pass was drawn.
+    pub fn render_count(&self) -> u64 {
+        self.renders
+    }
+
+    /// The viewport's rectangle on the last frame.
+    pub fn rect(&self) -> Rect {
+        self.last_rect
+    }
+
+    pub fn set_view(&mut self, view: ViewPreset) {
+        self.camera.set_view(view);
+        self.dirty = true;
+    }
+
+    /// The offscreen image as last drawn (blocks on the GPU; for tests and
+    /// screenshots).
+    pub fn read_back(&self) -> Option<image::RgbaImage> {
+        self.target
+            .as_ref()
+            .and_then(|t| t.read_back(&self.gpu).ok())
+    }
+
+    /// The buttons above the viewport.
+    pub fn toolbar_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            for (label, view) in [
+                ("Front", ViewPreset::Front),
+                ("Side", ViewPreset::Side),
+                ("Three-quarter", ViewPreset::ThreeQuarter),
+            ] {
+                if ui.button(label).clicked() {
+                    self.set_view(view);
+                }
+            }
+            ui.separator();
+            for (label, mode) in [
+                ("Shaded", ShadingMode::Shaded),
+                ("Textured", ShadingMode::Textured),
+                ("Wireframe", ShadingMode::Wireframe),
+            ] {
+                if ui.selectable_label(self.mode == mode, label).clicked() {
+                    self.mode = mode;
+                    self.dirty = true;
+                }
+            }
+        });
+    }
+
+    /// The 3D view in all the space `ui` gives: left drag orbits, right or
+    /// middle drag pans, the wheel zooms.
+    pub fn viewport_ui(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        let response = ui.allocate_rect(rect, Sense::click_and_drag());
+        self.last_rect = rect;
+        if response.dragged_by(egui::PointerButton::Primary) {
+            let d = response.drag_delta();
+            if d != Vec2::ZERO {
+                self.camera.orbit(d.x, d.y);
+                self.dirty = true;
+            }
+        }
+        if response.dragged_by(egui::PointerButton::Secondary)
+            || response.dragged_by(egui::PointerButton::Middle)
+        {
+            let d = response.drag_delta();
+            if d != Vec2::ZERO {
+                self.camera.pan(d.x, d.y, rect.height());
+                self.dirty = true;
+            }
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta().y);
+            if scroll != 0.0 {
+                self.camera.zoom(scroll / 50.0);
+                self.dirty = true;
+            }
+        }
+        let pixels_per_point = ui.ctx().pixels_per_point();
+        let size_px = [
+            (rect.width() * pixels_per_point).round().max(1.0) as u32,
+            (rect.height() * pixels_per_point).round().max(1.0) as u32,
+        ];
+        if self.target.as_ref().map(OffscreenTarget::size_px) != Some(size_px) {
+            let target = OffscreenTarget::new(&self.gpu, size_px);
+            let mut egui_renderer = self.egui_renderer.write();
+            match self.texture_id {
+                Some(id) => egui_renderer.update_egui_texture_from_wgpu_texture(
+                    &self.gpu.device,
+                    target.display_view(),
+                    wgpu::FilterMode::Linear,
+                    id,
+                ),
+                None => {
+                    self.texture_id = Some(egui_renderer.register_native_texture(
+                        &self.gpu.device,
+                        target.display_view(),
+                        wgpu::FilterMode::Linear,
+                    ))
+                }
+            }
+            self.target = Some(target);
+            self.dirty = true;
+        }
+        if self.dirty
+            && let Some(target) = &self.target
+        {
+            self.renderer
+                .render(&self.gpu, target, &self.camera, self.mode);
+            self.renders += 1;
+            self.dirty = false;
+        }
+        if let Some(id) = self.texture_id {
+            ui.painter_at(rect).image(
+                id,
+                rect,
+                Rect::from_min_max(egui::Pos2::ZERO, egui::Pos2::new(1.0, 1.0)),
+                Color32::WHITE,
+            );
+        }
+        if !self.renderer.has_mesh() {
+            ui.painter_at(rect).text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                "loading the face model…",
+                egui::FontId::proportional(15.0),
+                Color32::GRAY,
+            );
+        }
+    }
+}
+
+impl Drop for Viewport {
+    fn drop(&mut self) {
+        if let Some(id) = self.texture_id.take() {
+            self.egui_renderer.write().free_texture(&id);
+        }
+    }
+}
