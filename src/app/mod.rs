@@ -1,6 +1,6 @@
 //! The editor: an eframe (wgpu) window with the caricature and its 68
 //! draggable landmarks beside a live 3D preview; a background "solver"
-//! thread refits the mesh whenever the landmarks move (docs/editor.md).
+//! thread refits the mesh whenever the landmarks move (README, "The editor").
 //!
 //! One concern per file: [`image_panel`] (the image and the landmarks),
 //! [`viewport`] (the 3D view), [`solver_worker`] (the solver thread),

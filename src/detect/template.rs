@@ -132,31 +132,7 @@ pub fn place_from_eyes(
 /// `[x0, y0, x1, y1]` (image pixels; the box the user drags around the face:
 /// jaw line sides, brow tops, chin). 68 points in image pixels.
 pub fn place_in_box(mean_shape: &[[f64; 2]], face_box: [f64; 4]) -> Landmarks {
-    let (mut bx0, mut by0, mut bx1, mut by1) = (
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for p in mean_shape {
-        bx0 = bx0.min(p[0]);
-        by0 = by0.min(p[1]);
-        bx1 = bx1.max(p[0]);
-        by1 = by1.max(p[1]);
-    }
-    let (w, h) = ((bx1 - bx0).max(1e-12), (by1 - by0).max(1e-12));
-    let [x0, y0, x1, y1] = face_box;
-    Landmarks {
-        points: mean_shape
-            .iter()
-            .map(|p| {
-                [
-                    x0 + (p[0] - bx0) / w * (x1 - x0),
-                    y0 + (p[1] - by0) / h * (y1 - y0),
-                ]
-            })
-            .collect(),
-    }
+    crate::fitting::template::place_in_box(mean_shape, face_box)
 }
 
 /// Side (pixels) of the face box in the upright working image of

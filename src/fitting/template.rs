@@ -3,7 +3,7 @@
 //! or corrected.
 
 use crate::deformation::DeformationSpace;
-use crate::io::landmarks::Landmarks;
+use crate::io::landmarks::{Landmarks, bounding_box};
 
 /// The frontal projection `(x, -y)` of the reference's 68 landmark vertices,
 /// normalised to the unit box (x right, y down, the points' bounding box is
@@ -22,29 +22,19 @@ pub fn mean_template(space: &DeformationSpace) -> Vec<[f64; 2]> {
 }
 
 fn normalise_to_unit_box(pts: &[[f64; 2]]) -> Vec<[f64; 2]> {
-    let (mut x0, mut y0, mut x1, mut y1) = (
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for p in pts {
-        x0 = x0.min(p[0]);
-        y0 = y0.min(p[1]);
-        x1 = x1.max(p[0]);
-        y1 = y1.max(p[1]);
-    }
+    let [x0, y0, x1, y1] = bounding_box(pts);
     let (w, h) = ((x1 - x0).max(1e-12), (y1 - y0).max(1e-12));
     pts.iter()
         .map(|p| [(p[0] - x0) / w, (p[1] - y0) / h])
         .collect()
 }
 
-/// The template stretched onto the box `[x0, y0, x1, y1]` (image pixels).
+/// Any 2D template stretched so that its points' bounding box fills
+/// `[x0, y0, x1, y1]` (image pixels).
 pub fn place_in_box(template: &[[f64; 2]], face_box: [f64; 4]) -> Landmarks {
     let [x0, y0, x1, y1] = face_box;
     Landmarks {
-        points: template
+        points: normalise_to_unit_box(template)
             .iter()
             .map(|p| [x0 + p[0] * (x1 - x0), y0 + p[1] * (y1 - y0)])
             .collect(),
