@@ -34,6 +34,29 @@ fn eval_writes_a_table_where_ours_beats_the_baselines() {
         let rms: f64 = r[2].parse().unwrap();
         assert!(rms.is_finite() && rms >= 0.0, "{r:?}");
     }
+    // The sheets: 9 tiles (image, then 4 methods x front and side), and the
+    // mesh tiles are not blank in the face area.
+    for image in ["1", "3", "6"] {
+        let sheet = image::open(out.path().join(format!("sheet_{image}.png")))
+            .unwrap()
+            .to_rgb8();
+        assert_eq!((sheet.width(), sheet.height()), (9 * 256, 256));
+        for tile in 1..9u32 {
+            let mut values = std::collections::HashSet::new();
+            for y in 96..160 {
+                for x in 96..160 {
+                    values.insert(sheet.get_pixel(tile * 256 + x, y).0);
+                }
+            }
+            assert!(
+                values.len() > 20,
+                "sheet {image} tile {tile}: {} colours in the face area",
+                values.len()
+            );
+        }
+    }
+    let gallery = image::open(out.path().join("gallery.png")).unwrap();
+    assert_eq!(gallery.width(), 6 * 256);
     for image in ["1", "3", "6"] {
         let rms = |m: &str| -> f64 {
             rows.iter()

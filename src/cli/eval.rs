@@ -13,6 +13,8 @@ use caricature3d::baselines::linear_model::{LinearFitSettings, LinearModel, fit_
 use caricature3d::fitting::{Camera, FitPrecomputation, FitSettings, fit, landmark_rms};
 use caricature3d::io::landmarks::Landmarks;
 use caricature3d::mesh::count_inverted_triangles;
+use caricature3d::render::ViewPreset;
+use caricature3d::render::sheet::{SheetRenderer, compose, landmark_tile};
 
 use super::Context;
 use super::fit::{find_pairs, read_inputs};
@@ -22,12 +24,17 @@ pub struct EvalArgs {
     /// Folder of images, each with a landmark file of the same stem
     #[arg(long, value_name = "DIR")]
     dir: PathBuf,
-    /// Output folder (created): table.csv, table.md
+    /// Output folder (created): table.csv, table.md, sheet_<image>.png (the
+    /// caricature, then ours, 3DMM, 3DMM(-) and FWH from the front and the
+    /// side), gallery.png
     #[arg(long, value_name = "OUTDIR")]
     out: PathBuf,
     /// Use at most this many images (sorted by name)
     #[arg(long)]
     limit: Option<usize>,
+    /// Skip the PNG sheets and the gallery (no graphics adapter needed)
+    #[arg(long)]
+    no_pictures: bool,
 }
 
 struct Row {
@@ -81,6 +88,15 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
     let pre = FitPrecomputation::new(&space)?;
+    let mut pictures = if args.no_pictures {
+        None
+    } else {
+        Some(
+            SheetRenderer::new(&space.reference.triangles)
+                .context("drawing the sheets (or pass --no-pictures)")?,
+        )
+    };
+    let mut gallery = Vec::new();
     eprintln!(
         "caricature3d: loading the linear model (100 identity modes, {} expressions)",
         model.expression_names.len()
@@ -114,6 +130,15 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
             None,
             &|| false,
         )?;
+        let mut tiles = Vec::new();
+        if let Some(r) = pictures.as_mut() {
+            tiles.push(landmark_tile(&image, &landmarks));
+            for view in [ViewPreset::Front, ViewPreset::Side] {
+                tiles.push(r.view(&ours.positions, triangles, view)?);
+            }
+            gallery.push(tiles[0].clone());
+            gallery.push(tiles[1].clone());
+        }
         rows.push(Row {
             image: stem.clone(),
             method: "Ours",
@@ -137,6 +162,11 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
                 size,
                 &settings,
             );
+            if let Some(r) = pictures.as_mut() {
+                for view in [ViewPreset::Front, ViewPreset::Side] {
+                    tiles.push(r.view(&base.positions, triangles, view)?);
+                }
+            }
             rows.push(Row {
                 image: stem.clone(),
                 method: name,
@@ -160,9 +190,18 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
                 time_ms: t.elapsed().as_secs_f64() * 1e3,
             });
         }
+        if !tiles.is_empty() {
+            let sheet = args.out.join(format!("sheet_{stem}.png"));
+            let png = caricature3d::export::encode_png(&compose(&tiles, tiles.len()))?;
+            caricature3d::util::write_bytes_atomically(&sheet, &png)?;
+        }
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if !gallery.is_empty() {
+        let png = caricature3d::export::encode_png(&compose(&gallery, 6))?;
+        caricature3d::util::write_bytes_atomically(&args.out.join("gallery.png"), &png)?;
+    }
     let methods = [
         "Ours",
         "3DMM",

@@ -7,6 +7,7 @@
 pub mod camera;
 pub mod gpu;
 pub mod mesh_renderer;
+pub mod sheet;
 pub mod target;
 
 pub use camera::{OrbitCamera, ViewPreset};
