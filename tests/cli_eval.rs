@@ -31,8 +31,12 @@ fn eval_writes_a_table_where_ours_beats_the_baselines() {
         .collect();
     assert_eq!(rows.len(), 3 * 7, "{csv}");
     for r in &rows {
-        let rms: f64 = r[2].parse().unwrap();
-        assert!(rms.is_finite() && rms >= 0.0, "{r:?}");
+        for col in [2, 5, 6] {
+            let v: f64 = r[col].parse().unwrap();
+            assert!(v.is_finite() && v >= 0.0, "{r:?}");
+        }
+        let _: usize = r[3].parse().unwrap();
+        let _: usize = r[4].parse().unwrap();
     }
     // The sheets: 9 tiles (image, then 4 methods x front and side), and the
     // mesh tiles are not blank in the face area.
@@ -55,6 +59,11 @@ fn eval_writes_a_table_where_ours_beats_the_baselines() {
             );
         }
     }
+    let chart = image::open(out.path().join("error_per_method.png"))
+        .unwrap()
+        .to_rgb8();
+    let colours: std::collections::HashSet<[u8; 3]> = chart.pixels().map(|p| p.0).collect();
+    assert!(colours.len() > 10, "the bar chart is blank");
     let gallery = image::open(out.path().join("gallery.png")).unwrap();
     assert_eq!(gallery.width(), 6 * 256);
     for image in ["1", "3", "6"] {

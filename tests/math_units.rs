@@ -268,3 +268,26 @@ fn levenberg_marquardt_solves_rosenbrock_and_reports_why_it_stopped() {
     assert_eq!(capped.termination, Termination::MaxIterations);
     assert_eq!(capped.iterations, 2);
 }
+
+#[test]
+fn crossing_triangle_pairs_are_counted() {
+    use caricature3d::mesh::count_crossing_triangle_pairs;
+    // Two triangles piercing each other, and one far away.
+    let p = vec![
+        DVec3::new(0.0, 0.0, 0.0),
+        DVec3::new(2.0, 0.0, 0.0),
+        DVec3::new(0.0, 2.0, 0.0),
+        DVec3::new(0.5, 0.5, -1.0),
+        DVec3::new(0.5, 0.5, 1.0),
+        DVec3::new(1.5, 1.5, 1.0),
+        DVec3::new(10.0, 10.0, 10.0),
+        DVec3::new(11.0, 10.0, 10.0),
+        DVec3::new(10.0, 11.0, 10.0),
+    ];
+    let t = vec![[0, 1, 2], [3, 4, 5], [6, 7, 8]];
+    assert_eq!(count_crossing_triangle_pairs(&p, &t, &|_| false), 1);
+    assert_eq!(count_crossing_triangle_pairs(&p, &t, &|k| k == 1), 0);
+    // A flat grid crosses nothing.
+    let (gp, gt) = grid(6);
+    assert_eq!(count_crossing_triangle_pairs(&gp, &gt, &|_| false), 0);
+}

@@ -10,9 +10,10 @@ use glam::{DVec2, DVec3};
 
 use caricature3d::baselines::arap::{ArapConstraints, ArapPrecomputation};
 use caricature3d::baselines::linear_model::{LinearFitSettings, LinearModel, fit_linear};
+use caricature3d::deformation::extract_weights::extract_weights;
 use caricature3d::fitting::{Camera, FitPrecomputation, FitSettings, fit, landmark_rms};
 use caricature3d::io::landmarks::Landmarks;
-use caricature3d::mesh::count_inverted_triangles;
+use caricature3d::mesh::{count_crossing_triangle_pairs, count_inverted_triangles};
 use caricature3d::render::ViewPreset;
 use caricature3d::render::sheet::{SheetRenderer, compose, landmark_tile};
 
@@ -26,7 +27,7 @@ pub struct EvalArgs {
     dir: PathBuf,
     /// Output folder (created): table.csv, table.md, sheet_<image>.png (the
     /// caricature, then ours, 3DMM, 3DMM(-) and FWH from the front and the
-    /// side), gallery.png
+    /// side), gallery.png, error_per_method.png
     #[arg(long, value_name = "OUTDIR")]
     out: PathBuf,
     /// Use at most this many images (sorted by name)
@@ -42,7 +43,51 @@ struct Row {
     method: &'static str,
     rms_px: f64,
     inverted: usize,
+    /// Pairs of crossing triangles away from the lips.
+    crossing: usize,
+    /// E_def (normalised by the face width squared) of the mesh against the
+    /// deformation space: how well the space's best weights explain it.
+    e_def: f64,
     time_ms: f64,
+}
+
+/// Mesh quality figures of one result: (inverted triangles, crossing pairs
+/// away from the lips, E_def).
+fn quality(
+    space: &caricature3d::deformation::DeformationSpace,
+    positions: &[DVec3],
+    lips: &[bool],
+) -> (usize, usize, f64) {
+    let triangles = &space.reference.triangles;
+    let inverted = count_inverted_triangles(&space.reference.positions, positions, triangles);
+    let crossing = count_crossing_triangle_pairs(positions, triangles, &|t| lips[t]);
+    let lm = caricature3d::lm::LmSettings {
+        max_iterations: 30,
+        energy_tolerance: 1e-4,
+        ..Default::default()
+    };
+    let e_def = extract_weights(space, positions, &space.weight_hessian, &lm)
+        .map(|(_, r)| r.final_energy / (space.face_width * space.face_width))
+        .unwrap_or(f64::NAN);
+    (inverted, crossing, e_def)
+}
+
+/// Triangles of the lips (within 0.75 mouth widths of the mouth's centre on
+/// the reference), where closed lips already touch and cross on ICT's mesh.
+fn lip_triangles(space: &caricature3d::deformation::DeformationSpace) -> Vec<bool> {
+    let r = &space.reference.positions;
+    let lm = space.landmark_sets.landmarks;
+    let centre = (48..68).map(|k| r[lm[k] as usize]).sum::<DVec3>() / 20.0;
+    let width = r[lm[48] as usize].distance(r[lm[54] as usize]);
+    space
+        .reference
+        .triangles
+        .iter()
+        .map(|t| {
+            ((r[t[0] as usize] + r[t[1] as usize] + r[t[2] as usize]) / 3.0).distance(centre)
+                < 0.75 * width
+        })
+        .collect()
 }
 
 fn arap_onto_landmarks(
@@ -102,8 +147,8 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
         model.expression_names.len()
     );
     let linear = LinearModel::load(&model, 100)?;
-    let reference = &space.reference.positions;
     let triangles = &space.reference.triangles;
+    let lips = lip_triangles(&space);
     let bar = indicatif::ProgressBar::new(pairs.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("evaluating {bar:30} {pos}/{len} {msg}")
@@ -139,12 +184,16 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
             gallery.push(tiles[0].clone());
             gallery.push(tiles[1].clone());
         }
+        let time_ms = t.elapsed().as_secs_f64() * 1e3;
+        let (inverted, crossing, e_def) = quality(&space, &ours.positions, &lips);
         rows.push(Row {
             image: stem.clone(),
             method: "Ours",
             rms_px: ours.rms_px.all,
-            inverted: count_inverted_triangles(reference, &ours.positions, triangles),
-            time_ms: t.elapsed().as_secs_f64() * 1e3,
+            inverted,
+            crossing,
+            e_def,
+            time_ms,
         });
         for (name, arap_name, lambda_reg, expression_box) in baselines {
             let t = Instant::now();
@@ -167,12 +216,16 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
                     tiles.push(r.view(&base.positions, triangles, view)?);
                 }
             }
+            let time_ms = t.elapsed().as_secs_f64() * 1e3;
+            let (inverted, crossing, e_def) = quality(&space, &base.positions, &lips);
             rows.push(Row {
                 image: stem.clone(),
                 method: name,
                 rms_px: base.rms_px.all,
-                inverted: count_inverted_triangles(reference, &base.positions, triangles),
-                time_ms: t.elapsed().as_secs_f64() * 1e3,
+                inverted,
+                crossing,
+                e_def,
+                time_ms,
             });
             let t = Instant::now();
             let (moved, rms) = arap_onto_landmarks(
@@ -182,12 +235,16 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
                 &base.camera,
                 &landmarks,
             )?;
+            let time_ms = t.elapsed().as_secs_f64() * 1e3;
+            let (inverted, crossing, e_def) = quality(&space, &moved, &lips);
             rows.push(Row {
                 image: stem.clone(),
                 method: arap_name,
                 rms_px: rms,
-                inverted: count_inverted_triangles(reference, &moved, triangles),
-                time_ms: t.elapsed().as_secs_f64() * 1e3,
+                inverted,
+                crossing,
+                e_def,
+                time_ms,
             });
         }
         if !tiles.is_empty() {
@@ -211,23 +268,27 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
         "3DMM(-)+ARAP",
         "FWH+ARAP",
     ];
-    let mut csv = String::from("image,method,rms_px,inverted_triangles,time_ms\n");
+    let mut csv = String::from(
+        "image,method,rms_px,inverted_triangles,crossing_pairs_away_from_lips,e_def,time_ms\n",
+    );
     for r in &rows {
         csv.push_str(&format!(
-            "{},{},{:.5},{},{:.1}\n",
-            r.image, r.method, r.rms_px, r.inverted, r.time_ms
+            "{},{},{:.5},{},{},{:.5},{:.1}\n",
+            r.image, r.method, r.rms_px, r.inverted, r.crossing, r.e_def, r.time_ms
         ));
     }
     let mut md = String::from(
-        "## Mean landmark RMS (E_error = sqrt(E_lan / 68), pixels)\n\n| method | mean RMS (px) | mean inverted triangles | mean time (ms) |\n| --- | --- | --- | --- |\n",
+        "## Mean landmark RMS (E_error = sqrt(E_lan / 68), pixels) and mesh quality\n\n| method | mean RMS (px) | mean inverted triangles | mean crossing pairs away from the lips | mean E_def | mean time (ms) |\n| --- | --- | --- | --- | --- | --- |\n",
     );
     for m in methods {
         let sel: Vec<&Row> = rows.iter().filter(|r| r.method == m).collect();
         let k = sel.len().max(1) as f64;
         md.push_str(&format!(
-            "| {m} | {:.4} | {:.1} | {:.0} |\n",
+            "| {m} | {:.4} | {:.1} | {:.1} | {:.4} | {:.0} |\n",
             sel.iter().map(|r| r.rms_px).sum::<f64>() / k,
             sel.iter().map(|r| r.inverted as f64).sum::<f64>() / k,
+            sel.iter().map(|r| r.crossing as f64).sum::<f64>() / k,
+            sel.iter().map(|r| r.e_def).sum::<f64>() / k,
             sel.iter().map(|r| r.time_ms).sum::<f64>() / k
         ));
     }
@@ -249,6 +310,18 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
         }
         md.push('\n');
     }
+    let bars: Vec<(String, f64)> = methods
+        .iter()
+        .map(|m| {
+            let sel: Vec<&Row> = rows.iter().filter(|r| r.method == *m).collect();
+            (
+                m.to_string(),
+                sel.iter().map(|r| r.rms_px).sum::<f64>() / sel.len().max(1) as f64,
+            )
+        })
+        .collect();
+    let chart = super::chart::bar_chart_png("Landmark error per method (Table 1)", &bars)?;
+    caricature3d::util::write_bytes_atomically(&args.out.join("error_per_method.png"), &chart)?;
     caricature3d::util::write_bytes_atomically(&args.out.join("table.csv"), csv.as_bytes())?;
     caricature3d::util::write_bytes_atomically(&args.out.join("table.md"), md.as_bytes())?;
     eprintln!(

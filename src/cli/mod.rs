@@ -1,5 +1,6 @@
 //! Subcommands. Errors are `anyhow` here, at the binary's edge.
 
+mod chart;
 mod detect;
 mod edit;
 mod eval;
