@@ -10,16 +10,16 @@
 //! `sum_j c_ij e'_ij e_ij^T`; global step: the sparse linear system in P'
 //! (3n x 3n, vertex-major), whose matrix does not change between iterations.
 
+use faer::Mat;
 use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, Side};
+use faer::sparse::Triplet;
+use faer::sparse::linalg::solvers::Llt;
 use glam::{DMat3, DVec2, DVec3};
 
 use crate::deformation::cotangent_weights::{EdgeWeights, cotangent_weights};
 use crate::deformation::deformation_gradient::cross_moments;
 use crate::deformation::polar::polar_decomposition;
-use crate::deformation::reconstruct::SolveError;
+use crate::deformation::reconstruct::{SolveError, factor_spd};
 use crate::fitting::Camera;
 
 /// Constraints of an ARAP solve.
@@ -105,12 +105,7 @@ impl ArapPrecomputation {
                 }
             }
         }
-        let a = SparseColMat::<usize, f64>::try_new_from_triplets(3 * n, 3 * n, &triplets)
-            .map_err(|e| SolveError::Build(format!("{e:?}")))?;
-        let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
-            .map_err(|e| SolveError::Build(format!("{e:?}")))?;
-        let llt = Llt::try_new_with_symbolic(symbolic, a.as_ref(), Side::Lower)
-            .map_err(|e| SolveError::NotPositiveDefinite(format!("{e:?}")))?;
+        let llt = factor_spd(3 * n, &triplets)?;
         Ok(Self {
             rest: rest.to_vec(),
             weights,

@@ -19,6 +19,21 @@ pub enum SolveError {
     NotPositiveDefinite(String),
 }
 
+/// Assembles an `n x n` symmetric positive definite matrix from its lower
+/// triangle's `triplets` (duplicates summed) and factors it (symbolic, then
+/// numeric Cholesky).
+pub fn factor_spd(
+    n: usize,
+    triplets: &[Triplet<usize, usize, f64>],
+) -> Result<Llt<usize, f64>, SolveError> {
+    let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, triplets)
+        .map_err(|e| SolveError::Build(format!("{e:?}")))?;
+    let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
+        .map_err(|e| SolveError::Build(format!("{e:?}")))?;
+    Llt::try_new_with_symbolic(symbolic, a.as_ref(), Side::Lower)
+        .map_err(|e| SolveError::NotPositiveDefinite(format!("{e:?}")))
+}
+
 /// The factored matrix `K = 2 L + mu e_a e_a^T` of Eq. 8, where
 /// `(L x)_i = sum_j c_ij (x_i - x_j)` is the cotangent Laplacian of the
 /// reference (shape n x n, the same for x, y and z) and the anchor term pins
@@ -52,16 +67,7 @@ impl ReconstructionPrecomputation {
         for (v, d) in diag.iter().enumerate() {
             triplets.push(Triplet::new(v, v, *d));
         }
-        let k = SparseColMat::<usize, f64>::try_new_from_triplets(
-            vertex_count,
-            vertex_count,
-            &triplets,
-        )
-        .map_err(|e| SolveError::Build(format!("{e:?}")))?;
-        let symbolic = SymbolicLlt::try_new(k.symbolic(), Side::Lower)
-            .map_err(|e| SolveError::Build(format!("{e:?}")))?;
-        let llt = Llt::try_new_with_symbolic(symbolic, k.as_ref(), Side::Lower)
-            .map_err(|e| SolveError::NotPositiveDefinite(format!("{e:?}")))?;
+        let llt = factor_spd(vertex_count, &triplets)?;
         Ok(Self {
             vertex_count,
             anchor,

@@ -15,14 +15,13 @@ use std::collections::HashMap;
 use std::sync::{Arc, RwLock};
 
 use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
-use faer::sparse::{SparseColMat, Triplet};
+use faer::sparse::Triplet;
 use faer::{Mat, Side};
 use glam::{DVec2, DVec3};
 
 use super::camera::Camera;
 use crate::deformation::DeformationSpace;
-use crate::deformation::reconstruct::{SolveError, add_anchor};
+use crate::deformation::reconstruct::{SolveError, add_anchor, factor_spd};
 
 /// Columns `g_v = K^-1 e_v` (shape n) for landmark candidate vertices,
 /// computed on first use and kept.
@@ -202,12 +201,7 @@ pub fn p_step_refactor(
             rhs[(3 * v + d, 0)] += f[d];
         }
     }
-    let a = SparseColMat::<usize, f64>::try_new_from_triplets(3 * n, 3 * n, &triplets)
-        .map_err(|e| SolveError::Build(format!("{e:?}")))?;
-    let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
-        .map_err(|e| SolveError::Build(format!("{e:?}")))?;
-    let llt = Llt::try_new_with_symbolic(symbolic, a.as_ref(), Side::Lower)
-        .map_err(|e| SolveError::NotPositiveDefinite(format!("{e:?}")))?;
+    let llt = factor_spd(3 * n, &triplets)?;
     llt.solve_in_place(rhs.as_mut());
     Ok((0..n)
         .map(|i| DVec3::new(rhs[(3 * i, 0)], rhs[(3 * i + 1, 0)], rhs[(3 * i + 2, 0)]))
