@@ -141,21 +141,11 @@ pub fn energy_gradient(
     blend: &Blend,
     target: &DeformationTarget,
 ) -> Vec<f64> {
-    let n = space.vertex_count();
-    let sym = sym_basis();
-    let mut g_phi = Col::<f64>::zeros(3 * n);
-    let mut g_s = Col::<f64>::zeros(6 * n);
-    for i in 0..n {
-        let t = blend.rotations[i] * blend.stretches[i];
-        let g_t = (t * space.edge_moments[i] - target.cross_moments[i]) * 2.0;
-        let e = local_basis(blend, i, &sym);
-        for k in 0..3 {
-            g_phi[3 * i + k] = frob(g_t, e[k]);
-        }
-        for k in 0..6 {
-            g_s[6 * i + k] = frob(g_t, e[3 + k]);
-        }
-    }
+    // The f64 pull-back of the per-vertex gradients (the fast path does the
+    // same in f32 through the compact basis).
+    let (g_phi, g_s) = local_gradients(space, blend, target);
+    let g_phi = Col::<f64>::from_fn(3 * g_phi.len(), |r| g_phi[r / 3][r % 3]);
+    let g_s = Col::<f64>::from_fn(6 * g_s.len(), |r| g_s[r / 6][r % 6]);
     let gr: Col<f64> = space.log_rotations.transpose() * &g_phi;
     let gs: Col<f64> = space.stretches.transpose() * &g_s;
     gr.iter().chain(gs.iter()).copied().collect()

@@ -398,15 +398,13 @@ pub fn fit(
             gradients = problem.blend_at(&theta).gradients();
             quasi_newton = problem.quasi_newton;
             weights = Weights::from_slice(&theta);
-            let mut rhs =
-                deformation_rhs(&space.reference.positions, &space.edge_weights, &gradients);
-            crate::deformation::reconstruct::add_anchor(
+            model_shape = Some(crate::deformation::reconstruct::reconstruct_from_gradients(
                 &space.precomputation,
-                &mut rhs,
+                &space.reference.positions,
+                &space.edge_weights,
+                &gradients,
                 positions[space.anchor],
-            );
-            space.precomputation.solve_in_place(rhs.as_mut());
-            model_shape = Some(crate::deformation::reconstruct::mat_to_points(&rhs));
+            ));
             w_report = Some(report);
         }
         let w_step_ms = t2.elapsed().as_secs_f64() * 1e3;
