@@ -143,10 +143,19 @@ pub fn count_crossing_triangle_pairs(
     triangles: &[[u32; 3]],
     skip: &dyn Fn(usize) -> bool,
 ) -> usize {
+    crossing_triangle_pairs(positions, triangles, skip).len()
+}
+
+/// The pairs `(s, t)`, `s < t`, of [`count_crossing_triangle_pairs`], sorted.
+pub fn crossing_triangle_pairs(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    skip: &dyn Fn(usize) -> bool,
+) -> Vec<(usize, usize)> {
     use std::collections::{HashMap, HashSet};
     let kept: Vec<usize> = (0..triangles.len()).filter(|&t| !skip(t)).collect();
     if kept.is_empty() {
-        return 0;
+        return Vec::new();
     }
     let mut edge_sum = 0.0;
     for &t in &kept {
@@ -196,5 +205,78 @@ pub fn count_crossing_triangle_pairs(
             }
         }
     }
-    pairs.len()
+    let mut pairs: Vec<(usize, usize)> = pairs.into_iter().collect();
+    pairs.sort_unstable();
+    pairs
+}
+
+/// Triangles near the lips: those with a vertex closer than
+/// `fraction * mouth_width` to one of the lip landmark vertices
+/// (`lip_vertices`, landmarks 48-67), where `mouth_width` is the distance
+/// between the mouth corners `mouth_corners` (landmarks 48 and 54), all
+/// measured on `positions` (shape n, model units). Closed lips touch, so
+/// crossing-triangle counts skip these (`fraction = 0.25`: "away from the
+/// lips" in docs and tests).
+pub fn lip_triangles(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    lip_vertices: &[u32],
+    mouth_corners: [u32; 2],
+    fraction: f64,
+) -> Vec<bool> {
+    let width = positions[mouth_corners[0] as usize].distance(positions[mouth_corners[1] as usize]);
+    let radius2 = (fraction * width).powi(2);
+    let lips: Vec<DVec3> = lip_vertices.iter().map(|&v| positions[v as usize]).collect();
+    let near: Vec<bool> = positions
+        .iter()
+        .map(|p| lips.iter().any(|q| p.distance_squared(*q) < radius2))
+        .collect();
+    triangles
+        .iter()
+        .map(|t| t.iter().any(|&v| near[v as usize]))
+        .collect()
+}
+
+/// Folds: interior edges whose two triangles' normals are more than
+/// `angle_deg` degrees apart (0 = flat, 180 = folded flat onto itself).
+/// Degenerate (zero-area) triangles are skipped.
+pub fn count_folds(positions: &[DVec3], triangles: &[[u32; 3]], angle_deg: f64) -> usize {
+    let cos_limit = angle_deg.to_radians().cos();
+    let mut edge_faces: std::collections::HashMap<(u32, u32), Vec<usize>> =
+        std::collections::HashMap::new();
+    for (k, t) in triangles.iter().enumerate() {
+        for e in 0..3 {
+            let (a, b) = (t[e], t[(e + 1) % 3]);
+            edge_faces.entry((a.min(b), a.max(b))).or_default().push(k);
+        }
+    }
+    let normals: Vec<DVec3> = triangles
+        .iter()
+        .map(|t| triangle_normal(positions, t).normalize_or_zero())
+        .collect();
+    edge_faces
+        .values()
+        .filter(|faces| faces.len() == 2)
+        .filter(|faces| {
+            let (a, b) = (normals[faces[0]], normals[faces[1]]);
+            a != DVec3::ZERO && b != DVec3::ZERO && a.dot(b) < cos_limit
+        })
+        .count()
+}
+
+/// The largest edge stretch, `|e'| / |e|` over the edges of `triangles`, of
+/// `deformed` against `reference` (both shape n, same units). Edges of zero
+/// reference length are skipped.
+pub fn max_edge_stretch(reference: &[DVec3], deformed: &[DVec3], triangles: &[[u32; 3]]) -> f64 {
+    let mut worst: f64 = 0.0;
+    for t in triangles {
+        for e in 0..3 {
+            let (a, b) = (t[e] as usize, t[(e + 1) % 3] as usize);
+            let l0 = reference[a].distance(reference[b]);
+            if l0 > 0.0 {
+                worst = worst.max(deformed[a].distance(deformed[b]) / l0);
+            }
+        }
+    }
+    worst
 }

@@ -258,6 +258,16 @@ pub struct WeightProblem<'a> {
     /// `QuasiNewton::new(&space.weight_hessian)`; keep it between w-steps).
     pub quasi_newton: QuasiNewton,
     pub stop: Option<&'a dyn Fn() -> bool>,
+    /// `gamma`: adds `gamma |theta|^2` to the energy (units of E_def, cm^2;
+    /// 0 for Eq. 9 as it stands). The fit's w-step uses it to keep the
+    /// weights from extrapolating into folds (README, "Fitting").
+    pub ridge: f64,
+}
+
+impl WeightProblem<'_> {
+    fn ridge_energy(&self, theta: &[f64]) -> f64 {
+        self.ridge * theta.iter().map(|t| t * t).sum::<f64>()
+    }
 }
 
 /// The last blend evaluated: LM evaluates the energy at a trial point and,
@@ -366,12 +376,12 @@ impl LeastSquaresProblem for WeightProblem<'_> {
     }
     fn energy(&mut self, theta: &[f64]) -> f64 {
         let b = self.blend_at(theta);
-        deformation_energy(self.space, &b.gradients(), self.target)
+        deformation_energy(self.space, &b.gradients(), self.target) + self.ridge_energy(theta)
     }
     fn linearize(&mut self, theta: &[f64]) -> (f64, Vec<f64>, Mat<f64>) {
         let b = self.blend_at(theta);
         let e = deformation_energy(self.space, &b.gradients(), self.target);
-        match self.method {
+        let (e, mut g, mut h) = match self.method {
             WStepMethod::FixedHessian => {
                 let (g_phi, g_s) = local_gradients(self.space, &b, self.target);
                 let g = self.space.compact.pull_back(&g_phi, &g_s);
@@ -388,7 +398,14 @@ impl LeastSquaresProblem for WeightProblem<'_> {
                 let g: Col<f64> = j.transpose() * &rc;
                 (e, g.iter().map(|v| 2.0 * v).collect(), h)
             }
+        };
+        if self.ridge > 0.0 {
+            for (k, (gk, t)) in g.iter_mut().zip(theta).enumerate() {
+                *gk += 2.0 * self.ridge * t;
+                h[(k, k)] += 2.0 * self.ridge;
+            }
         }
+        (e + self.ridge_energy(theta), g, h)
     }
     fn should_stop(&self) -> bool {
         self.stop.is_some_and(|f| f())
@@ -480,6 +497,7 @@ pub fn extract_weights(
 ) -> Result<(Weights, LmReport), SpaceError> {
     let target = DeformationTarget::new(space, deformed);
     let mut problem = WeightProblem {
+        ridge: 0.0,
         space,
         target: &target,
         method: WStepMethod::FixedHessian,

@@ -16,6 +16,7 @@
 pub mod camera;
 pub mod p_step;
 pub mod silhouette;
+pub mod space_correction;
 pub mod template;
 pub mod texture;
 
@@ -46,6 +47,9 @@ pub enum PStepMethod {
     Woodbury,
     /// Assemble and factor the full 3n x 3n matrix every iteration.
     Refactor,
+    /// Over smooth space deformations of the weights' face
+    /// (`space_correction`; README, "Fitting": crossing triangles).
+    Space,
 }
 
 /// Which landmarks the camera update fits.
@@ -73,6 +77,10 @@ impl CameraLandmarks {
     }
 }
 
+/// Default `gamma / W^2` of the w-step's ridge (README, "Fitting": crossing
+/// triangles and folds against gamma).
+pub const DEFAULT_WEIGHT_RIDGE: f64 = 3e-2;
+
 /// Settings of Algorithm 1.
 #[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct FitSettings {
@@ -93,6 +101,9 @@ pub struct FitSettings {
     /// A w-step's LM stops when an accepted step lowers E_def by less than
     /// this fraction.
     pub w_step_tolerance: f64,
+    /// `gamma / W^2`: the w-step minimises `E_def + gamma |w|^2` (on the
+    /// normalised energy); 0 is the paper's w-step.
+    pub weight_ridge: f64,
 }
 
 impl Default for FitSettings {
@@ -103,10 +114,11 @@ impl Default for FitSettings {
             epsilon: 1e-2,
             silhouette: true,
             camera_landmarks: CameraLandmarks::Inner,
-            p_step: PStepMethod::Woodbury,
+            p_step: PStepMethod::Space,
             w_step: WStepMethod::FixedHessian,
             w_step_iterations: 30,
             w_step_tolerance: 1e-4,
+            weight_ridge: DEFAULT_WEIGHT_RIDGE,
         }
     }
 }
@@ -115,7 +127,7 @@ impl FitSettings {
     /// The faithful, plain path: refactor every iteration, dense-Jacobian LM.
     pub fn plain() -> Self {
         Self {
-            p_step: PStepMethod::Refactor,
+            p_step: PStepMethod::Space,
             w_step: WStepMethod::DenseJacobian,
             ..Self::default()
         }
@@ -196,6 +208,7 @@ pub struct FitResult {
 pub struct FitPrecomputation {
     pub silhouette: SilhouetteLines,
     pub green: GreenColumns,
+    pub space_basis: space_correction::SpaceCorrectionBasis,
 }
 
 impl FitPrecomputation {
@@ -205,7 +218,13 @@ impl FitPrecomputation {
         let green = GreenColumns::default();
         // The inner landmark vertices never change: solve for them now.
         green.get(space, &space.landmark_sets.landmarks);
-        Ok(Self { silhouette, green })
+        let space_basis = space_correction::SpaceCorrectionBasis::new(space);
+        space_basis.prepare(space, &space.landmark_sets.landmarks);
+        Ok(Self {
+            silhouette,
+            green,
+            space_basis,
+        })
     }
 }
 
@@ -252,6 +271,12 @@ pub fn fit(
         return Err(FitError::Settings(
             "at least one iteration is needed".into(),
         ));
+    }
+    if !(settings.weight_ridge.is_finite() && settings.weight_ridge >= 0.0) {
+        return Err(FitError::Settings(format!(
+            "weight_ridge must be >= 0, got {}",
+            settings.weight_ridge
+        )));
     }
     if !(settings.epsilon.is_finite() && settings.epsilon >= 0.0) {
         return Err(FitError::Settings(format!(
@@ -353,6 +378,9 @@ pub fn fit(
         positions = match settings.p_step {
             PStepMethod::Woodbury => p_step_woodbury(space, &pre.green, b, anchor_target, &term),
             PStepMethod::Refactor => p_step_refactor(space, &b, anchor_target, &term)?,
+            PStepMethod::Space => {
+                space_correction::p_step_space(space, &pre.space_basis, shape, &term)
+            }
         };
         if positions.iter().any(|p| !p.is_finite()) {
             return Err(FitError::NonFinite);
@@ -382,6 +410,7 @@ pub fn fit(
             let mut theta = weights.to_vec();
             quasi_newton.forget_last_step();
             let mut problem = WeightProblem {
+                ridge: settings.weight_ridge * w_norm2,
                 space,
                 target: &target,
                 method: settings.w_step,
