@@ -15,6 +15,7 @@ pub mod fitting;
 pub mod io;
 pub mod lm;
 pub mod mesh;
+pub mod parts;
 pub mod pipeline;
 pub mod render;
 pub mod util;

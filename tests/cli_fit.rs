@@ -202,10 +202,63 @@ fn obj_and_gltf_outputs_come_with_their_files() {
         assert!(dir.path().join(f).is_file(), "{f} missing");
     }
     let obj = std::fs::read_to_string(dir.path().join("face.obj")).unwrap();
-    assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), 11248);
-    assert_eq!(obj.lines().filter(|l| l.starts_with("vn ")).count(), 11248);
-    assert_eq!(obj.lines().filter(|l| l.starts_with("vt ")).count(), 11248);
+    // The head first (its vertices are the first 11248 `v` lines, ICT
+    // 0..11247), then each part with ICT's vertex count for its range.
+    let mut objects: Vec<(String, usize)> = Vec::new();
+    for line in obj.lines() {
+        if let Some(name) = line.strip_prefix("o ") {
+            objects.push((name.to_string(), 0));
+        } else if line.starts_with("v ") {
+            objects.last_mut().expect("a `v` line before any `o`").1 += 1;
+        }
+    }
+    let expected = [
+        ("head", 11248),
+        ("eye_left", 23021 - 21451),
+        ("eye_right", 24591 - 23021),
+        ("eye_socket_left", 13678 - 13294),
+        ("eye_socket_right", 14062 - 13678),
+        ("mouth_socket", 13294 - 11248),
+        ("gums_tongue", 17039 - 14062),
+        ("teeth", 21451 - 17039),
+    ];
+    let found: Vec<(&str, usize)> = objects.iter().map(|(n, c)| (n.as_str(), *c)).collect();
+    assert_eq!(found, expected);
+    let total: usize = expected.iter().map(|e| e.1).sum();
+    assert_eq!(obj.lines().filter(|l| l.starts_with("vn ")).count(), total);
+    // Texture coordinates: the head's and the two eyeballs'.
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("vt ")).count(),
+        11248 + 2 * 1570
+    );
+    assert_eq!(obj.lines().filter(|l| l.starts_with("g ")).count(), 8);
+    assert_eq!(obj.lines().filter(|l| l.starts_with("usemtl ")).count(), 8);
     assert!(obj.contains("mtllib face.mtl"));
+    let mtl = std::fs::read_to_string(dir.path().join("face.mtl")).unwrap();
+    for (name, _) in expected {
+        assert!(
+            mtl.contains(&format!("newmtl {name}\n")),
+            "{name} has no material"
+        );
+    }
+    for f in ["face_eye_left.png", "face_eye_right.png"] {
+        assert!(dir.path().join(f).is_file(), "{f} missing");
+        assert!(mtl.contains(&format!("map_Kd {f}")));
+    }
+    let gltf: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("face.gltf")).unwrap()).unwrap();
+    let nodes: Vec<&str> = gltf["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(nodes, expected.map(|e| e.0));
+    assert_eq!(gltf["materials"].as_array().unwrap().len(), 8);
+    for uri in gltf["images"].as_array().unwrap() {
+        let uri = uri["uri"].as_str().unwrap();
+        assert!(dir.path().join(uri).is_file(), "{uri} missing");
+    }
     // The texture is the caricature's colours on the face, not one flat colour.
     let tex = image::open(dir.path().join("face.png")).unwrap().to_rgb8();
     let centre = tex.get_pixel(tex.width() / 2, tex.height() * 2 / 5).0;
@@ -217,6 +270,42 @@ fn obj_and_gltf_outputs_come_with_their_files() {
         distinct.len()
     );
     assert_ne!(centre, corner);
+}
+
+/// `--head-only` writes today's single head mesh: ICT vertices 0..11247 and
+/// nothing else, in one object.
+#[test]
+fn head_only_writes_the_head_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let (image, landmarks) = example();
+    for name in ["head.obj", "head.glb"] {
+        let out = dir.path().join(name);
+        let (ok, stderr) = run(&[
+            "fit",
+            "--image",
+            image.to_str().unwrap(),
+            "--landmarks",
+            landmarks.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--head-only",
+        ]);
+        assert!(ok, "{stderr}");
+    }
+    let obj = std::fs::read_to_string(dir.path().join("head.obj")).unwrap();
+    assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), 11248);
+    assert_eq!(obj.lines().filter(|l| l.starts_with("vt ")).count(), 11248);
+    assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 22288);
+    assert!(
+        !obj.lines()
+            .any(|l| l.starts_with("o ") || l.starts_with("g "))
+    );
+    assert!(!dir.path().join("head_eye_left.png").exists());
+    let glb = std::fs::read(dir.path().join("head.glb")).unwrap();
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    assert_eq!(doc["nodes"].as_array().unwrap().len(), 1);
+    assert_eq!(doc["meshes"].as_array().unwrap().len(), 1);
 }
 
 /// The Khronos glTF Validator (npm package gltf-validator), installed on
@@ -268,6 +357,37 @@ fn the_glb_passes_the_khronos_gltf_validator() {
     );
     let issues: serde_json::Value = serde_json::from_slice(&res.stdout).unwrap();
     assert_eq!(issues["numErrors"], 0, "validator errors: {issues}");
+    assert_eq!(issues["numWarnings"], 0, "validator warnings: {issues}");
+    // One named node, mesh and material per object, the head first.
+    let glb = std::fs::read(&out).unwrap();
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    let names = |key: &str| -> Vec<String> {
+        doc[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|n| n["name"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let expected = [
+        "head",
+        "eye_left",
+        "eye_right",
+        "eye_socket_left",
+        "eye_socket_right",
+        "mouth_socket",
+        "gums_tongue",
+        "teeth",
+    ];
+    assert_eq!(names("nodes"), expected);
+    assert_eq!(names("meshes"), expected);
+    assert_eq!(names("materials"), expected);
+    assert_eq!(doc["scenes"][0]["nodes"].as_array().unwrap().len(), 8);
+    assert_eq!(
+        doc["accessors"][0]["count"], 11248,
+        "the head's positions come first"
+    );
     eprintln!(
         "glTF validator: {} errors, {} warnings",
         issues["numErrors"], issues["numWarnings"]

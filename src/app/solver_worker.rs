@@ -414,6 +414,7 @@ fn run(
                     Some((fit, _)) => crate::pipeline::write_result(
                         &path,
                         &state.space,
+                        None,
                         fit,
                         &image,
                         exaggeration,

@@ -7,9 +7,11 @@ use clap::Args;
 
 use caricature3d::deformation::DeformationSpace;
 use caricature3d::export::Format;
+use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
 use caricature3d::io::image_file::load_image;
 use caricature3d::io::landmarks::Landmarks;
+use caricature3d::parts::PartsModel;
 use caricature3d::pipeline::{fit_report, write_result};
 
 use super::Context;
@@ -40,6 +42,21 @@ pub struct FitOptions {
     /// Keep the jaw-line landmarks on fixed vertices (no silhouette update)
     #[arg(long)]
     pub no_silhouette: bool,
+    /// Write the head alone (ICT vertices 0-11247), without the eyes, teeth,
+    /// gums, tongue and mouth and eye sockets
+    #[arg(long)]
+    pub head_only: bool,
+}
+
+impl FitOptions {
+    /// The parts to place on each head (none with --head-only).
+    pub fn parts_model(&self, model: &FaceModel) -> Result<Option<PartsModel>> {
+        if self.head_only {
+            Ok(None)
+        } else {
+            Ok(Some(PartsModel::new(model)?))
+        }
+    }
 }
 
 impl FitOptions {
@@ -135,6 +152,8 @@ pub struct OutputPaths<'a> {
     pub report: Option<&'a Path>,
     /// Weights scale of the written mesh (Fig. 2).
     pub exaggeration: f64,
+    /// The parts written with the head (`None`: the head alone).
+    pub parts: Option<&'a PartsModel>,
 }
 
 /// Writes the mesh and (optionally) the report of one fit.
@@ -150,11 +169,11 @@ pub fn write_outputs(
     if let Some(report_path) = report {
         let json =
             serde_json::to_vec_pretty(&fit_report(space, result, &landmarks.points, settings))?;
-        write_result(out, space, result, image, exaggeration)?;
+        write_result(out, space, paths.parts, result, image, exaggeration)?;
         caricature3d::util::write_bytes_atomically(report_path, &json)
             .with_context(|| format!("{}: cannot write", report_path.display()))?;
     } else {
-        write_result(out, space, result, image, exaggeration)?;
+        write_result(out, space, paths.parts, result, image, exaggeration)?;
     }
     Ok(())
 }
@@ -185,10 +204,12 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     let pre = FitPrecomputation::new(&space)?;
     let size = [image.width(), image.height()];
     let result = fit(&space, &pre, &landmarks, size, &settings, None, &|| false)?;
+    let parts = args.options.parts_model(&model)?;
     let paths = OutputPaths {
         mesh: &args.out,
         report: args.report.as_deref(),
         exaggeration: args.options.exaggeration,
+        parts: parts.as_ref(),
     };
     write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
     eprintln!(
@@ -267,6 +288,7 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
     let pre = FitPrecomputation::new(&space)?;
+    let parts = args.options.parts_model(&model)?;
     let bar = indicatif::ProgressBar::new(pairs.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("fitting {bar:30} {pos}/{len} {msg}")
@@ -289,6 +311,7 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
                 mesh: &out,
                 report: Some(&report),
                 exaggeration: args.options.exaggeration,
+                parts: parts.as_ref(),
             };
             write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
             Ok(result)

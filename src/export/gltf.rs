@@ -1,18 +1,22 @@
-//! glTF 2.0 export: positions, normals, indices and (when textured) texture
-//! coordinates with the image, as a binary .glb or as .gltf + .bin + .png.
+//! glTF 2.0 export: one node and mesh per object, each with positions,
+//! normals, indices, its own material and (when textured) texture
+//! coordinates with its image, as a binary .glb or as .gltf + .bin + .png.
 //! Positions are written in metres (glTF's unit) from the model's cm.
 
 use std::path::Path;
 
 use serde_json::json;
 
-use super::{ExportError, ExportMesh, FileSet, encode_png, sibling};
+use super::{
+    ExportError, ExportObject, FileSet, encode_png, sibling, srgb_to_linear, texture_file_name,
+};
 use crate::mesh::vertex_normals;
 
 struct Packed {
     json: serde_json::Value,
     bin: Vec<u8>,
-    png: Option<Vec<u8>>,
+    /// (file name, PNG) of each texture written beside a .gltf.
+    png: Vec<(String, Vec<u8>)>,
 }
 
 fn pad4(buf: &mut Vec<u8>, byte: u8) {
@@ -21,97 +25,135 @@ fn pad4(buf: &mut Vec<u8>, byte: u8) {
     }
 }
 
-/// Builds the glTF document; `embed_image` puts the PNG in the binary buffer
-/// (for .glb), otherwise the image is referenced as `<stem>.png`.
+/// Appends `bytes` as a buffer view (4-byte aligned); returns its index.
+fn push_view(
+    bin: &mut Vec<u8>,
+    views: &mut Vec<serde_json::Value>,
+    bytes: &[u8],
+    target: Option<u32>,
+) -> usize {
+    pad4(bin, 0);
+    let offset = bin.len();
+    bin.extend_from_slice(bytes);
+    let mut view = json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()});
+    if let Some(t) = target {
+        view["target"] = json!(t);
+    }
+    views.push(view);
+    views.len() - 1
+}
+
+/// Builds the glTF document: one node, mesh and material per object;
+/// `embed_image` puts the PNGs in the binary buffer (for .glb), otherwise
+/// object k's image is referenced as [`texture_file_name`].
 fn pack(
-    mesh: &ExportMesh,
+    objects: &[ExportObject],
     stem: &str,
     embed_image: bool,
     bin_uri: Option<String>,
 ) -> Result<Packed, ExportError> {
-    let n = mesh.positions.len();
-    let normals = vertex_normals(mesh.positions, mesh.triangles);
     let mut bin = Vec::new();
     let mut views = Vec::new();
     let mut accessors = Vec::new();
-    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-    // Positions (cm -> m).
-    let offset = bin.len();
-    for p in mesh.positions {
-        let v = [
-            (p.x * 0.01) as f32,
-            (p.y * 0.01) as f32,
-            (p.z * 0.01) as f32,
-        ];
-        for k in 0..3 {
-            lo[k] = lo[k].min(v[k]);
-            hi[k] = hi[k].max(v[k]);
-            bin.extend_from_slice(&v[k].to_le_bytes());
+    let (mut nodes, mut meshes, mut materials) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut images, mut textures) = (Vec::new(), Vec::new());
+    let mut png_out = Vec::new();
+    for (index, object) in objects.iter().enumerate() {
+        let mesh = &object.mesh;
+        let n = mesh.positions.len();
+        let normals = vertex_normals(mesh.positions, mesh.triangles);
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        // Positions (cm -> m).
+        let mut bytes = Vec::with_capacity(n * 12);
+        for p in mesh.positions {
+            let v = [
+                (p.x * 0.01) as f32,
+                (p.y * 0.01) as f32,
+                (p.z * 0.01) as f32,
+            ];
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+                bytes.extend_from_slice(&v[k].to_le_bytes());
+            }
         }
-    }
-    views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bin.len() - offset, "target": 34962}));
-    accessors.push(json!({"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3", "min": lo, "max": hi}));
-    // Normals.
-    let offset = bin.len();
-    for nv in &normals {
-        let v = if nv.length_squared() > 0.0 {
-            *nv
+        let view = push_view(&mut bin, &mut views, &bytes, Some(34962));
+        accessors.push(json!({"bufferView": view, "componentType": 5126, "count": n, "type": "VEC3", "min": lo, "max": hi}));
+        let mut attributes = json!({"POSITION": accessors.len() - 1});
+        // Normals.
+        bytes.clear();
+        for nv in &normals {
+            let v = if nv.length_squared() > 0.0 {
+                *nv
+            } else {
+                glam::DVec3::Z
+            };
+            for k in 0..3 {
+                bytes.extend_from_slice(&(v[k] as f32).to_le_bytes());
+            }
+        }
+        let view = push_view(&mut bin, &mut views, &bytes, Some(34962));
+        accessors
+            .push(json!({"bufferView": view, "componentType": 5126, "count": n, "type": "VEC3"}));
+        attributes["NORMAL"] = json!(accessors.len() - 1);
+        // Texture coordinates (glTF's v points down the image).
+        if let Some(tex) = &mesh.texture {
+            bytes.clear();
+            for uv in tex.uv {
+                bytes.extend_from_slice(&uv[0].to_le_bytes());
+                bytes.extend_from_slice(&(1.0 - uv[1]).to_le_bytes());
+            }
+            let view = push_view(&mut bin, &mut views, &bytes, Some(34962));
+            accessors.push(
+                json!({"bufferView": view, "componentType": 5126, "count": n, "type": "VEC2"}),
+            );
+            attributes["TEXCOORD_0"] = json!(accessors.len() - 1);
+        }
+        // Indices.
+        bytes.clear();
+        for t in mesh.triangles {
+            for &i in t {
+                bytes.extend_from_slice(&i.to_le_bytes());
+            }
+        }
+        let view = push_view(&mut bin, &mut views, &bytes, Some(34963));
+        accessors.push(json!({"bufferView": view, "componentType": 5125, "count": mesh.triangles.len() * 3, "type": "SCALAR"}));
+        let index_accessor = accessors.len() - 1;
+        let mut material = json!({"name": object.material_name, "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.9}});
+        if let Some(tex) = &mesh.texture {
+            let png = encode_png(tex.image)?;
+            material["pbrMetallicRoughness"]["baseColorFactor"] = json!([1.0, 1.0, 1.0, 1.0]);
+            material["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": textures.len()});
+            textures.push(json!({"source": images.len(), "sampler": 0}));
+            if embed_image {
+                let view = push_view(&mut bin, &mut views, &png, None);
+                images.push(json!({"bufferView": view, "mimeType": "image/png"}));
+            } else {
+                let name = texture_file_name(stem, index, object.name);
+                images.push(json!({"uri": name}));
+                png_out.push((name, png));
+            }
         } else {
-            glam::DVec3::Z
-        };
-        for k in 0..3 {
-            bin.extend_from_slice(&(v[k] as f32).to_le_bytes());
+            let [r, g, b] = object.base_colour_srgb.map(srgb_to_linear);
+            material["pbrMetallicRoughness"]["baseColorFactor"] = json!([r, g, b, 1.0]);
         }
+        materials.push(material);
+        meshes.push(json!({"name": object.name, "primitives": [{"attributes": attributes, "indices": index_accessor, "material": materials.len() - 1, "mode": 4}]}));
+        nodes.push(json!({"mesh": meshes.len() - 1, "name": object.name}));
     }
-    views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bin.len() - offset, "target": 34962}));
-    accessors.push(json!({"bufferView": 1, "componentType": 5126, "count": n, "type": "VEC3"}));
-    let mut attributes = json!({"POSITION": 0, "NORMAL": 1});
-    // Texture coordinates (glTF's v points down the image).
-    if let Some(tex) = &mesh.texture {
-        let offset = bin.len();
-        for uv in tex.uv {
-            bin.extend_from_slice(&uv[0].to_le_bytes());
-            bin.extend_from_slice(&(1.0 - uv[1]).to_le_bytes());
-        }
-        views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bin.len() - offset, "target": 34962}));
-        accessors.push(json!({"bufferView": views.len() - 1, "componentType": 5126, "count": n, "type": "VEC2"}));
-        attributes["TEXCOORD_0"] = json!(accessors.len() - 1);
-    }
-    // Indices.
-    let offset = bin.len();
-    for t in mesh.triangles {
-        for &i in t {
-            bin.extend_from_slice(&i.to_le_bytes());
-        }
-    }
-    views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bin.len() - offset, "target": 34963}));
-    accessors.push(json!({"bufferView": views.len() - 1, "componentType": 5125, "count": mesh.triangles.len() * 3, "type": "SCALAR"}));
-    let index_accessor = accessors.len() - 1;
     let mut doc = json!({
         "asset": {"version": "2.0", "generator": "caricature3d"},
         "scene": 0,
-        "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0, "name": stem}],
-        "meshes": [{"name": stem, "primitives": [{"attributes": attributes, "indices": index_accessor, "material": 0, "mode": 4}]}],
-        "materials": [{"name": "caricature", "pbrMetallicRoughness": {"baseColorFactor": [1.0, 1.0, 1.0, 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.9}}],
+        "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+        "nodes": nodes,
+        "meshes": meshes,
+        "materials": materials,
     });
-    let mut png_out = None;
-    if let Some(tex) = &mesh.texture {
-        let png = encode_png(tex.image)?;
-        doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = json!({"index": 0});
-        doc["textures"] = json!([{"source": 0, "sampler": 0}]);
+    if !textures.is_empty() {
+        doc["textures"] = json!(textures);
+        doc["images"] = json!(images);
         doc["samplers"] =
             json!([{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]);
-        if embed_image {
-            pad4(&mut bin, 0);
-            let offset = bin.len();
-            bin.extend_from_slice(&png);
-            views.push(json!({"buffer": 0, "byteOffset": offset, "byteLength": png.len()}));
-            doc["images"] = json!([{"bufferView": views.len() - 1, "mimeType": "image/png"}]);
-        } else {
-            doc["images"] = json!([{"uri": format!("{stem}.png")}]);
-            png_out = Some(png);
-        }
     }
     pad4(&mut bin, 0);
     let mut buffer = json!({"byteLength": bin.len()});
@@ -135,8 +177,8 @@ fn stem_of(path: &Path) -> String {
 }
 
 /// Writes a binary glTF (.glb) with everything embedded.
-pub fn write_glb(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
-    let packed = pack(mesh, &stem_of(path), true, None)?;
+pub fn write_glb(objects: &[ExportObject], path: &Path) -> Result<(), ExportError> {
+    let packed = pack(objects, &stem_of(path), true, None)?;
     let mut json_bytes = serde_json::to_vec(&packed.json).expect("JSON value serialises");
     pad4(&mut json_bytes, b' ');
     let total = 12 + 8 + json_bytes.len() + 8 + packed.bin.len();
@@ -156,13 +198,13 @@ pub fn write_glb(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
 }
 
 /// Writes .gltf (JSON) with `<stem>.bin` and, when textured, `<stem>.png`.
-pub fn write_gltf(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
+pub fn write_gltf(objects: &[ExportObject], path: &Path) -> Result<(), ExportError> {
     let stem = stem_of(path);
-    let packed = pack(mesh, &stem, false, Some(format!("{stem}.bin")))?;
+    let packed = pack(objects, &stem, false, Some(format!("{stem}.bin")))?;
     let mut files = FileSet::default();
     files.stage(&sibling(path, "bin"), &packed.bin)?;
-    if let Some(png) = &packed.png {
-        files.stage(&sibling(path, "png"), png)?;
+    for (name, png) in &packed.png {
+        files.stage(&path.with_file_name(name), png)?;
     }
     let text = serde_json::to_vec_pretty(&packed.json).expect("JSON value serialises");
     files.stage(path, &text)?;

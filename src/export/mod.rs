@@ -32,6 +32,17 @@ pub struct ExportMesh<'a> {
     pub texture: Option<Texture<'a>>,
 }
 
+/// One named object of a multi-object export: its mesh (with or without a
+/// texture), its material's name and its base colour (sRGB, used where it
+/// has no texture).
+pub struct ExportObject<'a> {
+    /// Object / node / mesh name (OBJ `o` and `g`, glTF node and mesh).
+    pub name: &'a str,
+    pub material_name: &'a str,
+    pub mesh: ExportMesh<'a>,
+    pub base_colour_srgb: [u8; 3],
+}
+
 /// A texture and the per-vertex coordinates into it.
 pub struct Texture<'a> {
     pub uv: &'a [[f32; 2]],
@@ -62,12 +73,58 @@ impl Format {
     }
 }
 
-/// Writes `mesh` to `path` in the format its extension names.
+/// Writes `mesh` to `path` in the format its extension names: one object,
+/// named after the file in glTF, with no `o`/`g` lines in OBJ.
 pub fn export_mesh(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "mesh".into());
+    let object = ExportObject {
+        name: &stem,
+        material_name: "caricature",
+        mesh: ExportMesh {
+            positions: mesh.positions,
+            triangles: mesh.triangles,
+            texture: mesh.texture.as_ref().map(|t| Texture {
+                uv: t.uv,
+                image: t.image,
+            }),
+        },
+        base_colour_srgb: [255, 255, 255],
+    };
+    export_objects(std::slice::from_ref(&object), path)
+}
+
+/// Writes `objects` to `path` in the format its extension names, in order:
+/// OBJ with an `o`/`g` group and `usemtl` per object (when more than one),
+/// one MTL material each and one PNG per textured object (the first's
+/// `<stem>.png`, the others' `<stem>_<name>.png`); glTF with one named node
+/// and mesh and one material per object. Staged: all files or none.
+pub fn export_objects(objects: &[ExportObject], path: &Path) -> Result<(), ExportError> {
     match Format::from_path(path)? {
-        Format::Obj => obj::write_obj(mesh, path),
-        Format::Glb => gltf::write_glb(mesh, path),
-        Format::Gltf => gltf::write_gltf(mesh, path),
+        Format::Obj => obj::write_obj(objects, path),
+        Format::Glb => gltf::write_glb(objects, path),
+        Format::Gltf => gltf::write_gltf(objects, path),
+    }
+}
+
+/// File name (no folder) of the texture of object `index` named `name`.
+pub fn texture_file_name(stem: &str, index: usize, name: &str) -> String {
+    if index == 0 {
+        format!("{stem}.png")
+    } else {
+        format!("{stem}_{name}.png")
+    }
+}
+
+/// sRGB 0-255 to linear 0-1 (glTF's `baseColorFactor` is linear).
+pub fn srgb_to_linear(c: u8) -> f64 {
+    let c = c as f64 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
     }
 }
 

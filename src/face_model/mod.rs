@@ -177,11 +177,115 @@ impl FaceModel {
         Ok(geometry.positions[..KEPT_VERTICES].to_vec())
     }
 
+    /// Reads mesh `name` (file stem, such as `jawOpen`) whole: all of ICT's
+    /// vertex positions (shape 26719, cm), parts included, after checking
+    /// that its head region has the reference's topology.
+    pub fn load_all_positions(&self, name: &str) -> Result<Vec<DVec3>, FaceModelError> {
+        let file = format!("{name}.obj");
+        let text = self.source.read_model_file(&file)?;
+        let geometry = parse_obj(&text, &file)?;
+        if geometry.polygons.len() < KEPT_POLYGONS
+            || geometry.polygons[..KEPT_POLYGONS] != self.quads[..]
+        {
+            return Err(FaceModelError::Mismatch {
+                file,
+                expected: "the same polygons as the neutral mesh".into(),
+                found: "different polygons".into(),
+            });
+        }
+        Ok(geometry.positions)
+    }
+
+    /// The reference (neutral) geometry of the parts in `ranges` (ICT vertex
+    /// ranges, such as `21451..23021` for the left eyeball), read from the
+    /// neutral mesh in one pass. See [`PartGeometry`].
+    pub fn reference_parts(
+        &self,
+        ranges: &[std::ops::Range<u32>],
+    ) -> Result<Vec<PartGeometry>, FaceModelError> {
+        let file = format!("{NEUTRAL_MESH}.obj");
+        let text = self.source.read_model_file(&file)?;
+        let geometry = parse_obj(&text, &file)?;
+        ranges
+            .iter()
+            .map(|r| part_geometry(&geometry, r.clone(), &file))
+            .collect()
+    }
+
     /// Width of the reference face area along x (model units): the scale that
     /// tolerances are stated in.
     pub fn face_width(&self) -> f64 {
         crate::mesh::x_extent(&self.reference.positions, 0..FACE_AREA_VERTICES)
     }
+}
+
+/// The geometry of one part of ICT's model: the vertices of one ICT vertex
+/// range, in ICT's order (local vertex `k` is ICT vertex `first_vertex + k`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartGeometry {
+    /// ICT index of local vertex 0.
+    pub first_vertex: u32,
+    /// Positions (shape `n_part`, cm, +y up, +z out of the face).
+    pub positions: Vec<DVec3>,
+    /// The polygons whose corners all lie in the range, fanned into
+    /// triangles (local indices, ICT's orientation).
+    pub triangles: Vec<[u32; 3]>,
+    /// ICT's texture coordinates per vertex (u right, v up, [0, 1]): the
+    /// first polygon corner's `vt` that names the vertex; `[0, 0]` if none.
+    pub uv: Vec<[f32; 2]>,
+    /// Polygons that join the range to vertices outside it (ICT indices),
+    /// such as the mouth socket's ring stitched to the inner lips.
+    pub bridges: Vec<Vec<u32>>,
+}
+
+/// Cuts ICT vertex range `range` out of `geometry` (see [`PartGeometry`]).
+pub fn part_geometry(
+    geometry: &ObjGeometry,
+    range: std::ops::Range<u32>,
+    file: &str,
+) -> Result<PartGeometry, FaceModelError> {
+    if range.is_empty() || range.end as usize > geometry.positions.len() {
+        return Err(FaceModelError::Mismatch {
+            file: file.to_string(),
+            expected: format!("vertices {}..{}", range.start, range.end),
+            found: format!("{} vertices", geometry.positions.len()),
+        });
+    }
+    let first = range.start;
+    let positions = geometry.positions[range.start as usize..range.end as usize].to_vec();
+    let mut uv: Vec<Option<[f32; 2]>> = vec![None; positions.len()];
+    let mut inside = Vec::new();
+    let mut bridges = Vec::new();
+    for (pi, poly) in geometry.polygons.iter().enumerate() {
+        let count = poly.iter().filter(|v| range.contains(v)).count();
+        if count == 0 {
+            continue;
+        }
+        if count < poly.len() {
+            bridges.push(poly.clone());
+        } else {
+            inside.push(poly.iter().map(|v| v - first).collect::<Vec<u32>>());
+        }
+        if let Some(corners) = geometry.polygon_texcoords.get(pi) {
+            for (v, t) in poly.iter().zip(corners) {
+                if let (true, Some(t)) = (range.contains(v), t) {
+                    let slot = &mut uv[(v - first) as usize];
+                    if slot.is_none() {
+                        let [u, w] = geometry.texcoords[*t as usize];
+                        *slot = Some([u as f32, w as f32]);
+                    }
+                }
+            }
+        }
+    }
+    let triangles = triangulate(&inside, positions.len(), file)?;
+    Ok(PartGeometry {
+        first_vertex: first,
+        positions,
+        triangles,
+        uv: uv.into_iter().map(|t| t.unwrap_or([0.0, 0.0])).collect(),
+        bridges,
+    })
 }
 
 /// Keeps ICT vertices 0..11247 and polygons 0..11143 and splits each quad

@@ -1,0 +1,205 @@
+//! The eyeballs' texture: the image's colours where the fitted camera sees
+//! the eyeball through the drawn eye opening, a plain sclera colour
+//! elsewhere.
+//!
+//! Texture layout (our own, not ICT's): each eyeball's surface is unwrapped
+//! by the azimuthal equidistant projection about its reference forward axis
+//! (+z) from its centre (the sclera's centroid): the angle `theta` from +z
+//! is the radius (`0.24 theta / pi`), the angle about +z the direction; the
+//! sclera's disc is centred at `(0.25, 0.5)`, the iris's at `(0.75, 0.5)`,
+//! so the two surfaces never share texels and the front of the eye (what
+//! the camera sees) is the middle of each disc.
+
+use glam::{DVec2, DVec3};
+
+use crate::fitting::Camera;
+use crate::mesh::vertex_normals;
+
+/// Side of an eyeball texture (pixels).
+pub const EYE_TEXTURE_SIZE: u32 = 512;
+/// The sclera colour when the drawn eyes have no bright enough pixels (sRGB).
+pub const OFF_WHITE: [u8; 3] = [238, 234, 226];
+/// Drawn eye whites darker than this luminance (0-255) give way to [`OFF_WHITE`].
+pub const MIN_SCLERA_LUMINANCE: f64 = 150.0;
+
+/// An eyeball's texture coordinates and texture.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EyeBake {
+    /// Per vertex (u right, v up, [0, 1]).
+    pub uv: Vec<[f32; 2]>,
+    pub texture: image::RgbaImage,
+}
+
+/// The texture coordinates of an eyeball (reference positions, shape n, cm;
+/// the first `sclera_vertices` are the sclera, the rest the iris).
+pub fn eyeball_uv(reference: &[DVec3], sclera_vertices: usize) -> Vec<[f32; 2]> {
+    let n = sclera_vertices.clamp(1, reference.len().max(1));
+    let centre = reference[..n.min(reference.len())]
+        .iter()
+        .copied()
+        .sum::<DVec3>()
+        / n as f64;
+    reference
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let d = (*p - centre).normalize_or(DVec3::Z);
+            let theta = d.z.clamp(-1.0, 1.0).acos();
+            let phi = d.y.atan2(d.x);
+            let r = 0.24 * theta / std::f64::consts::PI;
+            let c = if k < sclera_vertices { 0.25 } else { 0.75 };
+            [(c + r * phi.cos()) as f32, (0.5 + r * phi.sin()) as f32]
+        })
+        .collect()
+}
+
+/// Whether `q` lies inside `polygon` (even-odd rule).
+pub fn inside_polygon(polygon: &[DVec2], q: DVec2) -> bool {
+    let mut inside = false;
+    for i in 0..polygon.len() {
+        let (a, b) = (polygon[i], polygon[(i + 1) % polygon.len()]);
+        if (a.y > q.y) != (b.y > q.y) && q.x < a.x + (q.y - a.y) / (b.y - a.y) * (b.x - a.x) {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
+/// The sclera colour of a drawing: the mean of the brightest quarter of the
+/// pixels inside both drawn eyes (`eyes_px`: each eye's landmark polygon,
+/// image pixels), or [`OFF_WHITE`] when that is darker than
+/// [`MIN_SCLERA_LUMINANCE`] (eyes drawn as dark slits).
+pub fn sclera_colour(image: &image::RgbaImage, eyes_px: &[Vec<DVec2>]) -> [u8; 3] {
+    let mut pixels: Vec<(f64, [u8; 3])> = Vec::new();
+    for eye in eyes_px {
+        if eye.len() < 3 {
+            continue;
+        }
+        let (lo, hi) = eye.iter().fold(
+            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        let x0 = lo.x.floor().max(0.0) as u32;
+        let y0 = lo.y.floor().max(0.0) as u32;
+        let x1 = (hi.x.ceil().max(0.0) as u32).min(image.width().saturating_sub(1));
+        let y1 = (hi.y.ceil().max(0.0) as u32).min(image.height().saturating_sub(1));
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                if inside_polygon(eye, DVec2::new(x as f64 + 0.5, y as f64 + 0.5)) {
+                    let [r, g, b, _] = image.get_pixel(x, y).0;
+                    let l = 0.299 * r as f64 + 0.587 * g as f64 + 0.114 * b as f64;
+                    pixels.push((l, [r, g, b]));
+                }
+            }
+        }
+    }
+    if pixels.is_empty() {
+        return OFF_WHITE;
+    }
+    pixels.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let top = &pixels[..pixels.len().div_ceil(4)];
+    let mean: [f64; 3] =
+        std::array::from_fn(|k| top.iter().map(|p| p.1[k] as f64).sum::<f64>() / top.len() as f64);
+    let l = 0.299 * mean[0] + 0.587 * mean[1] + 0.114 * mean[2];
+    if l < MIN_SCLERA_LUMINANCE {
+        OFF_WHITE
+    } else {
+        mean.map(|c| c.round() as u8)
+    }
+}
+
+fn edge(a: DVec2, b: DVec2, p: DVec2) -> f64 {
+    (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+}
+
+/// Bakes one placed eyeball's texture: each texel's surface point
+/// (`positions`, shape n, cm, the camera's world frame; `triangles`; `uv`
+/// from [`eyeball_uv`]) is projected with `camera`; where it faces the
+/// camera and falls inside the drawn eye opening `eye_px` (the eye's six
+/// landmarks, image pixels, y down) it takes the image's colour there
+/// (bilinear), elsewhere `sclera`. Those are exactly the points the camera
+/// sees through the opening, since the placed eyeball lies behind the lids.
+pub fn bake_eye_texture(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    uv: &[[f32; 2]],
+    camera: &Camera,
+    image: &image::RgbaImage,
+    eye_px: &[DVec2],
+    sclera: [u8; 3],
+) -> image::RgbaImage {
+    let size = EYE_TEXTURE_SIZE as usize;
+    let (iw, ih) = (image.width() as f64, image.height() as f64);
+    let towards = camera.towards_viewer();
+    let normals = vertex_normals(positions, triangles);
+    let sample = |p: DVec2| -> [u8; 3] {
+        let x = (p.x - 0.5).clamp(0.0, iw - 1.0);
+        let y = (p.y - 0.5).clamp(0.0, ih - 1.0);
+        let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+        let (x1, y1) = (
+            (x0 + 1).min(image.width() - 1),
+            (y0 + 1).min(image.height() - 1),
+        );
+        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+        let px = |xx, yy| image.get_pixel(xx, yy).0.map(|c| c as f64);
+        let (a, b, c, d) = (px(x0, y0), px(x1, y0), px(x0, y1), px(x1, y1));
+        std::array::from_fn(|k| {
+            (a[k] * (1.0 - fx) * (1.0 - fy)
+                + b[k] * fx * (1.0 - fy)
+                + c[k] * (1.0 - fx) * fy
+                + d[k] * fx * fy)
+                .round()
+                .clamp(0.0, 255.0) as u8
+        })
+    };
+    let mut tex = image::RgbaImage::from_pixel(
+        EYE_TEXTURE_SIZE,
+        EYE_TEXTURE_SIZE,
+        image::Rgba([sclera[0], sclera[1], sclera[2], 255]),
+    );
+    if image.width() == 0 || image.height() == 0 || uv.len() != positions.len() {
+        return tex;
+    }
+    let to_tex = |k: usize| {
+        DVec2::new(
+            uv[k][0] as f64 * size as f64,
+            (1.0 - uv[k][1] as f64) * size as f64,
+        )
+    };
+    let tol = 0.02;
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        let (ta, tb, tc) = (to_tex(a), to_tex(b), to_tex(c));
+        let area = edge(ta, tb, tc);
+        if area.abs() < 1e-12 || (ta - tb).length().max((tb - tc).length()) > 0.25 * size as f64 {
+            continue;
+        }
+        let lo = ta.min(tb).min(tc);
+        let hi = ta.max(tb).max(tc);
+        let x0 = lo.x.floor().max(0.0) as usize;
+        let y0 = lo.y.floor().max(0.0) as usize;
+        let x1 = (hi.x.ceil().max(0.0) as usize).min(size - 1);
+        let y1 = (hi.y.ceil().max(0.0) as usize).min(size - 1);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                let w = [
+                    edge(tb, tc, p) / area,
+                    edge(tc, ta, p) / area,
+                    edge(ta, tb, p) / area,
+                ];
+                if w.iter().any(|&v| v < -tol) {
+                    continue;
+                }
+                let point = positions[a] * w[0] + positions[b] * w[1] + positions[c] * w[2];
+                let normal = normals[a] * w[0] + normals[b] * w[1] + normals[c] * w[2];
+                let q = DVec2::from(camera.project(point));
+                if normal.dot(towards) > 0.0 && inside_polygon(eye_px, q) {
+                    let [r, g, b] = sample(q);
+                    tex.put_pixel(x as u32, y as u32, image::Rgba([r, g, b, 255]));
+                }
+            }
+        }
+    }
+    tex
+}

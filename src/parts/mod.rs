@@ -1,0 +1,141 @@
+//! The parts of ICT's model that a fitted head shows through its openings:
+//! the eyeballs (sclera and iris) and eye sockets in the eye openings, and
+//! the mouth socket, gums and tongue and teeth in the mouth.
+//!
+//! Units and frames throughout: positions in cm, +y up, +z out of the face,
+//! in the fitted camera's world frame (the frame of
+//! [`FitResult::positions`](crate::fitting::FitResult)); image points in
+//! pixels, x right, y down.
+//!
+//! - [`PartsModel::new`] (model.rs): built once from the reference head and
+//!   the reference parts (how each part hangs on the head).
+//! - [`place_parts`] (place.rs): the parts for any head shape, from the head
+//!   positions alone (shape 11248, ICT numbering).
+//! - [`CameraRays`] (ray.rs): the fitted camera's rays against a triangle
+//!   soup (first hit per image point).
+//! - [`bake_eye_texture`] (eye_texture.rs): an eyeball's texture from the
+//!   image where the camera sees it through the eye opening.
+//! - transform.rs: the least-squares similarity and constrained affine fits.
+
+pub mod eye_texture;
+pub mod model;
+pub mod place;
+pub mod ray;
+pub mod transform;
+
+use std::ops::Range;
+
+pub use eye_texture::{EyeBake, bake_eye_texture, sclera_colour};
+pub use model::{PartsModel, ReferencePart};
+pub use place::{PlacedPart, place_parts};
+pub use ray::{CameraRays, RayHit};
+
+use crate::face_model::FaceModelError;
+
+/// Errors of the parts.
+#[derive(Debug, thiserror::Error)]
+pub enum PartsError {
+    #[error(transparent)]
+    FaceModel(#[from] FaceModelError),
+    #[error("head positions: expected {expected} vertices (ICT 0..11247), found {found}")]
+    HeadSize { expected: usize, found: usize },
+    #[error("head positions are not all finite")]
+    NonFinite,
+    #[error(
+        "the reference model has only {found} head vertices to place {part} by (need {needed})"
+    )]
+    TooFewDrivers {
+        part: &'static str,
+        found: usize,
+        needed: usize,
+    },
+    #[error("eye landmarks: expected 68 landmarks, found {0}")]
+    Landmarks(usize),
+}
+
+/// The parts exported with the head, in export order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum PartKind {
+    /// Subject's left eyeball (image right; landmarks 42-47): sclera + iris.
+    EyeLeft,
+    /// Subject's right eyeball (image left; landmarks 36-41).
+    EyeRight,
+    EyeSocketLeft,
+    EyeSocketRight,
+    MouthSocket,
+    GumsTongue,
+    /// Upper (ICT 17039..19246) and lower (19247..21450) teeth.
+    Teeth,
+}
+
+impl PartKind {
+    pub const ALL: [PartKind; 7] = [
+        PartKind::EyeLeft,
+        PartKind::EyeRight,
+        PartKind::EyeSocketLeft,
+        PartKind::EyeSocketRight,
+        PartKind::MouthSocket,
+        PartKind::GumsTongue,
+        PartKind::Teeth,
+    ];
+
+    /// The object's name in the exports.
+    pub fn name(self) -> &'static str {
+        match self {
+            PartKind::EyeLeft => "eye_left",
+            PartKind::EyeRight => "eye_right",
+            PartKind::EyeSocketLeft => "eye_socket_left",
+            PartKind::EyeSocketRight => "eye_socket_right",
+            PartKind::MouthSocket => "mouth_socket",
+            PartKind::GumsTongue => "gums_tongue",
+            PartKind::Teeth => "teeth",
+        }
+    }
+
+    /// ICT vertex range (ICT-FaceKit README, geometry table).
+    pub fn ict_vertices(self) -> Range<u32> {
+        match self {
+            PartKind::EyeLeft => 21451..23021,
+            PartKind::EyeRight => 23021..24591,
+            PartKind::EyeSocketLeft => 13294..13678,
+            PartKind::EyeSocketRight => 13678..14062,
+            PartKind::MouthSocket => 11248..13294,
+            PartKind::GumsTongue => 14062..17039,
+            PartKind::Teeth => 17039..21451,
+        }
+    }
+
+    /// Whether it sits in an eye opening (0: left, 1: right).
+    pub fn eye_side(self) -> Option<usize> {
+        match self {
+            PartKind::EyeLeft | PartKind::EyeSocketLeft => Some(0),
+            PartKind::EyeRight | PartKind::EyeSocketRight => Some(1),
+            _ => None,
+        }
+    }
+
+    pub fn is_eyeball(self) -> bool {
+        matches!(self, PartKind::EyeLeft | PartKind::EyeRight)
+    }
+
+    pub fn is_mouth(self) -> bool {
+        matches!(
+            self,
+            PartKind::MouthSocket | PartKind::GumsTongue | PartKind::Teeth
+        )
+    }
+}
+
+/// ICT's upper teeth (the rest of [`PartKind::Teeth`] is the lower teeth).
+pub const UPPER_TEETH: Range<u32> = 17039..19247;
+/// The sclera of each eyeball (the rest of the eyeball is the iris).
+pub const SCLERA_LEFT: Range<u32> = 21451..22221;
+pub const SCLERA_RIGHT: Range<u32> = 23021..23791;
+
+/// iBUG landmarks of each eye opening: [left (42-47), right (36-41)],
+/// matching [`PartKind::eye_side`].
+pub const EYE_LANDMARKS: [Range<usize>; 2] = [42..48, 36..42];
+/// iBUG landmarks of the inner lips.
+pub const INNER_LIP_LANDMARKS: Range<usize> = 60..68;
+/// iBUG landmarks of the outer lips.
+pub const OUTER_LIP_LANDMARKS: Range<usize> = 48..60;

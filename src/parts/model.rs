@@ -1,0 +1,333 @@
+//! The precomputation: how each reference part hangs on the reference head.
+
+use std::collections::{HashMap, HashSet};
+
+use glam::DVec3;
+
+use super::{PartKind, PartsError, UPPER_TEETH};
+use crate::face_model::{FaceModel, KEPT_VERTICES, PartGeometry};
+
+/// ICT's jaw-opening expression: it tells the lower jaw's parts from the
+/// upper jaw's.
+pub const JAW_OPEN_MESH: &str = "jawOpen";
+/// Head vertices within this distance (cm) of a tooth row's reference
+/// centroid drive that row.
+pub const JAW_DRIVER_RADIUS_CM: f64 = 5.0;
+/// A soft part's vertex follows the residual motion of the rim vertices
+/// within this distance (cm), fading to none at it.
+pub const RIM_FALLOFF_CM: f64 = 1.5;
+/// Rim vertices a soft vertex interpolates between.
+const RIM_NEIGHBOURS: usize = 8;
+
+/// How a part's vertex moves with the head.
+#[derive(Clone, Debug)]
+pub(crate) enum Motion {
+    /// The eye opening's ring transform (eye side 0 left, 1 right).
+    Eye { side: usize },
+    /// The blend `(1 - w) upper + w lower` of the jaws' similarities, one
+    /// `w` (shape `n_part`, [0, 1]) per vertex.
+    Jaw { lower_weight: Vec<f64> },
+}
+
+/// One rim vertex's share of a soft vertex's residual motion.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RimWeight {
+    pub head_vertex: u32,
+    pub weight: f64,
+}
+
+/// A reference part and how it is placed.
+#[derive(Clone, Debug)]
+pub struct ReferencePart {
+    pub kind: PartKind,
+    /// Reference geometry (ICT numbering within the range).
+    pub geometry: PartGeometry,
+    /// Texture coordinates (u right, v up): ICT's, except on the eyeballs,
+    /// which use [`eyeball_uv`](super::eye_texture::eyeball_uv).
+    pub uv: Vec<[f32; 2]>,
+    pub(crate) motion: Motion,
+    /// Soft parts: per vertex, the rim vertices whose residual motion it
+    /// follows (weights sum to the falloff, 0 far from the rim).
+    pub(crate) rim_weights: Option<Vec<Vec<RimWeight>>>,
+    /// `(local vertex, head vertex)`: part vertices stitched to the head in
+    /// ICT (by the bridge polygons, which the exports drop); placed exactly
+    /// on their head vertex so the seam stays closed.
+    pub(crate) attached: Vec<(u32, u32)>,
+}
+
+/// Everything about the reference head and parts that placing reuses.
+#[derive(Clone, Debug)]
+pub struct PartsModel {
+    /// The reference head (shape 11248, cm).
+    pub head_reference: Vec<DVec3>,
+    pub parts: Vec<ReferencePart>,
+    /// The head's boundary loops around the eye openings ([left, right],
+    /// head vertex indices, in loop order).
+    pub eye_rims: [Vec<u32>; 2],
+    /// The head's boundary loop of the mouth (the inner lips).
+    pub mouth_rim: Vec<u32>,
+    /// Head vertices that carry the upper teeth (near them, still in jawOpen).
+    pub upper_jaw: Vec<u32>,
+    /// Head vertices that carry the lower teeth (near them, moving with the
+    /// jaw in jawOpen).
+    pub lower_jaw: Vec<u32>,
+}
+
+/// Boundary loops of `triangles` (vertex indices in loop order).
+pub fn boundary_loops(triangles: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    let mut directed: HashSet<(u32, u32)> = HashSet::with_capacity(triangles.len() * 3);
+    for t in triangles {
+        for k in 0..3 {
+            directed.insert((t[k], t[(k + 1) % 3]));
+        }
+    }
+    let mut next: HashMap<u32, u32> = HashMap::new();
+    for &(a, b) in &directed {
+        if !directed.contains(&(b, a)) {
+            next.insert(a, b);
+        }
+    }
+    let mut starts: Vec<u32> = next.keys().copied().collect();
+    starts.sort_unstable();
+    let mut seen = HashSet::new();
+    let mut loops = Vec::new();
+    for s in starts {
+        if seen.contains(&s) {
+            continue;
+        }
+        let mut lp = vec![s];
+        seen.insert(s);
+        let mut c = next[&s];
+        while c != s && seen.insert(c) {
+            lp.push(c);
+            match next.get(&c) {
+                Some(&n) => c = n,
+                None => break,
+            }
+        }
+        loops.push(lp);
+    }
+    loops
+}
+
+fn centroid(points: impl Iterator<Item = DVec3>) -> DVec3 {
+    let (mut sum, mut n) = (DVec3::ZERO, 0usize);
+    for p in points {
+        sum += p;
+        n += 1;
+    }
+    sum / n.max(1) as f64
+}
+
+impl PartsModel {
+    /// Reads the reference parts and ICT's jawOpen from `model` and works out
+    /// the rims, the jaw drivers and the per-vertex weights.
+    pub fn new(model: &FaceModel) -> Result<Self, PartsError> {
+        let ranges: Vec<_> = PartKind::ALL.iter().map(|k| k.ict_vertices()).collect();
+        let geometries = model.reference_parts(&ranges)?;
+        let jaw_open = model.load_all_positions(JAW_OPEN_MESH)?;
+        let neutral_all = {
+            // The neutral positions of every ICT vertex: head + parts.
+            let mut all = model.reference.positions.clone();
+            let end = ranges.iter().map(|r| r.end).max().unwrap_or(0) as usize;
+            all.resize(end.max(all.len()), DVec3::ZERO);
+            for g in &geometries {
+                let s = g.first_vertex as usize;
+                all[s..s + g.positions.len()].copy_from_slice(&g.positions);
+            }
+            all
+        };
+        if jaw_open.len() < neutral_all.len() {
+            return Err(PartsError::HeadSize {
+                expected: neutral_all.len(),
+                found: jaw_open.len(),
+            });
+        }
+        let head = model.reference.positions.clone();
+        let landmarks = model.landmark_sets.landmarks;
+        let lm_centre =
+            |r: std::ops::Range<usize>| centroid(r.map(|k| head[landmarks[k] as usize]));
+        let loops = boundary_loops(&model.reference.triangles);
+        let nearest_loop = |c: DVec3| -> Vec<u32> {
+            loops
+                .iter()
+                .min_by(|a, b| {
+                    let da = centroid(a.iter().map(|&v| head[v as usize])).distance(c);
+                    let db = centroid(b.iter().map(|&v| head[v as usize])).distance(c);
+                    da.total_cmp(&db)
+                })
+                .cloned()
+                .unwrap_or_default()
+        };
+        let eye_rims = [
+            nearest_loop(lm_centre(super::EYE_LANDMARKS[0].clone())),
+            nearest_loop(lm_centre(super::EYE_LANDMARKS[1].clone())),
+        ];
+        let mouth_rim = nearest_loop(lm_centre(super::INNER_LIP_LANDMARKS));
+        for (rim, name) in [
+            (&eye_rims[0], "eye_left"),
+            (&eye_rims[1], "eye_right"),
+            (&mouth_rim, "mouth_socket"),
+        ] {
+            if rim.len() < 8 {
+                return Err(PartsError::TooFewDrivers {
+                    part: name,
+                    found: rim.len(),
+                    needed: 8,
+                });
+            }
+        }
+        // The jaw weight of every ICT vertex: its jawOpen displacement along
+        // the lower teeth's mean displacement, relative to it.
+        let lower_teeth = UPPER_TEETH.end..PartKind::Teeth.ict_vertices().end;
+        let jaw_motion = centroid(
+            lower_teeth
+                .clone()
+                .map(|v| jaw_open[v as usize] - neutral_all[v as usize]),
+        );
+        let jaw_weight = |v: usize| -> f64 {
+            let d = jaw_open[v] - neutral_all[v];
+            (d.dot(jaw_motion) / jaw_motion.length_squared().max(1e-12)).clamp(0.0, 1.0)
+        };
+        let upper_centre = centroid(UPPER_TEETH.map(|v| neutral_all[v as usize]));
+        let lower_centre = centroid(lower_teeth.clone().map(|v| neutral_all[v as usize]));
+        let upper_jaw: Vec<u32> = (0..KEPT_VERTICES as u32)
+            .filter(|&v| {
+                head[v as usize].distance(upper_centre) < JAW_DRIVER_RADIUS_CM
+                    && jaw_weight(v as usize) < 0.1
+            })
+            .collect();
+        let lower_jaw: Vec<u32> = (0..KEPT_VERTICES as u32)
+            .filter(|&v| {
+                head[v as usize].distance(lower_centre) < JAW_DRIVER_RADIUS_CM
+                    && jaw_weight(v as usize) > 0.6
+            })
+            .collect();
+        for (set, name) in [
+            (&upper_jaw, "the upper teeth"),
+            (&lower_jaw, "the lower teeth"),
+        ] {
+            if set.len() < 20 {
+                return Err(PartsError::TooFewDrivers {
+                    part: if name.contains("upper") {
+                        "upper teeth"
+                    } else {
+                        "lower teeth"
+                    },
+                    found: set.len(),
+                    needed: 20,
+                });
+            }
+        }
+        let mut parts = Vec::new();
+        for (kind, geometry) in PartKind::ALL.iter().copied().zip(geometries) {
+            let first = geometry.first_vertex as usize;
+            let motion = match kind.eye_side() {
+                Some(side) => Motion::Eye { side },
+                None => Motion::Jaw {
+                    lower_weight: (0..geometry.positions.len())
+                        .map(|k| {
+                            let v = first + k;
+                            if kind == PartKind::Teeth {
+                                if (v as u32) < UPPER_TEETH.end {
+                                    0.0
+                                } else {
+                                    1.0
+                                }
+                            } else {
+                                jaw_weight(v)
+                            }
+                        })
+                        .collect(),
+                },
+            };
+            let rim: Option<&[u32]> = match kind {
+                PartKind::EyeSocketLeft => Some(&eye_rims[0]),
+                PartKind::EyeSocketRight => Some(&eye_rims[1]),
+                PartKind::MouthSocket | PartKind::GumsTongue => Some(&mouth_rim),
+                _ => None,
+            };
+            let rim_weights = rim.map(|rim| {
+                geometry
+                    .positions
+                    .iter()
+                    .map(|p| rim_weights_of(*p, rim, &head))
+                    .collect()
+            });
+            let mut attached = Vec::new();
+            if rim.is_some() {
+                let range = kind.ict_vertices();
+                for poly in &geometry.bridges {
+                    for k in 0..poly.len() {
+                        let (v, a, b) = (
+                            poly[k],
+                            poly[(k + 1) % poly.len()],
+                            poly[(k + poly.len() - 1) % poly.len()],
+                        );
+                        if !range.contains(&v) {
+                            continue;
+                        }
+                        let head_neighbour =
+                            [a, b].into_iter().find(|&h| (h as usize) < KEPT_VERTICES);
+                        if let Some(h) = head_neighbour {
+                            let local = v - range.start;
+                            if !attached.iter().any(|&(l, _)| l == local) {
+                                attached.push((local, h));
+                            }
+                        }
+                    }
+                }
+            }
+            let uv = if kind.is_eyeball() {
+                super::eye_texture::eyeball_uv(&geometry.positions, super::SCLERA_LEFT.len())
+            } else {
+                geometry.uv.clone()
+            };
+            parts.push(ReferencePart {
+                kind,
+                uv,
+                geometry,
+                motion,
+                rim_weights,
+                attached,
+            });
+        }
+        Ok(Self {
+            head_reference: head,
+            parts,
+            eye_rims,
+            mouth_rim,
+            upper_jaw,
+            lower_jaw,
+        })
+    }
+
+    pub fn part(&self, kind: PartKind) -> Option<&ReferencePart> {
+        self.parts.iter().find(|p| p.kind == kind)
+    }
+}
+
+/// Shepard weights `1 / (d^2 + 0.01)` over the nearest rim vertices, scaled
+/// to sum to the falloff `(1 - d_min / RIM_FALLOFF_CM)^2` (0 beyond it).
+fn rim_weights_of(p: DVec3, rim: &[u32], head: &[DVec3]) -> Vec<RimWeight> {
+    let mut near: Vec<(f64, u32)> = rim
+        .iter()
+        .map(|&v| (head[v as usize].distance(p), v))
+        .collect();
+    near.sort_by(|a, b| a.0.total_cmp(&b.0));
+    near.truncate(RIM_NEIGHBOURS);
+    let d_min = near.first().map_or(f64::INFINITY, |n| n.0);
+    let falloff = (1.0 - d_min / RIM_FALLOFF_CM).max(0.0).powi(2);
+    if falloff <= 0.0 {
+        return Vec::new();
+    }
+    let raw: Vec<f64> = near.iter().map(|(d, _)| 1.0 / (d * d + 0.01)).collect();
+    let total: f64 = raw.iter().sum();
+    near.iter()
+        .zip(raw)
+        .map(|(&(_, v), w)| RimWeight {
+            head_vertex: v,
+            weight: falloff * w / total,
+        })
+        .collect()
+}

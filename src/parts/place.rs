@@ -1,0 +1,105 @@
+//! Placing the parts on a head shape.
+
+use glam::DVec3;
+
+use super::model::Motion;
+use super::transform::{Affine, fit_ring_affine, fit_similarity};
+use super::{PartKind, PartsError, PartsModel};
+use crate::face_model::KEPT_VERTICES;
+
+/// A part placed on a head: positions (shape `n_part`, cm, the head's
+/// frame) in ICT's vertex order within [`PartKind::ict_vertices`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlacedPart {
+    pub kind: PartKind,
+    pub positions: Vec<DVec3>,
+}
+
+/// The transforms that carry the reference parts to a head.
+struct Carriers {
+    eyes: [Affine; 2],
+    upper_jaw: Affine,
+    lower_jaw: Affine,
+}
+
+/// Places every part of `model` on the head `head_in_world` (shape 11248,
+/// cm, ICT numbering; any head shape: fitted, exaggerated, an expression).
+///
+/// - Eyeballs: the eye opening's rim (the head's boundary loop there) from
+///   reference to head by [`fit_ring_affine`]: a similarity plus the
+///   opening's stretch in its own plane, so the eyeball fills a wider or
+///   taller opening as ICT's fills its own, and keeps its depth behind the
+///   lids in proportion.
+/// - Teeth: the upper row by the least-squares similarity of the head
+///   vertices around it that stay still in ICT's jawOpen, the lower row by
+///   that of those that move with the jaw.
+/// - Gums and tongue, mouth socket: each vertex blends the two jaws'
+///   transforms by its jawOpen weight (linear blend skinning), then follows
+///   the residual motion of the nearby inner-lip rim vertices.
+/// - Eye sockets: the eye's transform plus the residual motion of the rim.
+///
+/// Part vertices that ICT stitches to the head are put on their head vertex.
+pub fn place_parts(
+    model: &PartsModel,
+    head_in_world: &[DVec3],
+) -> Result<Vec<PlacedPart>, PartsError> {
+    if head_in_world.len() != KEPT_VERTICES || model.head_reference.len() != KEPT_VERTICES {
+        return Err(PartsError::HeadSize {
+            expected: KEPT_VERTICES,
+            found: head_in_world.len(),
+        });
+    }
+    if head_in_world.iter().any(|p| !p.is_finite()) {
+        return Err(PartsError::NonFinite);
+    }
+    let reference = &model.head_reference;
+    let pick = |set: &[u32], from: &[DVec3]| -> Vec<DVec3> {
+        set.iter().map(|&v| from[v as usize]).collect()
+    };
+    let carriers = Carriers {
+        eyes: [0, 1].map(|side| {
+            fit_ring_affine(
+                &pick(&model.eye_rims[side], reference),
+                &pick(&model.eye_rims[side], head_in_world),
+            )
+        }),
+        upper_jaw: fit_similarity(
+            &pick(&model.upper_jaw, reference),
+            &pick(&model.upper_jaw, head_in_world),
+        ),
+        lower_jaw: fit_similarity(
+            &pick(&model.lower_jaw, reference),
+            &pick(&model.lower_jaw, head_in_world),
+        ),
+    };
+    let mut placed = Vec::with_capacity(model.parts.len());
+    for part in &model.parts {
+        let g = &part.geometry;
+        let mut positions: Vec<DVec3> = (0..g.positions.len())
+            .map(|k| {
+                let carrier = match &part.motion {
+                    Motion::Eye { side } => carriers.eyes[*side],
+                    Motion::Jaw { lower_weight } => carriers
+                        .upper_jaw
+                        .blend(&carriers.lower_jaw, lower_weight[k]),
+                };
+                let mut p = carrier.apply(g.positions[k]);
+                if let Some(weights) = &part.rim_weights {
+                    for w in &weights[k] {
+                        let h = w.head_vertex as usize;
+                        p += (head_in_world[h] - carrier.apply(reference[h])) * w.weight;
+                    }
+                }
+                p
+            })
+            .collect();
+        for &(local, h) in &part.attached {
+            positions[local as usize] = head_in_world[h as usize];
+        }
+        placed.push(PlacedPart {
+            kind: part.kind,
+            positions,
+        });
+    }
+    Ok(placed)
+}

@@ -1,0 +1,276 @@
+//! The eyes and mouth parts on the ten dev caricatures, fitted as `fit`
+//! does: seen from the fitted camera, the inside of each drawn eye shows its
+//! eyeball and just outside it the skin; an open drawn mouth shows mouth
+//! parts, and no teeth or gums show outside the lips; the eyeball's texel at
+//! the drawn eye's centre has the image's colour there.
+mod common;
+
+use std::time::Instant;
+
+use caricature3d::fitting::{FitPrecomputation, FitSettings, fit};
+use caricature3d::io::image_file::load_image;
+use caricature3d::io::landmarks::Landmarks;
+use caricature3d::parts::{
+    CameraRays, EYE_LANDMARKS, INNER_LIP_LANDMARKS, OUTER_LIP_LANDMARKS, PartKind, PartsModel,
+};
+use caricature3d::pipeline::{AssembledHead, assemble_head};
+use glam::DVec2;
+
+const DEV: [u32; 10] = [1, 3, 6, 10, 13, 21, 23, 30, 36, 44];
+
+fn polygon_area(p: &[DVec2]) -> f64 {
+    let mut a = 0.0;
+    for i in 0..p.len() {
+        let (u, v) = (p[i], p[(i + 1) % p.len()]);
+        a += u.x * v.y - v.x * u.y;
+    }
+    0.5 * a.abs()
+}
+
+fn inside(polygon: &[DVec2], q: DVec2) -> bool {
+    caricature3d::parts::eye_texture::inside_polygon(polygon, q)
+}
+
+/// `polygon` scaled by `factor` about its centroid.
+fn scaled(polygon: &[DVec2], factor: f64) -> Vec<DVec2> {
+    let c = polygon.iter().copied().sum::<DVec2>() / polygon.len() as f64;
+    polygon.iter().map(|p| c + (*p - c) * factor).collect()
+}
+
+/// Grid points (about 12 across) inside `polygon`.
+fn points_inside(polygon: &[DVec2]) -> Vec<DVec2> {
+    let (lo, hi) = polygon.iter().fold(
+        (DVec2::splat(f64::MAX), DVec2::splat(f64::MIN)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let step = ((hi - lo).max_element() / 12.0).max(0.5);
+    let mut out = Vec::new();
+    let mut y = lo.y + 0.5 * step;
+    while y < hi.y {
+        let mut x = lo.x + 0.5 * step;
+        while x < hi.x {
+            let q = DVec2::new(x, y);
+            if inside(polygon, q) {
+                out.push(q);
+            }
+            x += step;
+        }
+        y += step;
+    }
+    out.push(polygon.iter().copied().sum::<DVec2>() / polygon.len() as f64);
+    out
+}
+
+/// The polygon's corners and edge midpoints.
+fn outline_points(polygon: &[DVec2]) -> Vec<DVec2> {
+    (0..polygon.len())
+        .flat_map(|i| {
+            let (a, b) = (polygon[i], polygon[(i + 1) % polygon.len()]);
+            [a, 0.5 * (a + b)]
+        })
+        .collect()
+}
+
+struct Fitted {
+    n: u32,
+    image: image::RgbaImage,
+    landmarks: Vec<DVec2>,
+    camera: caricature3d::fitting::Camera,
+    head: AssembledHead,
+    assemble_ms: f64,
+}
+
+fn fit_all() -> Vec<Fitted> {
+    let space = common::space();
+    let pre = FitPrecomputation::new(space).unwrap();
+    let parts = PartsModel::new(common::face_model()).unwrap();
+    DEV.iter()
+        .map(|&n| {
+            let (img, lmk) = common::dev_caricature(n);
+            let image = load_image(&img).unwrap();
+            let landmarks = Landmarks::read(&lmk).unwrap();
+            let size = [image.width(), image.height()];
+            let result = fit(
+                space,
+                &pre,
+                &landmarks,
+                size,
+                &FitSettings::default(),
+                None,
+                &|| false,
+            )
+            .unwrap();
+            let t = Instant::now();
+            let head = assemble_head(space, Some(&parts), &result, &image, 1.0).unwrap();
+            let assemble_ms = t.elapsed().as_secs_f64() * 1e3;
+            Fitted {
+                n,
+                image,
+                landmarks: landmarks.points.iter().map(|p| DVec2::from(*p)).collect(),
+                camera: result.camera,
+                head,
+                assemble_ms,
+            }
+        })
+        .collect()
+}
+
+fn rays_of(f: &Fitted) -> (CameraRays, Vec<&str>) {
+    let objects: Vec<(&[glam::DVec3], &[[u32; 3]])> = f
+        .head
+        .objects
+        .iter()
+        .map(|o| (&o.positions[..], &o.triangles[..]))
+        .collect();
+    let names = f.head.objects.iter().map(|o| o.name.as_str()).collect();
+    (CameraRays::new(&f.camera, &objects), names)
+}
+
+#[test]
+fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
+    let fitted = fit_all();
+    let (mut eye_in, mut eye_in_ok, mut eye_out, mut eye_out_ok) = (0, 0, 0, 0);
+    let (mut mouth_in, mut mouth_in_ok, mut open_mouths) = (0, 0, 0);
+    let mut teeth_outside = Vec::new();
+    let mut texel_failures = Vec::new();
+    for f in &fitted {
+        let (rays, names) = rays_of(f);
+        let hit_name = |q: DVec2| rays.first_hit(q.to_array()).map(|h| names[h.object]);
+        let eyes: Vec<Vec<DVec2>> = EYE_LANDMARKS
+            .iter()
+            .map(|r| r.clone().map(|k| f.landmarks[k]).collect())
+            .collect();
+        let brows: Vec<DVec2> = (17..27).map(|k| f.landmarks[k]).collect();
+        let brow_low = brows.iter().map(|p| p.y).fold(f64::MIN, f64::max);
+        for (side, eye) in eyes.iter().enumerate() {
+            let eyeball = [PartKind::EyeLeft, PartKind::EyeRight][side].name();
+            let (mut ok, mut total) = (0, 0);
+            for q in points_inside(&scaled(eye, 0.7)) {
+                total += 1;
+                if hit_name(q) == Some(eyeball) {
+                    ok += 1;
+                }
+            }
+            eprintln!("{}: {eyeball} inside {ok}/{total}", f.n);
+            eye_in += total;
+            eye_in_ok += ok;
+            let other = scaled(&eyes[1 - side], 1.3);
+            let (mut ok, mut total) = (0, 0);
+            for q in outline_points(&scaled(eye, 1.3)) {
+                // Skip points in the other eye or at the brows' height.
+                if inside(&other, q) || q.y < brow_low {
+                    continue;
+                }
+                total += 1;
+                let h = hit_name(q);
+                if h == Some("head") {
+                    ok += 1;
+                } else {
+                    eprintln!("{}: {eyeball} outside at {q:?} hit {h:?}", f.n);
+                }
+            }
+            eye_out += total;
+            eye_out_ok += ok;
+            // The eyeball's texel at the drawn eye's centre has the image's colour.
+            let c = eye.iter().copied().sum::<DVec2>() / 6.0;
+            let hit = rays.first_hit(c.to_array()).unwrap();
+            let object = &f.head.objects[hit.object];
+            if object.name == eyeball {
+                let t = object.triangles[hit.triangle];
+                let uv = object.uv.as_ref().unwrap();
+                let (mut u, mut v) = (0.0, 0.0);
+                for k in 0..3 {
+                    u += hit.barycentric[k] * uv[t[k] as usize][0] as f64;
+                    v += hit.barycentric[k] * uv[t[k] as usize][1] as f64;
+                }
+                let tex = object.material.texture.as_ref().unwrap();
+                let texel = tex
+                    .get_pixel(
+                        ((u * tex.width() as f64) as u32).min(tex.width() - 1),
+                        (((1.0 - v) * tex.height() as f64) as u32).min(tex.height() - 1),
+                    )
+                    .0;
+                // The image's colour range in the 5x5 pixels around the centre.
+                let (mut lo, mut hi) = ([255u8; 3], [0u8; 3]);
+                for dy in -2i64..=2 {
+                    for dx in -2i64..=2 {
+                        let x = (c.x as i64 + dx).clamp(0, f.image.width() as i64 - 1) as u32;
+                        let y = (c.y as i64 + dy).clamp(0, f.image.height() as i64 - 1) as u32;
+                        let p = f.image.get_pixel(x, y).0;
+                        for k in 0..3 {
+                            lo[k] = lo[k].min(p[k]);
+                            hi[k] = hi[k].max(p[k]);
+                        }
+                    }
+                }
+                let within = (0..3).all(|k| {
+                    texel[k] as i32 >= lo[k] as i32 - 20 && texel[k] as i32 <= hi[k] as i32 + 20
+                });
+                eprintln!(
+                    "{}: {eyeball} centre texel {:?}, image {lo:?}..{hi:?}",
+                    f.n,
+                    &texel[..3]
+                );
+                if !within {
+                    texel_failures.push((f.n, eyeball));
+                }
+            } else {
+                texel_failures.push((f.n, eyeball));
+            }
+        }
+        // The mouth.
+        let inner: Vec<DVec2> = INNER_LIP_LANDMARKS.map(|k| f.landmarks[k]).collect();
+        let outer: Vec<DVec2> = OUTER_LIP_LANDMARKS.map(|k| f.landmarks[k]).collect();
+        let open = polygon_area(&inner) / polygon_area(&outer);
+        if open > 0.15 {
+            open_mouths += 1;
+            let (mut ok, mut total) = (0, 0);
+            for q in points_inside(&scaled(&inner, 0.7)) {
+                total += 1;
+                if matches!(hit_name(q), Some("mouth_socket" | "gums_tongue" | "teeth")) {
+                    ok += 1;
+                }
+            }
+            eprintln!("{}: open mouth ({open:.2}) inside {ok}/{total}", f.n);
+            mouth_in += total;
+            mouth_in_ok += ok;
+        }
+        for q in outline_points(&scaled(&outer, 1.15)) {
+            if let Some(h @ ("teeth" | "gums_tongue")) = hit_name(q) {
+                teeth_outside.push((f.n, h, q));
+            }
+        }
+        eprintln!(
+            "{}: assembled in {:.0} ms ({:?})",
+            f.n, f.assemble_ms, f.head.timing_ms
+        );
+    }
+    let rate = |ok: usize, total: usize| ok as f64 / total.max(1) as f64;
+    eprintln!(
+        "eyes inside {eye_in_ok}/{eye_in} ({:.3}), outside {eye_out_ok}/{eye_out} ({:.3}); \
+         open mouths {open_mouths}, inside {mouth_in_ok}/{mouth_in} ({:.3}); \
+         teeth outside the lips {}",
+        rate(eye_in_ok, eye_in),
+        rate(eye_out_ok, eye_out),
+        rate(mouth_in_ok, mouth_in),
+        teeth_outside.len()
+    );
+    assert!(rate(eye_in_ok, eye_in) >= 0.97, "eyeball inside the eyes");
+    assert!(
+        rate(eye_out_ok, eye_out) >= 0.97,
+        "skin just outside the eyes"
+    );
+    assert!(open_mouths >= 1, "no open mouth among the dev caricatures");
+    assert!(
+        rate(mouth_in_ok, mouth_in) >= 0.95,
+        "mouth parts in open mouths"
+    );
+    assert!(
+        teeth_outside.is_empty(),
+        "teeth or gums outside the lips: {teeth_outside:?}"
+    );
+    assert!(
+        texel_failures.is_empty(),
+        "eye centre texels: {texel_failures:?}"
+    );
+}
