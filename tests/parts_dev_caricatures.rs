@@ -131,6 +131,7 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
     let fitted = fit_all();
     let (mut eye_in, mut eye_in_ok, mut eye_out, mut eye_out_ok) = (0, 0, 0, 0);
     let (mut mouth_in, mut mouth_in_ok, mut open_mouths) = (0, 0, 0);
+    let mut in_opening = 0;
     let mut teeth_outside = Vec::new();
     let mut texel_failures = Vec::new();
     for f in &fitted {
@@ -161,13 +162,33 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
                 if inside(&other, q) || q.y < brow_low {
                     continue;
                 }
-                total += 1;
                 let h = hit_name(q);
                 if h == Some("head") {
+                    total += 1;
                     ok += 1;
-                } else {
-                    eprintln!("{}: {eyeball} outside at {q:?} hit {h:?}", f.n);
+                    continue;
                 }
+                // Where the head alone shows only the back of the head (2 cm
+                // or more behind the hit), the point lies in the head's own
+                // eye opening (it reaches past the drawn corners): the
+                // eyeball rightly fills it. Elsewhere the hit came through
+                // the lids.
+                let head = &f.head.objects[0];
+                let alone =
+                    CameraRays::new(&f.camera, &[(&head.positions[..], &head.triangles[..])]);
+                let behind = alone.first_hit(q.to_array()).map(|h| h.depth_cm);
+                let front = rays.first_hit(q.to_array()).map(|h| h.depth_cm);
+                if let (Some(b), Some(f)) = (behind, front)
+                    && b < f - 2.0
+                {
+                    in_opening += 1;
+                    continue;
+                }
+                total += 1;
+                eprintln!(
+                    "{}: {eyeball} outside at {q:?} hit {h:?} at depth {front:?}, head alone {behind:?}",
+                    f.n
+                );
             }
             eye_out += total;
             eye_out_ok += ok;
@@ -247,7 +268,8 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
     }
     let rate = |ok: usize, total: usize| ok as f64 / total.max(1) as f64;
     eprintln!(
-        "eyes inside {eye_in_ok}/{eye_in} ({:.3}), outside {eye_out_ok}/{eye_out} ({:.3}); \
+        "eyes inside {eye_in_ok}/{eye_in} ({:.3}), outside {eye_out_ok}/{eye_out} ({:.3}) \
+         and {in_opening} in the head's own opening; \
          open mouths {open_mouths}, inside {mouth_in_ok}/{mouth_in} ({:.3}); \
          teeth outside the lips {}",
         rate(eye_in_ok, eye_in),

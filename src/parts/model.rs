@@ -55,6 +55,26 @@ pub struct ReferencePart {
     pub(crate) attached: Vec<(u32, u32)>,
 }
 
+/// How an eyeball is kept behind the lids: its reference sphere and the lid
+/// vertices around it, each with the distance from the eyeball's centre it
+/// must keep (in the eyeball's reference frame).
+#[derive(Clone, Debug)]
+pub struct EyeClearance {
+    /// Reference eyeball centre (the sclera's centroid, cm).
+    pub centre: DVec3,
+    /// Median distance of the sclera's vertices from the centre (cm).
+    pub radius_cm: f64,
+    /// `(head vertex, distance to keep, cm)`: the lid vertices in front of
+    /// the eyeball within [`LID_BAND_CM`] of its sphere.
+    pub lids: Vec<(u32, f64)>,
+}
+
+/// Lid vertices this far (cm) outside the eyeball's sphere are checked.
+pub const LID_BAND_CM: f64 = 0.6;
+/// The gap (cm, reference frame) kept between lid and eyeball, or less where
+/// ICT's own lids are closer.
+pub const LID_GAP_CM: f64 = 0.05;
+
 /// Everything about the reference head and parts that placing reuses.
 #[derive(Clone, Debug)]
 pub struct PartsModel {
@@ -66,6 +86,8 @@ pub struct PartsModel {
     pub eye_rims: [Vec<u32>; 2],
     /// The head's boundary loop of the mouth (the inner lips).
     pub mouth_rim: Vec<u32>,
+    /// Per eye ([left, right]): what keeps its eyeball behind the lids.
+    pub eye_clearance: [EyeClearance; 2],
     /// Head vertices that carry the upper teeth (near them, still in jawOpen).
     pub upper_jaw: Vec<u32>,
     /// Head vertices that carry the lower teeth (near them, moving with the
@@ -219,6 +241,27 @@ impl PartsModel {
                 });
             }
         }
+        let eye_clearance = [PartKind::EyeLeft, PartKind::EyeRight].map(|kind| {
+            let g = &geometries[PartKind::ALL.iter().position(|k| *k == kind).unwrap_or(0)];
+            let sclera = &g.positions[..super::SCLERA_LEFT.len().min(g.positions.len())];
+            let centre = centroid(sclera.iter().copied());
+            let mut radii: Vec<f64> = sclera.iter().map(|p| p.distance(centre)).collect();
+            radii.sort_by(f64::total_cmp);
+            let radius_cm = radii.get(radii.len() / 2).copied().unwrap_or(1.0);
+            let lids = (0..KEPT_VERTICES as u32)
+                .filter_map(|v| {
+                    let u = head[v as usize] - centre;
+                    let d = u.length();
+                    (u.z > 0.0 && d < radius_cm + LID_BAND_CM)
+                        .then_some((v, d.min(radius_cm + LID_GAP_CM)))
+                })
+                .collect();
+            EyeClearance {
+                centre,
+                radius_cm,
+                lids,
+            }
+        });
         let mut parts = Vec::new();
         for (kind, geometry) in PartKind::ALL.iter().copied().zip(geometries) {
             let first = geometry.first_vertex as usize;
@@ -297,6 +340,7 @@ impl PartsModel {
             parts,
             eye_rims,
             mouth_rim,
+            eye_clearance,
             upper_jaw,
             lower_jaw,
         })

@@ -22,6 +22,36 @@ struct Carriers {
     lower_jaw: Affine,
 }
 
+/// The eye's transform pushed back along the eyeball's axis (reference +z)
+/// until every lid vertex keeps its distance from the eyeball's centre, in
+/// the eyeball's reference frame (where the eyeball is a sphere):
+/// `|u + t z| = r_keep`, `u = A^-1(lid) - centre`, so
+/// `t = -(u.z) + sqrt((u.z)^2 - |u|^2 + r_keep^2)`; the largest `t` over the
+/// lids, at most half the eyeball's radius.
+fn behind_the_lids(
+    eye: Affine,
+    clearance: &super::model::EyeClearance,
+    head_in_world: &[DVec3],
+) -> Affine {
+    if eye.linear.determinant().abs() < 1e-12 {
+        return eye;
+    }
+    let inverse = eye.linear.inverse();
+    let mut push = 0.0f64;
+    for &(v, keep) in &clearance.lids {
+        let u = inverse * (head_in_world[v as usize] - eye.translation) - clearance.centre;
+        let disc = u.z * u.z - u.length_squared() + keep * keep;
+        if disc >= 0.0 {
+            push = push.max(-u.z + disc.sqrt());
+        }
+    }
+    let push = push.min(0.5 * clearance.radius_cm);
+    Affine {
+        linear: eye.linear,
+        translation: eye.translation - eye.linear * (DVec3::Z * push),
+    }
+}
+
 /// Places every part of `model` on the head `head_in_world` (shape 11248,
 /// cm, ICT numbering; any head shape: fitted, exaggerated, an expression).
 ///
@@ -58,10 +88,11 @@ pub fn place_parts(
     };
     let carriers = Carriers {
         eyes: [0, 1].map(|side| {
-            fit_ring_affine(
+            let ring = fit_ring_affine(
                 &pick(&model.eye_rims[side], reference),
                 &pick(&model.eye_rims[side], head_in_world),
-            )
+            );
+            behind_the_lids(ring, &model.eye_clearance[side], head_in_world)
         }),
         upper_jaw: fit_similarity(
             &pick(&model.upper_jaw, reference),
