@@ -18,10 +18,14 @@ pub struct RayHit {
     pub depth_cm: f64,
 }
 
+/// One object seen by the camera: projected vertices (image pixels, y
+/// down), their depths towards the viewer (cm) and its triangles.
+type ProjectedObject = (Vec<DVec2>, Vec<f64>, Vec<[u32; 3]>);
+
 /// Projected triangles binned on a grid in image space.
 pub struct CameraRays {
     /// Per object: projected vertices (image pixels, y down) and depths (cm).
-    projected: Vec<(Vec<DVec2>, Vec<f64>, Vec<[u32; 3]>)>,
+    projected: Vec<ProjectedObject>,
     origin_px: DVec2,
     cell_px: f64,
     columns: usize,
@@ -39,7 +43,7 @@ impl CameraRays {
     /// frame) and triangles. Every triangle counts, whichever way it faces.
     pub fn new(camera: &Camera, objects: &[(&[DVec3], &[[u32; 3]])]) -> Self {
         let towards = camera.towards_viewer();
-        let projected: Vec<(Vec<DVec2>, Vec<f64>, Vec<[u32; 3]>)> = objects
+        let projected: Vec<ProjectedObject> = objects
             .iter()
             .map(|(p, t)| {
                 (
