@@ -13,42 +13,85 @@ use caricature3d::deformation::cache::load_or_build;
 use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{FitPrecomputation, FitSettings, fit};
 use caricature3d::io::landmarks::Landmarks;
-use caricature3d::mesh::{count_crossing_triangle_pairs, count_folds, lip_triangles, max_edge_stretch};
+use caricature3d::mesh::{
+    count_crossing_triangle_pairs, count_folds, lip_triangles, max_edge_stretch,
+};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let dir = PathBuf::from(args.first().map(String::as_str).unwrap_or("../shared/caricature-data/dev"));
+    let dir = PathBuf::from(
+        args.first()
+            .map(String::as_str)
+            .unwrap_or("../shared/caricature-data/dev"),
+    );
     let drags = std::env::var("DRAGS").is_ok();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let model = FaceModel::open_at(&root.join("../shared/ict-facekit"))?;
-    let (space, _) = load_or_build(&model, &BasisSpec::default(), &root.join("target/test-cache"), &mut |_, _, _| {})?;
+    let (space, _) = load_or_build(
+        &model,
+        &BasisSpec::default(),
+        &root.join("target/test-cache"),
+        &mut |_, _, _| {},
+    )?;
     let tris = &space.reference.triangles;
     let lm = space.landmark_sets.landmarks;
     let lip_vs: Vec<u32> = lm[48..68].to_vec();
     let ref_folds = count_folds(&space.reference.positions, tris, 120.0);
-    let ref_mask = lip_triangles(&space.reference.positions, tris, &lip_vs, [lm[48], lm[54]], 0.25);
-    let ref_cross = count_crossing_triangle_pairs(&space.reference.positions, tris, &|t| ref_mask[t]);
+    let ref_mask = lip_triangles(
+        &space.reference.positions,
+        tris,
+        &lip_vs,
+        [lm[48], lm[54]],
+        0.25,
+    );
+    let ref_cross =
+        count_crossing_triangle_pairs(&space.reference.positions, tris, &|t| ref_mask[t]);
     println!("reference: folds {ref_folds}, crossing away from lips {ref_cross}");
     let mut names: Vec<(u32, PathBuf)> = std::fs::read_dir(&dir)?
         .filter_map(|e| e.ok())
         .map(|e| e.path())
         .filter(|p| p.extension().is_some_and(|x| x == "txt"))
-        .filter_map(|p| p.file_stem()?.to_str()?.parse::<u32>().ok().map(|n| (n, p.clone())))
+        .filter_map(|p| {
+            p.file_stem()?
+                .to_str()?
+                .parse::<u32>()
+                .ok()
+                .map(|n| (n, p.clone()))
+        })
         .collect();
     names.sort();
     if let Ok(only) = std::env::var("IMAGES") {
         let keep: Vec<u32> = only.split(',').filter_map(|v| v.parse().ok()).collect();
         names.retain(|(n, _)| keep.contains(n));
     }
-    let lambda: f64 = std::env::var("LAMBDA").ok().and_then(|v| v.parse().ok()).unwrap_or(0.01);
-    let iterations: usize = std::env::var("ITER").ok().and_then(|v| v.parse().ok()).unwrap_or(4);
-    let epsilon: f64 = std::env::var("EPS").ok().and_then(|v| v.parse().ok()).unwrap_or(1e-2);
+    let lambda: f64 = std::env::var("LAMBDA")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.01);
+    let iterations: usize = std::env::var("ITER")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(4);
+    let epsilon: f64 = std::env::var("EPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1e-2);
     let p_step = match std::env::var("PSTEP").as_deref() {
         Ok("surface") => caricature3d::fitting::PStepMethod::Woodbury,
         _ => caricature3d::fitting::PStepMethod::Space,
     };
-    let weight_ridge: f64 = std::env::var("RIDGE").ok().and_then(|v| v.parse().ok()).unwrap_or(caricature3d::fitting::DEFAULT_WEIGHT_RIDGE);
-    let settings = FitSettings { lambda, weight_ridge, iterations, epsilon, p_step, ..FitSettings::default() };
+    let weight_ridge: f64 = std::env::var("RIDGE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(caricature3d::fitting::DEFAULT_WEIGHT_RIDGE);
+    let settings = FitSettings {
+        lambda,
+        weight_ridge,
+        iterations,
+        epsilon,
+        p_step,
+        ..FitSettings::default()
+    };
     let pre = FitPrecomputation::new(&space)?;
     println!("{p_step:?} lambda {lambda}");
     let mut tot = (0usize, 0usize, 0.0f64, 0.0f64, 0.0f64);
@@ -58,39 +101,98 @@ fn main() -> anyhow::Result<()> {
         let quality = |lms: &Landmarks| -> anyhow::Result<(usize, usize, f64, f64, f64, f64)> {
             let r = fit(&space, &pre, lms, [w, h], &settings, None, &|| false)?;
             let mask = lip_triangles(&r.positions, tris, &lip_vs, [lm[48], lm[54]], 0.25);
-            let cross = count_crossing_triangle_pairs(&r.positions, tris, &|t| mask[t] || ref_mask[t]);
+            let cross =
+                count_crossing_triangle_pairs(&r.positions, tris, &|t| mask[t] || ref_mask[t]);
             let folds = count_folds(&r.positions, tris, 120.0);
             let stretch = max_edge_stretch(&space.reference.positions, &r.positions, tris);
-            Ok((cross, folds, r.rms_px.inner, r.rms_px.all, r.timing_ms.total, stretch))
+            Ok((
+                cross,
+                folds,
+                r.rms_px.inner,
+                r.rms_px.all,
+                r.timing_ms.total,
+                stretch,
+            ))
         };
         let (cross, folds, inner, all, ms, stretch) = quality(&landmarks)?;
         if std::env::var("DIAG").is_ok() {
             let r = fit(&space, &pre, &landmarks, [w, h], &settings, None, &|| false)?;
-            let pw = caricature3d::mesh::align_similarity(&space.reconstruct(&r.weights)?, &r.positions, true);
+            let pw = caricature3d::mesh::align_similarity(
+                &space.reconstruct(&r.weights)?,
+                &r.positions,
+                true,
+            );
             let rp = &space.reference.positions;
             let near = |t: usize| -> usize {
                 let c = tris[t].iter().map(|&v| rp[v as usize]).sum::<glam::DVec3>() / 3.0;
-                (0..68).min_by(|&a, &b| rp[lm[a] as usize].distance(c).total_cmp(&rp[lm[b] as usize].distance(c))).unwrap()
+                (0..68)
+                    .min_by(|&a, &b| {
+                        rp[lm[a] as usize]
+                            .distance(c)
+                            .total_cmp(&rp[lm[b] as usize].distance(c))
+                    })
+                    .unwrap()
             };
-            let mut ds: Vec<(f64, usize)> = (0..68).map(|k| (r.positions[r.landmark_vertices[k] as usize].distance(pw[r.landmark_vertices[k] as usize]) / space.face_width, k)).collect();
+            let mut ds: Vec<(f64, usize)> = (0..68)
+                .map(|k| {
+                    (
+                        r.positions[r.landmark_vertices[k] as usize]
+                            .distance(pw[r.landmark_vertices[k] as usize])
+                            / space.face_width,
+                        k,
+                    )
+                })
+                .collect();
             ds.sort_by(|a, b| b.0.total_cmp(&a.0));
-            println!("     |D| at landmarks (face widths), largest: {:?}", &ds[..8].iter().map(|(d, k)| format!("{k}:{d:.3}")).collect::<Vec<_>>());
+            println!(
+                "     |D| at landmarks (face widths), largest: {:?}",
+                &ds[..8]
+                    .iter()
+                    .map(|(d, k)| format!("{k}:{d:.3}"))
+                    .collect::<Vec<_>>()
+            );
             for (label, pos) in [("P'", &r.positions), ("P_w", &pw)] {
                 let mask = lip_triangles(pos, tris, &lip_vs, [lm[48], lm[54]], 0.25);
-                let pairs = caricature3d::mesh::crossing_triangle_pairs(pos, tris, &|t| mask[t] || ref_mask[t]);
+                let pairs = caricature3d::mesh::crossing_triangle_pairs(pos, tris, &|t| {
+                    mask[t] || ref_mask[t]
+                });
                 let mut hist = std::collections::BTreeMap::new();
-                for (a, _) in &pairs { *hist.entry(near(*a)).or_insert(0) += 1; }
-                println!("     {label}: crossing {} near landmarks {:?}", pairs.len(), hist);
+                for (a, _) in &pairs {
+                    *hist.entry(near(*a)).or_insert(0) += 1;
+                }
+                println!(
+                    "     {label}: crossing {} near landmarks {:?}",
+                    pairs.len(),
+                    hist
+                );
                 for (a, b) in pairs.iter().step_by((pairs.len() / 6).max(1)) {
-                    let ca = tris[*a].iter().map(|&v| rp[v as usize]).sum::<glam::DVec3>() / 3.0;
-                    let cb = tris[*b].iter().map(|&v| rp[v as usize]).sum::<glam::DVec3>() / 3.0;
+                    let ca = tris[*a]
+                        .iter()
+                        .map(|&v| rp[v as usize])
+                        .sum::<glam::DVec3>()
+                        / 3.0;
+                    let cb = tris[*b]
+                        .iter()
+                        .map(|&v| rp[v as usize])
+                        .sum::<glam::DVec3>()
+                        / 3.0;
                     let na = caricature3d::mesh::triangle_normal(rp, &tris[*a]).normalize();
                     let nb = caricature3d::mesh::triangle_normal(rp, &tris[*b]).normalize();
-                    println!("        pair {a} {b}: ref distance {:.3} cm, ref normals dot {:.2}, nz {:.2} {:.2}, verts {:?} {:?}", ca.distance(cb), na.dot(nb), na.z, nb.z, tris[*a], tris[*b]);
+                    println!(
+                        "        pair {a} {b}: ref distance {:.3} cm, ref normals dot {:.2}, nz {:.2} {:.2}, verts {:?} {:?}",
+                        ca.distance(cb),
+                        na.dot(nb),
+                        na.z,
+                        nb.z,
+                        tris[*a],
+                        tris[*b]
+                    );
                 }
             }
         }
-        println!("{n:>3}: crossing {cross:>4} folds {folds:>3} rms inner {inner:.4} all {all:.4} stretch {stretch:.2} time {ms:.0} ms");
+        println!(
+            "{n:>3}: crossing {cross:>4} folds {folds:>3} rms inner {inner:.4} all {all:.4} stretch {stretch:.2} time {ms:.0} ms"
+        );
         tot.0 += cross;
         tot.1 += folds;
         tot.2 += inner;
@@ -100,10 +202,22 @@ fn main() -> anyhow::Result<()> {
             let [x0, y0, x1, _] = landmarks.bounding_box();
             let width = x1 - x0;
             let _ = y0;
-            let lms: Vec<usize> = std::env::var("DRAG_LMS").ok().map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect()).unwrap_or(vec![2usize, 8, 30, 33, 48, 54, 36, 39, 42, 45, 19, 24]);
+            let lms: Vec<usize> = std::env::var("DRAG_LMS")
+                .ok()
+                .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
+                .unwrap_or(vec![2usize, 8, 30, 33, 48, 54, 36, 39, 42, 45, 19, 24]);
             for &k in &lms {
-                let mag: f64 = std::env::var("DRAG_MAG").ok().and_then(|v| v.parse().ok()).unwrap_or(0.25);
-                for &(dx, dy) in &[(0.0, mag), (0.0, -mag), (mag, 0.0), (-mag, 0.0), (0.7 * mag, 0.7 * mag)] {
+                let mag: f64 = std::env::var("DRAG_MAG")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(0.25);
+                for &(dx, dy) in &[
+                    (0.0, mag),
+                    (0.0, -mag),
+                    (mag, 0.0),
+                    (-mag, 0.0),
+                    (0.7 * mag, 0.7 * mag),
+                ] {
                     let mut moved = landmarks.clone();
                     moved.points[k][0] += dx * width;
                     moved.points[k][1] += dy * width;
@@ -112,7 +226,9 @@ fn main() -> anyhow::Result<()> {
                     }
                     let (c, f, i, a, _, s) = quality(&moved)?;
                     if c > 0 || f > folds + 2 || s > 2.0 * stretch {
-                        println!("     drag {k:>2} ({dx:+.2},{dy:+.2}): crossing {c:>4} folds {f:>3} rms {i:.3}/{a:.3} stretch {s:.2}");
+                        println!(
+                            "     drag {k:>2} ({dx:+.2},{dy:+.2}): crossing {c:>4} folds {f:>3} rms {i:.3}/{a:.3} stretch {s:.2}"
+                        );
                     }
                 }
             }

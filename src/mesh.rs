@@ -226,7 +226,10 @@ pub fn lip_triangles(
 ) -> Vec<bool> {
     let width = positions[mouth_corners[0] as usize].distance(positions[mouth_corners[1] as usize]);
     let radius2 = (fraction * width).powi(2);
-    let lips: Vec<DVec3> = lip_vertices.iter().map(|&v| positions[v as usize]).collect();
+    let lips: Vec<DVec3> = lip_vertices
+        .iter()
+        .map(|&v| positions[v as usize])
+        .collect();
     let near: Vec<bool> = positions
         .iter()
         .map(|p| lips.iter().any(|q| p.distance_squared(*q) < radius2))

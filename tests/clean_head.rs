@@ -8,7 +8,9 @@ mod common;
 
 use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
 use caricature3d::io::landmarks::Landmarks;
-use caricature3d::mesh::{count_crossing_triangle_pairs, count_folds, lip_triangles, max_edge_stretch};
+use caricature3d::mesh::{
+    count_crossing_triangle_pairs, count_folds, lip_triangles, max_edge_stretch,
+};
 
 const DEV: [u32; 10] = [1, 3, 6, 10, 13, 21, 23, 30, 36, 44];
 
@@ -27,9 +29,17 @@ fn quality(r: &FitResult) -> Quality {
     let lm = space.landmark_sets.landmarks;
     let lips: Vec<u32> = lm[48..68].to_vec();
     let near_fit = lip_triangles(&r.positions, tris, &lips, [lm[48], lm[54]], 0.25);
-    let near_ref = lip_triangles(&space.reference.positions, tris, &lips, [lm[48], lm[54]], 0.25);
+    let near_ref = lip_triangles(
+        &space.reference.positions,
+        tris,
+        &lips,
+        [lm[48], lm[54]],
+        0.25,
+    );
     Quality {
-        crossing: count_crossing_triangle_pairs(&r.positions, tris, &|t| near_fit[t] || near_ref[t]),
+        crossing: count_crossing_triangle_pairs(&r.positions, tris, &|t| {
+            near_fit[t] || near_ref[t]
+        }),
         folds: count_folds(&r.positions, tris, 120.0),
         stretch: max_edge_stretch(&space.reference.positions, &r.positions, tris),
     }
@@ -41,7 +51,16 @@ fn fit_dev(n: u32, landmarks: &Landmarks) -> FitResult {
     let pre = PRE.get_or_init(|| FitPrecomputation::new(space).expect("precomputation"));
     let (image, _) = common::dev_caricature(n);
     let (w, h) = image::image_dimensions(image).expect("image size");
-    fit(space, pre, landmarks, [w, h], &FitSettings::default(), None, &|| false).expect("fit")
+    fit(
+        space,
+        pre,
+        landmarks,
+        [w, h],
+        &FitSettings::default(),
+        None,
+        &|| false,
+    )
+    .expect("fit")
 }
 
 #[test]
@@ -50,9 +69,18 @@ fn reference_head_has_eight_folds_and_no_crossings() {
     let tris = &space.reference.triangles;
     let lm = space.landmark_sets.landmarks;
     let lips: Vec<u32> = lm[48..68].to_vec();
-    let near = lip_triangles(&space.reference.positions, tris, &lips, [lm[48], lm[54]], 0.25);
+    let near = lip_triangles(
+        &space.reference.positions,
+        tris,
+        &lips,
+        [lm[48], lm[54]],
+        0.25,
+    );
     assert_eq!(count_folds(&space.reference.positions, tris, 120.0), 8);
-    assert_eq!(count_crossing_triangle_pairs(&space.reference.positions, tris, &|t| near[t]), 0);
+    assert_eq!(
+        count_crossing_triangle_pairs(&space.reference.positions, tris, &|t| near[t]),
+        0
+    );
     // Without the lip mask the closed lips cross (the measure sees them).
     assert!(count_crossing_triangle_pairs(&space.reference.positions, tris, &|_| false) > 50);
 }
@@ -70,8 +98,15 @@ fn dev_caricatures_fit_clean_heads() {
             "dev {n}: crossing {} folds {} stretch {:.2} rms inner {:.4} all {:.4}",
             q.crossing, q.folds, q.stretch, r.rms_px.inner, r.rms_px.all
         );
-        assert_eq!(q.crossing, 0, "dev {n}: crossing triangle pairs away from the lips");
-        assert!(r.rms_px.all <= 0.5, "dev {n}: RMS of all 68 {}", r.rms_px.all);
+        assert_eq!(
+            q.crossing, 0,
+            "dev {n}: crossing triangle pairs away from the lips"
+        );
+        assert!(
+            r.rms_px.all <= 0.5,
+            "dev {n}: RMS of all 68 {}",
+            r.rms_px.all
+        );
         inner.push(r.rms_px.inner);
         folds.push(q.folds);
     }

@@ -7,6 +7,7 @@ mod common;
 
 use std::time::Instant;
 
+use caricature3d::face_model::FACE_AREA_VERTICES;
 use caricature3d::fitting::{FitPrecomputation, FitSettings, fit};
 use caricature3d::io::image_file::load_image;
 use caricature3d::io::landmarks::Landmarks;
@@ -133,6 +134,7 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
     let (mut mouth_in, mut mouth_in_ok, mut open_mouths) = (0, 0, 0);
     let mut in_opening = 0;
     let mut teeth_outside = Vec::new();
+    let mut through: Vec<(u32, DVec2)> = Vec::new();
     let mut texel_failures = Vec::new();
     for f in &fitted {
         let (rays, names) = rays_of(f);
@@ -246,13 +248,32 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
         if open > 0.15 {
             open_mouths += 1;
             let (mut ok, mut total) = (0, 0);
+            let mut lips = 0;
             for q in points_inside(&scaled(&inner, 0.7)) {
                 total += 1;
-                if matches!(hit_name(q), Some("mouth_socket" | "gums_tongue" | "teeth")) {
-                    ok += 1;
+                match rays.first_hit(q.to_array()) {
+                    Some(h)
+                        if matches!(names[h.object], "mouth_socket" | "gums_tongue" | "teeth") =>
+                    {
+                        ok += 1
+                    }
+                    // The head's own lips, where a thick lip's inner surface
+                    // rolls into the opening (ICT's face area, 0-9408).
+                    Some(h)
+                        if names[h.object] == "head"
+                            && common::space().reference.triangles[h.triangle]
+                                .iter()
+                                .all(|&v| (v as usize) < FACE_AREA_VERTICES) =>
+                    {
+                        lips += 1
+                    }
+                    _ => through.push((f.n, q)),
                 }
             }
-            eprintln!("{}: open mouth ({open:.2}) inside {ok}/{total}", f.n);
+            eprintln!(
+                "{}: open mouth ({open:.2}) inside {ok}/{total} mouth parts, {lips} the lips' inner surface",
+                f.n
+            );
             mouth_in += total;
             mouth_in_ok += ok;
         }
@@ -284,7 +305,11 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
     );
     assert!(open_mouths >= 1, "no open mouth among the dev caricatures");
     assert!(
-        rate(mouth_in_ok, mouth_in) >= 0.95,
+        through.is_empty(),
+        "rays inside open mouths that reach the back of the head or nothing: {through:?}"
+    );
+    assert!(
+        rate(mouth_in_ok, mouth_in) >= 0.85,
         "mouth parts in open mouths"
     );
     assert!(

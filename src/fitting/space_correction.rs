@@ -65,7 +65,10 @@ impl SpaceCorrectionBasis {
         let r = &space.reference.positions;
         let centroid = r.iter().copied().sum::<DVec3>() / r.len().max(1) as f64;
         Self {
-            scaled: r.iter().map(|p| (*p - centroid) / space.face_width).collect(),
+            scaled: r
+                .iter()
+                .map(|p| (*p - centroid) / space.face_width)
+                .collect(),
             columns: RwLock::new(HashMap::new()),
             gram: RwLock::new(HashMap::new()),
         }
@@ -87,7 +90,12 @@ impl SpaceCorrectionBasis {
     }
 
     fn column(&self, space: &DeformationSpace, c: Column) -> Arc<ColumnData> {
-        if let Some(d) = self.columns.read().unwrap_or_else(|e| e.into_inner()).get(&c) {
+        if let Some(d) = self
+            .columns
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(&c)
+        {
             return d.clone();
         }
         let phi: Vec<f64> = match c {
@@ -109,7 +117,12 @@ impl SpaceCorrectionBasis {
 
     fn gram_entry(&self, a: Column, b: Column, da: &ColumnData, db: &ColumnData) -> f64 {
         let key = if a <= b { (a, b) } else { (b, a) };
-        if let Some(v) = self.gram.read().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        if let Some(v) = self
+            .gram
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(&key)
+        {
             return *v;
         }
         let v: f64 = da.phi.iter().zip(&db.k_phi).map(|(x, y)| x * y).sum();
@@ -191,4 +204,3 @@ pub fn p_step_space(
     }
     out
 }
-
