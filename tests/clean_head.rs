@@ -22,7 +22,8 @@ struct Quality {
 
 /// Crossing pairs away from the lips (farther than a quarter of the mouth
 /// width from every lip landmark vertex, on the fitted and on the reference
-/// head), folds (normals more than 120 degrees apart), the largest stretch.
+/// head), folds (normals more than 120 degrees apart), the largest edge
+/// stretch away from the lips (ICT's lip corners have near-zero edges).
 fn quality(r: &FitResult) -> Quality {
     let space = common::space();
     let tris = &space.reference.triangles;
@@ -116,4 +117,39 @@ fn dev_caricatures_fit_clean_heads() {
     // reference head has 8. README, "Fitting", has the figures.
     let mean_folds = folds.iter().sum::<usize>() as f64 / folds.len() as f64;
     assert!(mean_folds <= 30.0, "mean folds {mean_folds}: {folds:?}");
+}
+
+/// Jaw and chin dragged by 10% of the face width
+/// (the landmarks' bounding-box width) in five directions: no crossing
+/// triangles away from the lips, landmarks met, and no spike (no edge
+/// stretched more than twice the undragged fit's largest stretch). Eye
+/// corners, brows, the nose and the mouth corners are not yet robust to such drags
+/// (README, "Fitting": known limits).
+#[test]
+fn dragged_landmarks_keep_the_head_clean() {
+    for n in [1u32, 6, 30] {
+        let (_, txt) = common::dev_caricature(n);
+        let landmarks = Landmarks::read(&txt).expect("landmarks");
+        let undragged = quality(&fit_dev(n, &landmarks));
+        let [x0, _, x1, _] = landmarks.bounding_box();
+        let step = 0.1 * (x1 - x0);
+        for k in [2usize, 5, 8, 11, 14] {
+            for (dx, dy) in [(0.0, 1.0), (0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (0.7, 0.7)] {
+                let mut moved = landmarks.clone();
+                moved.points[k][0] += dx * step;
+                moved.points[k][1] += dy * step;
+                let r = fit_dev(n, &moved);
+                let q = quality(&r);
+                let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
+                assert_eq!(q.crossing, 0, "{what}: crossing pairs");
+                assert!(
+                    q.stretch <= 2.0 * undragged.stretch,
+                    "{what}: stretch {} against {}",
+                    q.stretch,
+                    undragged.stretch
+                );
+                assert!(r.rms_px.all <= 0.5, "{what}: RMS {}", r.rms_px.all);
+            }
+        }
+    }
 }
