@@ -7,10 +7,10 @@ use clap::Args;
 
 use caricature3d::deformation::DeformationSpace;
 use caricature3d::export::Format;
-use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
+use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings};
 use caricature3d::io::image_file::load_image;
 use caricature3d::io::landmarks::Landmarks;
-use caricature3d::pipeline::{fit_report, write_result};
+use caricature3d::pipeline::{fit_for_export, fit_report, write_result};
 
 use super::Context;
 
@@ -125,7 +125,7 @@ pub fn fit_files(
 ) -> Result<(image::RgbaImage, Landmarks, FitResult)> {
     let image = read_inputs(image_path, &landmarks)?;
     let size = [image.width(), image.height()];
-    let result = fit(space, pre, &landmarks, size, settings, None, &|| false)?;
+    let result = fit_for_export(space, pre, &landmarks, size, settings, &|| false)?;
     Ok((image, landmarks, result))
 }
 
@@ -184,7 +184,7 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     let space = ctx.space(&model)?;
     let pre = FitPrecomputation::new(&space)?;
     let size = [image.width(), image.height()];
-    let result = fit(&space, &pre, &landmarks, size, &settings, None, &|| false)?;
+    let result = fit_for_export(&space, &pre, &landmarks, size, &settings, &|| false)?;
     let paths = OutputPaths {
         mesh: &args.out,
         report: args.report.as_deref(),
