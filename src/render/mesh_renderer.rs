@@ -1,6 +1,9 @@
-//! Pipelines and GPU buffers for the face mesh. Pipelines are created once;
-//! the triangle and edge index buffers when the topology changes; the vertex
-//! buffer only when [`MeshRenderer::set_vertices`] is called with a new mesh.
+//! Pipelines and GPU buffers for the head's meshes. Pipelines are created
+//! once. The scene is a list of named objects (the face, and parts such as
+//! eyeballs or teeth), each with its own triangle and edge index buffers
+//! (made when its topology changes), vertex buffer (uploaded only when
+//! [`MeshRenderer::set_object_vertices`] is called with a new mesh) and
+//! texture (bound in its own bind group).
 
 use glam::{DVec3, Vec3};
 use wgpu::util::DeviceExt;
@@ -18,7 +21,8 @@ pub enum ShadingMode {
     /// Lit skin colour.
     #[default]
     Shaded,
-    /// The caricature image projected onto the face, lit.
+    /// Each object's texture (for the face, the texture the export
+    /// carries), lit.
     Textured,
     /// Hidden-line wireframe: the triangle edges over a flat fill.
     Wireframe,
@@ -95,22 +99,36 @@ struct Globals {
 /// Radius of a landmark marker in pixels.
 pub const MARKER_RADIUS_PX: f32 = 4.0;
 
+/// The object the single-mesh calls ([`MeshRenderer::set_topology`],
+/// [`MeshRenderer::set_vertices`], [`MeshRenderer::set_texture`]) address.
+pub const DEFAULT_OBJECT: &str = "face";
+
+/// One named object on the GPU: its index buffers, vertices and texture.
+struct GpuObject {
+    name: String,
+    triangle_indices: Option<(wgpu::Buffer, u32)>,
+    edge_indices: Option<(wgpu::Buffer, u32)>,
+    vertices: Option<(wgpu::Buffer, usize)>,
+    /// Globals, this object's texture and the sampler.
+    bind_group: wgpu::BindGroup,
+}
+
 pub struct MeshRenderer {
     surface_pipeline: wgpu::RenderPipeline,
     wire_fill_pipeline: wgpu::RenderPipeline,
     edge_pipeline: wgpu::RenderPipeline,
     marker_pipeline: wgpu::RenderPipeline,
     surface_layout: wgpu::BindGroupLayout,
-    surface_bind_group: wgpu::BindGroup,
     marker_bind_group: wgpu::BindGroup,
     globals: wgpu::Buffer,
     sampler: wgpu::Sampler,
-    texture_view: wgpu::TextureView,
-    triangle_indices: Option<(wgpu::Buffer, u32)>,
-    edge_indices: Option<(wgpu::Buffer, u32)>,
-    vertices: Option<(wgpu::Buffer, usize)>,
+    /// The texture of an object that has none of its own yet.
+    blank_texture_view: wgpu::TextureView,
+    /// Drawn in this order.
+    objects: Vec<GpuObject>,
     markers: Option<(wgpu::Buffer, u32)>,
     vertex_uploads: u64,
+    texture_uploads: u64,
     /// Background colour (linear RGB).
     pub background: [f64; 3],
 }
@@ -293,9 +311,7 @@ impl MeshRenderer {
             ..Default::default()
         });
         let blank = image::RgbaImage::from_pixel(1, 1, image::Rgba([200, 170, 150, 255]));
-        let texture_view = upload_texture(gpu, &blank);
-        let surface_bind_group =
-            surface_bind_group(device, &surface_layout, &globals, &texture_view, &sampler);
+        let blank_texture_view = upload_texture(gpu, &blank);
         let marker_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("marker globals"),
             layout: &marker_layout,
@@ -310,22 +326,62 @@ impl MeshRenderer {
             edge_pipeline,
             marker_pipeline,
             surface_layout,
-            surface_bind_group,
             marker_bind_group,
             globals,
             sampler,
-            texture_view,
-            triangle_indices: None,
-            edge_indices: None,
-            vertices: None,
+            blank_texture_view,
+            objects: Vec::new(),
             markers: None,
             vertex_uploads: 0,
+            texture_uploads: 0,
             background: [0.045, 0.05, 0.06],
         }
     }
 
-    /// Sets the triangles (and the unique edges for the wireframe).
+    /// Sets the default object's triangles (and the unique edges for the
+    /// wireframe).
     pub fn set_topology(&mut self, gpu: &GpuContext, triangles: &[[u32; 3]]) {
+        self.set_object_topology(gpu, DEFAULT_OBJECT, triangles);
+    }
+
+    /// Uploads the default object's vertices.
+    pub fn set_vertices(&mut self, gpu: &GpuContext, mesh: &RenderMesh) -> Result<(), RenderError> {
+        self.set_object_vertices(gpu, DEFAULT_OBJECT, mesh)
+    }
+
+    /// The default object's texture (sRGB RGBA8).
+    pub fn set_texture(&mut self, gpu: &GpuContext, image: &image::RgbaImage) {
+        self.set_object_texture(gpu, DEFAULT_OBJECT, image);
+    }
+
+    /// The object named `name`, made (with no mesh and a blank texture) if
+    /// it does not exist yet.
+    fn object_mut(&mut self, gpu: &GpuContext, name: &str) -> &mut GpuObject {
+        let k = match self.objects.iter().position(|o| o.name == name) {
+            Some(k) => k,
+            None => {
+                let bind_group = surface_bind_group(
+                    &gpu.device,
+                    &self.surface_layout,
+                    &self.globals,
+                    &self.blank_texture_view,
+                    &self.sampler,
+                );
+                self.objects.push(GpuObject {
+                    name: name.to_string(),
+                    triangle_indices: None,
+                    edge_indices: None,
+                    vertices: None,
+                    bind_group,
+                });
+                self.objects.len() - 1
+            }
+        };
+        &mut self.objects[k]
+    }
+
+    /// Sets the triangles of the object `name` (and its wireframe edges).
+    pub fn set_object_topology(&mut self, gpu: &GpuContext, name: &str, triangles: &[[u32; 3]]) {
         let flat: Vec<u32> = triangles.iter().flatten().copied().collect();
         let mut edges: Vec<[u32; 2]> = triangles
             .iter()
@@ -343,17 +399,25 @@ impl MeshRenderer {
                     usage: wgpu::BufferUsages::INDEX,
                 })
         };
-        self.triangle_indices = Some((buffer("triangles", &flat), flat.len() as u32));
-        self.edge_indices = Some((buffer("edges", &flat_edges), flat_edges.len() as u32));
+        let triangle_indices = (buffer("triangles", &flat), flat.len() as u32);
+        let edge_indices = (buffer("edges", &flat_edges), flat_edges.len() as u32);
+        let object = self.object_mut(gpu, name);
+        object.triangle_indices = Some(triangle_indices);
+        object.edge_indices = Some(edge_indices);
     }
 
-    /// Uploads the vertices (the only per-mesh upload). The vertex count must
-    /// stay the one the topology indexes.
-    pub fn set_vertices(&mut self, gpu: &GpuContext, mesh: &RenderMesh) -> Result<(), RenderError> {
+    /// Uploads the vertices of the object `name` (the only per-mesh
+    /// upload). The vertex count must stay the one its topology indexes.
+    pub fn set_object_vertices(
+        &mut self,
+        gpu: &GpuContext,
+        name: &str,
+        mesh: &RenderMesh,
+    ) -> Result<(), RenderError> {
         let n = mesh.vertex_count();
         if mesh.normals_in_world.len() != n || mesh.uv.len() != n {
             return Err(RenderError::InvalidMesh(format!(
-                "{n} positions, {} normals, {} texture coordinates",
+                "{name}: {n} positions, {} normals, {} texture coordinates",
                 mesh.normals_in_world.len(),
                 mesh.uv.len()
             )));
@@ -366,7 +430,8 @@ impl MeshRenderer {
             })
             .collect();
         let bytes: &[u8] = bytemuck::cast_slice(&vertices);
-        match &self.vertices {
+        let object = self.object_mut(gpu, name);
+        match &object.vertices {
             Some((buffer, count)) if *count == n => gpu.queue.write_buffer(buffer, 0, bytes),
             _ => {
                 let buffer = gpu
@@ -376,16 +441,46 @@ impl MeshRenderer {
                         contents: bytes,
                         usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
                     });
-                self.vertices = Some((buffer, n));
+                object.vertices = Some((buffer, n));
             }
         }
         self.vertex_uploads += 1;
         Ok(())
     }
 
+    /// The texture of the object `name` (sRGB RGBA8), sampled in the
+    /// textured mode where its vertices have coordinates.
+    pub fn set_object_texture(&mut self, gpu: &GpuContext, name: &str, image: &image::RgbaImage) {
+        let view = upload_texture(gpu, image);
+        let bind_group = surface_bind_group(
+            &gpu.device,
+            &self.surface_layout,
+            &self.globals,
+            &view,
+            &self.sampler,
+        );
+        self.object_mut(gpu, name).bind_group = bind_group;
+        self.texture_uploads += 1;
+    }
+
+    /// Removes the object `name` (nothing if there is none).
+    pub fn remove_object(&mut self, name: &str) {
+        self.objects.retain(|o| o.name != name);
+    }
+
+    /// The objects' names, in drawing order.
+    pub fn object_names(&self) -> Vec<&str> {
+        self.objects.iter().map(|o| o.name.as_str()).collect()
+    }
+
     /// How many times vertex data was uploaded.
     pub fn vertex_upload_count(&self) -> u64 {
         self.vertex_uploads
+    }
+
+    /// How many times a texture was uploaded.
+    pub fn texture_upload_count(&self) -> u64 {
+        self.texture_uploads
     }
 
     /// The points to mark (the landmark vertices), in world space.
@@ -404,20 +499,11 @@ impl MeshRenderer {
         self.markers = Some((buffer, markers_in_world.len() as u32));
     }
 
-    /// The image the textured mode projects (sRGB RGBA8).
-    pub fn set_texture(&mut self, gpu: &GpuContext, image: &image::RgbaImage) {
-        self.texture_view = upload_texture(gpu, image);
-        self.surface_bind_group = surface_bind_group(
-            &gpu.device,
-            &self.surface_layout,
-            &self.globals,
-            &self.texture_view,
-            &self.sampler,
-        );
-    }
-
+    /// Whether some object has triangles and vertices to draw.
     pub fn has_mesh(&self) -> bool {
-        self.vertices.is_some() && self.triangle_indices.is_some()
+        self.objects
+            .iter()
+            .any(|o| o.vertices.is_some() && o.triangle_indices.is_some())
     }
 
     /// Draws into `target` and submits the work.
@@ -492,26 +578,28 @@ impl MeshRenderer {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        let (Some((vertices, _)), Some((triangles, triangle_count))) =
-            (&self.vertices, &self.triangle_indices)
-        else {
-            return;
-        };
-        pass.set_vertex_buffer(0, vertices.slice(..));
-        pass.set_bind_group(0, &self.surface_bind_group, &[]);
-        if mode == ShadingMode::Wireframe {
-            pass.set_pipeline(&self.wire_fill_pipeline);
-        } else {
-            pass.set_pipeline(&self.surface_pipeline);
-        }
-        pass.set_index_buffer(triangles.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..*triangle_count, 0, 0..1);
-        if mode == ShadingMode::Wireframe
-            && let Some((edges, edge_count)) = &self.edge_indices
-        {
-            pass.set_pipeline(&self.edge_pipeline);
-            pass.set_index_buffer(edges.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..*edge_count, 0, 0..1);
+        for object in &self.objects {
+            let (Some((vertices, _)), Some((triangles, triangle_count))) =
+                (&object.vertices, &object.triangle_indices)
+            else {
+                continue;
+            };
+            pass.set_vertex_buffer(0, vertices.slice(..));
+            pass.set_bind_group(0, &object.bind_group, &[]);
+            if mode == ShadingMode::Wireframe {
+                pass.set_pipeline(&self.wire_fill_pipeline);
+            } else {
+                pass.set_pipeline(&self.surface_pipeline);
+            }
+            pass.set_index_buffer(triangles.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..*triangle_count, 0, 0..1);
+            if mode == ShadingMode::Wireframe
+                && let Some((edges, edge_count)) = &object.edge_indices
+            {
+                pass.set_pipeline(&self.edge_pipeline);
+                pass.set_index_buffer(edges.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..*edge_count, 0, 0..1);
+            }
         }
         if let Some((markers, marker_count)) = &self.markers {
             pass.set_pipeline(&self.marker_pipeline);
