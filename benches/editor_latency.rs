@@ -4,12 +4,14 @@
 //! through the editor's real solver thread (latest request wins, running
 //! fits stop at the next step when newer landmarks arrive, warm starts).
 //!
-//! As in the editor, each change during the drag is solved with
+//! As in the editor, each change during the drag is a preview solve with
 //! `DRAG_ITERATIONS` iterations of Algorithm 1 from the previous solution,
-//! and the drag's end with the full settings. For each change, the latency
-//! is the time until the first mesh answering that change or a newer one
-//! arrives. Run: `cargo bench --bench
-//! editor_latency` (target: median <= 50 ms on a 2-core machine).
+//! and the drag's end the final fit (`caricature3d fit`'s, from w = 0, with
+//! the export's textures baked). For each change, the latency is the time
+//! until the first mesh answering that change or a newer one arrives; the
+//! drag's end also reports the time until the final mesh is on hand. Run:
+//! `cargo bench --bench editor_latency` (target: median <= 50 ms on a
+//! 2-core machine).
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -17,7 +19,9 @@ use std::time::{Duration, Instant};
 
 use caricature3d::app::DRAG_ITERATIONS;
 use caricature3d::app::solver_worker::viewport_mesh;
-use caricature3d::app::solver_worker::{SolveRequest, SolverWorker, SpaceSource, WorkerEvent};
+use caricature3d::app::solver_worker::{
+    SolveKind, SolveRequest, SolverWorker, SpaceSource, WorkerEvent,
+};
 use caricature3d::deformation::BasisSpec;
 use caricature3d::deformation::cache::load_or_build;
 use caricature3d::face_model::FaceModel;
@@ -50,24 +54,29 @@ fn main() {
 
     let mut worker = SolverWorker::spawn(SpaceSource::Loaded(space), || {});
     // Wait for the space and the first (cold) fit.
-    let request = |worker: &mut SolverWorker, points: &Landmarks, cold: bool, dragging: bool| {
+    let image = Arc::new(image.to_rgba8());
+    let request = |worker: &mut SolverWorker, points: &Landmarks, dragging: bool| {
         let id = worker.next_request_id();
         let mut settings = FitSettings::default();
-        if dragging {
+        let kind = if dragging {
             settings.iterations = DRAG_ITERATIONS;
-        }
+            SolveKind::Preview
+        } else {
+            SolveKind::Final
+        };
         worker.request_solve(SolveRequest {
             id,
             landmarks: points.clone(),
             image_size,
             settings,
             exaggeration: 1.0,
-            cold_start: cold,
+            kind,
+            image: Some(image.clone()),
             changed_at: Instant::now(),
         });
         id
     };
-    let first = request(&mut worker, &landmarks, true, false);
+    let first = request(&mut worker, &landmarks, false);
     let cold_ms;
     'wait: loop {
         for event in worker.poll() {
@@ -95,6 +104,7 @@ fn main() {
         let mut complete_ms = Vec::new();
         let mut solve_ms = Vec::new();
         let mut answered = 0usize;
+        let mut final_mesh: Option<(f64, f64, f64)> = None;
         let changes = 180; // 3 s at 60 Hz
         let period = Duration::from_micros(16_667);
         let start = Instant::now();
@@ -111,7 +121,7 @@ fn main() {
                 frame += 1;
                 done_sending = frame >= changes;
                 // The last change is the drag's end: the full solve.
-                let id = request(&mut worker, &points, false, !done_sending);
+                let id = request(&mut worker, &points, !done_sending);
                 sent.push((id, Instant::now()));
                 next_change += period;
             }
@@ -129,9 +139,13 @@ fn main() {
                     if !m.stopped {
                         solve_ms.push(m.solve_ms);
                     }
+                    if done_sending && m.is_final() && m.id == sent.last().map_or(0, |s| s.0) {
+                        let ms = t.duration_since(sent[sent.len() - 1].1).as_secs_f64() * 1e3;
+                        final_mesh = Some((ms, m.solve_ms, m.bake_ms));
+                    }
                 }
             }
-            if done_sending && answered == sent.len() {
+            if done_sending && answered == sent.len() && final_mesh.is_some() {
                 break;
             }
             std::thread::sleep(Duration::from_micros(500));
@@ -152,6 +166,11 @@ fn main() {
             solve_ms.len(),
             percentile(&solve_ms, 0.5),
         );
+        if let Some((ms, fit_ms, bake_ms)) = final_mesh {
+            println!(
+                "drag {label} end -> final mesh (caricature3d fit's, textures baked): {ms:.1} ms (fit {fit_ms:.1} ms, bake {bake_ms:.1} ms)"
+            );
+        }
     }
     println!("cold first fit: {cold_ms:.1} ms");
 

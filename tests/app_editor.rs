@@ -130,7 +130,7 @@ fn dragging_a_landmark_moves_it_refits_the_mesh_and_undo_puts_it_back() {
         .state()
         .last_mesh()
         .unwrap()
-        .mesh
+        .face()
         .positions_in_world
         .clone();
     let pixels_before = viewport_pixels(&mut harness);
@@ -168,7 +168,7 @@ fn dragging_a_landmark_moves_it_refits_the_mesh_and_undo_puts_it_back() {
         .state()
         .last_mesh()
         .unwrap()
-        .mesh
+        .face()
         .positions_in_world
         .clone();
     let change = max_vertex_change(&mesh_before, &mesh_after);
@@ -202,7 +202,7 @@ fn dragging_a_landmark_moves_it_refits_the_mesh_and_undo_puts_it_back() {
         .state()
         .last_mesh()
         .unwrap()
-        .mesh
+        .face()
         .positions_in_world
         .clone();
     assert!(max_vertex_change(&mesh_before, &mesh_undone) < change);
@@ -520,7 +520,13 @@ fn sessions_round_trip_exports_work_and_unsaved_changes_prompt() {
     // Unsaved work is autosaved.
     harness.state_mut().autosave_now();
     let autosaved = caricature3d::app::session::Session::read(&autosave).expect("an autosave");
-    assert_eq!(autosaved.landmarks(), unsaved);
+    // serde_json reads floats back to within an ulp (no float_roundtrip).
+    for (a, b) in autosaved.landmarks().points.iter().zip(&unsaved.points) {
+        assert!(
+            (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9,
+            "{a:?} vs {b:?}"
+        );
+    }
     // Closing the window with unsaved changes asks first.
     harness
         .input_mut()
@@ -635,7 +641,7 @@ fn the_viewport_orbits_zooms_switches_views_and_modes_and_exaggeration_previews_
         .state()
         .last_mesh()
         .unwrap()
-        .mesh
+        .face()
         .positions_in_world
         .clone();
     harness.state_mut().settings.exaggeration = 2.0;
@@ -646,7 +652,7 @@ fn the_viewport_orbits_zooms_switches_views_and_modes_and_exaggeration_previews_
             && (m.exaggeration - 2.0).abs() < 1e-12
         {
             assert_eq!(m.solve_ms, 0.0, "a refit ran");
-            let change = max_vertex_change(&fitted, &m.mesh.positions_in_world);
+            let change = max_vertex_change(&fitted, &m.face().positions_in_world);
             assert!(change > 0.2, "k = 2 moved vertices by at most {change} cm");
             break;
         }
@@ -888,4 +894,185 @@ fn a_new_image_gets_the_template_at_once_then_detected_landmarks() {
     harness.get_by_label("Reset landmarks").click();
     harness.step();
     assert_eq!(harness.state().landmarks().unwrap(), &detected);
+}
+
+/// Unique edges of `triangles`.
+fn mesh_edges(triangles: &[[u32; 3]]) -> Vec<[usize; 2]> {
+    let mut edges: Vec<[usize; 2]> = triangles
+        .iter()
+        .flat_map(|t| [[t[0], t[1]], [t[1], t[2]], [t[2], t[0]]])
+        .map(|[a, b]| [a.min(b) as usize, a.max(b) as usize])
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    edges
+}
+
+/// The largest edge stretch (edge length / the reference's edge length).
+fn max_stretch(positions: &[[f32; 3]], reference: &[glam::DVec3], edges: &[[usize; 2]]) -> f64 {
+    edges
+        .iter()
+        .map(|&[a, b]| {
+            let shown =
+                glam::Vec3::from_array(positions[a]).distance(glam::Vec3::from_array(positions[b]));
+            f64::from(shown) / reference[a].distance(reference[b]).max(1e-12)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn after_a_chin_drag_the_viewport_shows_what_caricature3d_fit_writes() {
+    use caricature3d::fitting::{FitPrecomputation, FitSettings};
+    use caricature3d::pipeline::{bake_head_textures, fit_for_export, head_objects};
+
+    let space = common::shared_space();
+    let mut harness = dev_harness();
+    wait_idle(&mut harness);
+    assert!(
+        harness.state().errors().is_empty(),
+        "{:?}",
+        harness.state().errors()
+    );
+    // The editor fits with the settings `caricature3d fit` takes by default.
+    assert_eq!(
+        harness.state().settings.fit_settings(),
+        FitSettings::default()
+    );
+    let edges = mesh_edges(&space.reference.triangles);
+    let undragged = harness.state().last_mesh().unwrap();
+    let undragged_stretch = max_stretch(
+        &undragged.face().positions_in_world,
+        &space.reference.positions,
+        &edges,
+    );
+
+    // Drag the chin (8) down by 10% of the face width (jaw ends 0 to 16)
+    // with the mouse, through the image panel.
+    let before = harness.state().landmarks().unwrap().clone();
+    let face_width_px = {
+        let [a, b] = [before.points[0], before.points[16]];
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+    };
+    let zoom = harness.state().image_panel().zoom();
+    let by = Vec2::new(0.0, (0.1 * face_width_px) as f32 * zoom);
+    drag_point(&mut harness, 8, by);
+    let after = harness.state().landmarks().unwrap().clone();
+    let moved = after.points[8][1] - before.points[8][1];
+    assert!(
+        (moved - 0.1 * face_width_px).abs() < 1e-2 * face_width_px,
+        "the chin moved {moved} px for {} px",
+        0.1 * face_width_px
+    );
+    wait_idle(&mut harness);
+
+    // What `caricature3d fit` writes for the landmarks now in the document.
+    let image_size = harness.state().image_size().unwrap();
+    let pre = FitPrecomputation::new(&space).unwrap();
+    let settings = FitSettings::default();
+    let expected = fit_for_export(&space, &pre, &after, image_size, &settings, &|| false).unwrap();
+    let image =
+        caricature3d::io::image_file::load_image(harness.state().image_path().unwrap()).unwrap();
+    let textures = bake_head_textures(&space, &expected, &image);
+    let objects = head_objects(&space, &expected, &textures, 1.0).unwrap();
+
+    let app = harness.state();
+    let last = app.last_mesh().unwrap();
+    assert!(last.is_final());
+    eprintln!(
+        "final fit after the drag: fit {:.0} ms, texture bake {:.0} ms",
+        last.solve_ms, last.bake_ms
+    );
+    let shown = app.viewport().unwrap().shown_objects();
+    assert_eq!(
+        shown.iter().map(|o| o.name.as_str()).collect::<Vec<_>>(),
+        objects.iter().map(|o| o.name.as_str()).collect::<Vec<_>>()
+    );
+    let tolerance = 1e-4 * space.face_width;
+    for (object, shown) in objects.iter().zip(shown) {
+        assert_eq!(shown.mesh.vertex_count(), object.positions.len());
+        let worst = object
+            .positions
+            .iter()
+            .zip(&shown.mesh.positions_in_world)
+            .map(|(p, q)| p.distance(glam::DVec3::from_array(q.map(f64::from))))
+            .fold(0.0, f64::max);
+        assert!(
+            worst <= tolerance,
+            "{}: a shown vertex is {worst} cm from the export's (tolerance {tolerance} cm)",
+            object.name
+        );
+        assert_eq!(*shown.triangles, *object.triangles, "{}", object.name);
+        // The Textured view shows the texture the export carries.
+        let texture = shown.texture.as_ref().expect("a texture");
+        assert!(
+            **texture == *object.texture,
+            "{}: another texture",
+            object.name
+        );
+    }
+
+    // No spike: no edge stretched more than twice the undragged fit's most.
+    let shown_stretch = max_stretch(
+        &shown[0].mesh.positions_in_world,
+        &space.reference.positions,
+        &edges,
+    );
+    eprintln!(
+        "largest edge stretch: undragged {undragged_stretch:.3}, after the chin drag {shown_stretch:.3}"
+    );
+    assert!(
+        shown_stretch <= 2.0 * undragged_stretch,
+        "an edge stretched {shown_stretch:.3} times (undragged at most {undragged_stretch:.3})"
+    );
+}
+
+/// The fit settings' labels (the text, not only the slider it names) lie
+/// inside a window `width` points wide.
+fn toolbar_labels_fit(width: f32) {
+    let (image, landmarks) = common::dev_caricature(1);
+    let options = EditorOptions {
+        image: Some(image),
+        landmarks: Some(landmarks),
+        space: SpaceSource::Loaded(common::shared_space()),
+        autosave_path: None,
+    };
+    let height = 760.0;
+    let mut harness = Harness::builder()
+        .with_size(Vec2::new(width, height))
+        .wgpu()
+        .build_eframe(move |cc| EditorApp::new(cc, options));
+    for _ in 0..4 {
+        harness.step();
+    }
+    let window = egui::Rect::from_min_size(Pos2::ZERO, Vec2::new(width, height));
+    for label in ["exaggeration k", "lambda", "iterations", "Fit image"] {
+        let nodes: Vec<_> = harness
+            .get_all(
+                egui_kittest::kittest::By::new()
+                    .label(label)
+                    .include_labels()
+                    .predicate(|n| {
+                        matches!(
+                            n.role(),
+                            egui::accesskit::Role::Label | egui::accesskit::Role::Button
+                        )
+                    }),
+            )
+            .collect();
+        assert!(!nodes.is_empty(), "no {label:?} label");
+        for node in nodes {
+            let rect = node.rect();
+            assert!(
+                window.contains_rect(rect),
+                "{label:?} at {rect:?} is not inside the {width}-point window"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_toolbar_fits_a_1280_pixel_window() {
+    toolbar_labels_fit(1280.0);
+    // Narrower, the sliders wrap onto further rows.
+    toolbar_labels_fit(900.0);
 }

@@ -9,12 +9,17 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use caricature3d::app::solver_worker::{
-    SolveRequest, SolvedMesh, SolverWorker, SpaceSource, WorkerEvent,
+    SolveKind, SolveRequest, SolvedMesh, SolverWorker, SpaceSource, WorkerEvent,
 };
 use caricature3d::fitting::FitSettings;
 use caricature3d::io::landmarks::Landmarks;
 
-fn request(worker: &mut SolverWorker, landmarks: &Landmarks, size: [u32; 2], cold: bool) -> u64 {
+fn request(
+    worker: &mut SolverWorker,
+    landmarks: &Landmarks,
+    size: [u32; 2],
+    kind: SolveKind,
+) -> u64 {
     let id = worker.next_request_id();
     worker.request_solve(SolveRequest {
         id,
@@ -22,7 +27,8 @@ fn request(worker: &mut SolverWorker, landmarks: &Landmarks, size: [u32; 2], col
         image_size: size,
         settings: FitSettings::default(),
         exaggeration: 1.0,
-        cold_start: cold,
+        kind,
+        image: None,
         changed_at: Instant::now(),
     });
     id
@@ -71,7 +77,7 @@ fn the_latest_request_wins_and_a_running_fit_stops_for_newer_landmarks() {
         seen.lock().unwrap().push(name);
     });
 
-    let first = request(&mut worker, &landmarks, size, true);
+    let first = request(&mut worker, &landmarks, size, SolveKind::Final);
     let meshes = meshes_until(&mut worker, first);
     assert_eq!(meshes.len(), 1);
     assert!(!meshes[0].stopped);
@@ -93,7 +99,7 @@ fn the_latest_request_wins_and_a_running_fit_stops_for_newer_landmarks() {
     let mut last = 0;
     for _ in 0..10 {
         moved.points[48][0] += 1.0;
-        last = request(&mut worker, &moved, size, false);
+        last = request(&mut worker, &moved, size, SolveKind::Preview);
     }
     let meshes = meshes_until(&mut worker, last);
     assert!(meshes.len() <= 3, "{} meshes for 10 requests", meshes.len());
@@ -103,7 +109,7 @@ fn the_latest_request_wins_and_a_running_fit_stops_for_newer_landmarks() {
 
     // A full fit interrupted by newer landmarks stops at its next step.
     moved.points[8][1] += 15.0;
-    let interrupted = request(&mut worker, &moved, size, true);
+    let interrupted = request(&mut worker, &moved, size, SolveKind::Final);
     let start = Instant::now();
     while worker.solving() != Some(interrupted) {
         assert!(start.elapsed() < Duration::from_secs(30));
@@ -111,7 +117,7 @@ fn the_latest_request_wins_and_a_running_fit_stops_for_newer_landmarks() {
     }
     std::thread::sleep(Duration::from_millis(5));
     moved.points[8][1] -= 5.0;
-    let newest = request(&mut worker, &moved, size, false);
+    let newest = request(&mut worker, &moved, size, SolveKind::Final);
     let meshes = meshes_until(&mut worker, newest);
     // The older fit's mesh came back (it had done its first P'-step) and was
     // cut short before its last iteration.
@@ -127,5 +133,79 @@ fn the_latest_request_wins_and_a_running_fit_stops_for_newer_landmarks() {
         final_mesh.fit.rms_px.inner < 5.0,
         "{:?}",
         final_mesh.fit.rms_px
+    );
+}
+
+#[test]
+fn final_fits_and_exports_are_what_caricature3d_fit_writes_after_previews() {
+    use caricature3d::app::solver_worker::ExportRequest;
+    use caricature3d::fitting::FitPrecomputation;
+    use caricature3d::pipeline::{fit_for_export, write_result};
+
+    let (image_path, landmark_file) = common::dev_caricature(3);
+    let image = Arc::new(caricature3d::io::image_file::load_image(&image_path).unwrap());
+    let size = [image.width(), image.height()];
+    let landmarks = Landmarks::read(&landmark_file).unwrap();
+    let space = common::shared_space();
+    let mut worker = SolverWorker::spawn(SpaceSource::Loaded(space.clone()), || {});
+    let first = request(&mut worker, &landmarks, size, SolveKind::Final);
+    meshes_until(&mut worker, first);
+    // A drag's previews, then its end.
+    let mut moved = landmarks.clone();
+    let mut last = 0;
+    for _ in 0..5 {
+        moved.points[8][1] += 3.0;
+        last = request(&mut worker, &moved, size, SolveKind::Preview);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let previews = meshes_until(&mut worker, last);
+    assert!(previews.iter().all(|m| !m.is_final()));
+    let end = request(&mut worker, &moved, size, SolveKind::Final);
+    let shown = meshes_until(&mut worker, end).pop().unwrap();
+    assert!(shown.is_final());
+
+    let pre = FitPrecomputation::new(&space).unwrap();
+    let expected = fit_for_export(&space, &pre, &moved, size, &FitSettings::default(), &|| {
+        false
+    })
+    .unwrap();
+    let worst = expected
+        .positions
+        .iter()
+        .zip(&shown.face().positions_in_world)
+        .map(|(p, q)| p.distance(glam::DVec3::from_array(q.map(f64::from))))
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-4 * space.face_width, "{worst} cm off");
+
+    // The editor's export is byte for byte what the CLI's pipeline writes.
+    let dir = tempfile::tempdir().unwrap();
+    let ours = dir.path().join("editor.obj");
+    assert!(worker.request_export(ExportRequest {
+        path: ours.clone(),
+        image: image.clone(),
+        landmarks: moved.clone(),
+        settings: FitSettings::default(),
+        exaggeration: 1.0,
+    }));
+    let start = Instant::now();
+    loop {
+        let done = worker.poll().into_iter().find_map(|e| match e {
+            WorkerEvent::Exported { result, .. } => Some(result),
+            _ => None,
+        });
+        if let Some(result) = done {
+            result.unwrap();
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let cli = dir.path().join("cli.obj");
+    write_result(&cli, &space, &expected, &image, 1.0).unwrap();
+    let text = |p: &std::path::Path| std::fs::read_to_string(p).unwrap().replace("cli", "editor");
+    assert!(text(&ours) == text(&cli), "the OBJ files differ");
+    assert_eq!(
+        std::fs::read(dir.path().join("editor.png")).unwrap(),
+        std::fs::read(dir.path().join("cli.png")).unwrap()
     );
 }

@@ -32,10 +32,14 @@ use files::{DialogPurpose, FileDialogs, FileKind, file_kind, with_default_extens
 use image_panel::{ImagePanel, PanelAction};
 use landmark_edit::LandmarkEditor;
 use session::{EditorSettings, Session};
-use solver_worker::{SolveRequest, SolvedMesh, SolverWorker, SpaceInfo, SpaceSource, WorkerEvent};
+use solver_worker::{
+    ExportRequest, SolveKind, SolveRequest, SolvedMesh, SolverWorker, SpaceInfo, SpaceSource,
+    WorkerEvent,
+};
 use viewport::Viewport;
 
-/// Iterations of Algorithm 1 per solve while a point is being dragged.
+/// Iterations of Algorithm 1 per preview solve while a point is being
+/// dragged (the fit after the drag is `caricature3d fit`'s, in full).
 pub const DRAG_ITERATIONS: usize = 1;
 
 /// How often unsaved work is autosaved.
@@ -132,7 +136,6 @@ pub struct EditorApp {
     /// (landmark revision, lambda, iterations, dragging) last sent.
     sent: Option<(u64, f64, usize, bool)>,
     sent_exaggeration: f64,
-    cold_start: bool,
     drag_indices: BTreeSet<usize>,
     autosave_path: Option<PathBuf>,
     autosaved_revision: Option<u64>,
@@ -172,7 +175,6 @@ impl EditorApp {
             meshes_received: 0,
             sent: None,
             sent_exaggeration: 1.0,
-            cold_start: true,
             drag_indices: BTreeSet::new(),
             autosave_path: options.autosave_path,
             autosaved_revision: None,
@@ -269,7 +271,8 @@ impl EditorApp {
     }
 
     /// The space is loaded, nothing waits to be sent, and the solver is idle
-    /// with a mesh for the current landmarks.
+    /// with the final fit (what `caricature3d fit` writes) of the current
+    /// landmarks on show.
     pub fn is_idle(&self) -> bool {
         self.space_info.is_some()
             && !self.worker.is_busy()
@@ -277,7 +280,7 @@ impl EditorApp {
             && self
                 .last_mesh
                 .as_ref()
-                .is_some_and(|m| !m.stopped && Some(m.id) == self.last_sent_id())
+                .is_some_and(|m| m.is_final() && Some(m.id) == self.last_sent_id())
     }
 
     fn last_sent_id(&self) -> Option<u64> {
@@ -378,13 +381,12 @@ impl EditorApp {
     ) {
         self.image_panel.set_image(ctx, &image);
         if let Some(viewport) = &mut self.viewport {
-            viewport.set_texture(&image);
+            viewport.clear_textures();
             viewport.reframe();
         }
         let [w, h] = [image.width(), image.height()];
         self.image = Some(Arc::new(image));
         self.image_path = Some(path);
-        self.cold_start = true;
         self.sent = None;
         let symmetry = self.settings.symmetry;
         match landmarks {
@@ -458,7 +460,6 @@ impl EditorApp {
                     // Only over an untouched template.
                     if editor.revision() == job.revision {
                         editor.replace(landmarks);
-                        self.cold_start = true;
                         self.notice = Some("landmarks detected".into());
                     }
                 } else {
@@ -577,13 +578,19 @@ impl EditorApp {
         let Some(image) = self.image.clone() else {
             return self.error("nothing to export yet".into());
         };
-        if self.last_mesh.is_none() {
+        let Some(editor) = &self.editor else {
             return self.error("nothing is fitted yet".into());
-        }
-        if !self
-            .worker
-            .request_export(path.to_path_buf(), image, self.settings.exaggeration)
-        {
+        };
+        // The final fit of the landmarks as they are now (the worker fits
+        // them first if it has not yet).
+        let request = ExportRequest {
+            path: path.to_path_buf(),
+            image,
+            landmarks: editor.landmarks().clone(),
+            settings: self.settings.fit_settings(),
+            exaggeration: self.settings.exaggeration,
+        };
+        if !self.worker.request_export(request) {
             self.error("the solver is busy: try the export again".into());
         } else {
             self.notice = Some(format!("exporting {}…", path.display()));
@@ -633,15 +640,18 @@ impl EditorApp {
         )
     }
 
-    /// The fit settings: while a point is dragged, one iteration (camera and
-    /// P'-step from the previous solution) so the preview keeps up; the full
-    /// count when the drag ends.
-    fn fit_settings(&self, dragging: bool) -> crate::fitting::FitSettings {
+    /// The fit settings: while a point is dragged, a preview of one
+    /// iteration (camera and P'-step from the previous solution) so that it
+    /// keeps up; otherwise the final fit with the settings `caricature3d
+    /// fit` takes.
+    fn fit_settings(&self, dragging: bool) -> (SolveKind, crate::fitting::FitSettings) {
         let mut settings = self.settings.fit_settings();
         if dragging {
             settings.iterations = DRAG_ITERATIONS.min(settings.iterations);
+            (SolveKind::Preview, settings)
+        } else {
+            (SolveKind::Final, settings)
         }
-        settings
     }
 
     fn send_solve(&mut self) {
@@ -653,18 +663,19 @@ impl EditorApp {
         };
         let id = self.worker.next_request_id();
         let key = self.solve_key(editor);
+        let (kind, settings) = self.fit_settings(editor.is_dragging());
         let request = SolveRequest {
             id,
             landmarks: editor.landmarks().clone(),
             image_size,
-            settings: self.fit_settings(editor.is_dragging()),
+            settings,
             exaggeration: self.settings.exaggeration,
-            cold_start: self.cold_start,
+            kind,
+            image: self.image.clone(),
             changed_at: Instant::now(),
         };
         self.sent = Some(key);
         self.sent_exaggeration = self.settings.exaggeration;
-        self.cold_start = false;
         self.last_request_id = Some(id);
         self.worker.request_solve(request);
     }
@@ -698,7 +709,7 @@ impl EditorApp {
                 WorkerEvent::Solved(mesh) => {
                     self.meshes_received += 1;
                     if let Some(viewport) = &mut self.viewport
-                        && let Err(e) = viewport.set_mesh(&mesh.mesh, &mesh.markers_in_world)
+                        && let Err(e) = viewport.set_objects(&mesh.objects, &mesh.markers_in_world)
                     {
                         self.error(e);
                     }
@@ -982,16 +993,26 @@ impl EditorApp {
             if ui.button("Fit image").clicked() {
                 self.image_panel.fit_to_panel();
             }
-            ui.separator();
-            ui.add(
-                egui::Slider::new(&mut self.settings.lambda, 1e-4..=1.0)
-                    .logarithmic(true)
-                    .text("lambda"),
+            // The fit's settings on a row of their own, each slider with
+            // its label on a new row when it would not fit (a slider and
+            // its label are one widget that the wrapping layout cannot
+            // break).
+            ui.end_row();
+            ui.label("Fit:");
+            wrapped_slider_ui(
+                ui,
+                egui::Slider::new(&mut self.settings.lambda, 1e-4..=1.0).logarithmic(true),
+                "lambda",
             );
-            ui.add(egui::Slider::new(&mut self.settings.iterations, 1..=10).text("iterations"));
-            ui.add(
-                egui::Slider::new(&mut self.settings.exaggeration, 0.0..=3.0)
-                    .text("exaggeration k"),
+            wrapped_slider_ui(
+                ui,
+                egui::Slider::new(&mut self.settings.iterations, 1..=10),
+                "iterations",
+            );
+            wrapped_slider_ui(
+                ui,
+                egui::Slider::new(&mut self.settings.exaggeration, 0.0..=3.0),
+                "exaggeration k",
             );
         });
     }
@@ -1092,6 +1113,29 @@ impl EditorApp {
             _ => {}
         }
     }
+}
+
+/// Adds `slider` labelled `label` in a wrapping layout, on a new row when
+/// the slider, its value and its label would not fit in this one.
+fn wrapped_slider_ui(ui: &mut egui::Ui, slider: egui::Slider<'_>, label: &str) -> egui::Response {
+    let label_width_pt = egui::WidgetText::from(label)
+        .into_galley(
+            ui,
+            Some(egui::TextWrapMode::Extend),
+            f32::INFINITY,
+            egui::TextStyle::Button,
+        )
+        .size()
+        .x;
+    let spacing = ui.spacing();
+    let needed_pt = spacing.slider_width
+        + 2.0 * spacing.interact_size.x
+        + label_width_pt
+        + 3.0 * spacing.item_spacing.x;
+    if ui.available_width() < needed_pt {
+        ui.end_row();
+    }
+    ui.add(slider.text(label))
 }
 
 impl eframe::App for EditorApp {

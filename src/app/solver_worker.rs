@@ -8,9 +8,17 @@
 //!   newest id in an atomic before sending, and a running fit polls it
 //!   between its steps and stops when a newer one exists. A stopped fit
 //!   still yields a valid mesh (the last completed step), which is shown.
-//! - Each solve starts from the previous solution's weights (unless asked to
-//!   start cold, for a new image). A fit is never stopped before its first
-//!   P'-step, so a continuous drag still gets a mesh per solve.
+//! - Two kinds of solve ([`SolveKind`]). While a point is dragged, a
+//!   preview: from the previous solution's weights, few iterations, and
+//!   stopped by newer landmarks. Otherwise (the drag has ended, an undo, a
+//!   new image or setting) the final fit: [`crate::pipeline::fit_for_export`]
+//!   from `w = 0` with the full settings, exactly what `caricature3d fit`
+//!   writes, shown with the export's objects and baked textures. A final fit
+//!   stopped by newer landmarks comes back marked `stopped`, as a preview.
+//! - A fit is never stopped before its first P'-step, so a continuous drag
+//!   still gets a mesh per solve.
+//! - Exports write the final fit of the landmarks and settings they name,
+//!   fitting them first if the last final fit was for others.
 //! - Results come back through a bounded channel with a repaint request.
 
 use std::path::PathBuf;
@@ -27,6 +35,9 @@ use crate::deformation::{BasisSpec, DeformationSpace, Weights};
 use crate::face_model::FaceModel;
 use crate::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
 use crate::io::landmarks::Landmarks;
+use crate::pipeline::{
+    FACE_OBJECT, HeadTextures, bake_head_textures, fit_for_export, head_objects,
+};
 use crate::render::RenderMesh;
 
 /// Requests the UI may queue before it keeps the newest itself.
@@ -46,6 +57,19 @@ pub enum SpaceSource {
     },
 }
 
+/// What a solve is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolveKind {
+    /// While a point is dragged: from the previous solution's weights, with
+    /// the request's (few) iterations, stopped early by newer landmarks; the
+    /// face only, with the texture the viewport already has.
+    Preview,
+    /// What `caricature3d fit` writes for these landmarks and settings
+    /// ([`crate::pipeline::fit_for_export`], from `w = 0`), with the
+    /// export's objects and their baked textures.
+    Final,
+}
+
 /// Fit these landmarks.
 #[derive(Clone, Debug)]
 pub struct SolveRequest {
@@ -55,10 +79,35 @@ pub struct SolveRequest {
     pub settings: FitSettings,
     /// k: the shown mesh is rebuilt from the fitted weights times k.
     pub exaggeration: f64,
-    /// Start from w = 0 rather than the previous solution (a new image).
-    pub cold_start: bool,
+    pub kind: SolveKind,
+    /// The image a final fit's textures are baked from (none: untextured).
+    pub image: Option<Arc<image::RgbaImage>>,
     /// When the landmarks changed (for the latency figures).
     pub changed_at: Instant,
+}
+
+impl SolveRequest {
+    /// Whether this asks for the fit of `landmarks` in an image of
+    /// `image_size` with `settings`.
+    fn same_fit(
+        &self,
+        landmarks: &Landmarks,
+        image_size: [u32; 2],
+        settings: &FitSettings,
+    ) -> bool {
+        self.landmarks == *landmarks && self.image_size == image_size && self.settings == *settings
+    }
+}
+
+/// Write the final fit of these landmarks and settings, textured from
+/// `image`, as `caricature3d fit` does.
+#[derive(Clone, Debug)]
+pub struct ExportRequest {
+    pub path: PathBuf,
+    pub image: Arc<image::RgbaImage>,
+    pub landmarks: Landmarks,
+    pub settings: FitSettings,
+    pub exaggeration: f64,
 }
 
 enum Command {
@@ -68,13 +117,7 @@ enum Command {
         id: u64,
         exaggeration: f64,
     },
-    /// Write the last fit, textured from the image, as `caricature3d fit`
-    /// does.
-    Export {
-        path: PathBuf,
-        image: Arc<image::RgbaImage>,
-        exaggeration: f64,
-    },
+    Export(ExportRequest),
 }
 
 /// What the space looks like, for the viewport before the first fit.
@@ -86,20 +129,48 @@ pub struct SpaceInfo {
     pub template_aspect: f64,
 }
 
-/// A mesh ready for the viewport.
+/// One named object for the viewport.
+#[derive(Clone)]
+pub struct ViewObject {
+    pub name: String,
+    pub mesh: RenderMesh,
+    pub triangles: Arc<Vec<[u32; 3]>>,
+    /// Its texture; none: keep the one the viewport has (a preview).
+    pub texture: Option<Arc<image::RgbaImage>>,
+}
+
+/// Meshes ready for the viewport.
 pub struct SolvedMesh {
     /// The newest request this mesh answers.
     pub id: u64,
     pub fit: Arc<FitResult>,
-    pub mesh: RenderMesh,
+    pub kind: SolveKind,
+    /// The objects to show, the face first (for a final fit, the objects
+    /// the export writes); the viewport shows exactly these.
+    pub objects: Vec<ViewObject>,
     /// The landmark vertices in the shown mesh.
     pub markers_in_world: Vec<[f32; 3]>,
     pub exaggeration: f64,
     /// The fit alone (0 for a new k only).
     pub solve_ms: f64,
+    /// Baking the export's textures (0 for a preview or a new k).
+    pub bake_ms: f64,
     /// The fit was cut short by newer landmarks before its last iteration.
     pub stopped: bool,
     pub changed_at: Instant,
+}
+
+impl SolvedMesh {
+    /// The face's mesh as shown.
+    pub fn face(&self) -> &RenderMesh {
+        &self.objects[0].mesh
+    }
+
+    /// What `caricature3d fit` writes for its landmarks: a final fit that
+    /// ran to its end.
+    pub fn is_final(&self) -> bool {
+        self.kind == SolveKind::Final && !self.stopped
+    }
 }
 
 pub enum WorkerEvent {
@@ -210,22 +281,12 @@ impl SolverWorker {
         }
     }
 
-    /// Asks for an export of the last fit; the outcome comes back as
-    /// [`WorkerEvent::Exported`]. False if the request could not be queued.
-    pub fn request_export(
-        &mut self,
-        path: PathBuf,
-        image: Arc<image::RgbaImage>,
-        exaggeration: f64,
-    ) -> bool {
+    /// Asks for an export of the final fit of `request`'s landmarks; the
+    /// outcome comes back as [`WorkerEvent::Exported`]. False if the request
+    /// could not be queued.
+    pub fn request_export(&mut self, request: ExportRequest) -> bool {
         match &self.commands {
-            Some(commands) => commands
-                .try_send(Command::Export {
-                    path,
-                    image,
-                    exaggeration,
-                })
-                .is_ok(),
+            Some(commands) => commands.try_send(Command::Export(request)).is_ok(),
             None => false,
         }
     }
@@ -324,7 +385,7 @@ fn load_space(source: SpaceSource, events: &Events) -> Result<Arc<DeformationSpa
 struct Drained {
     solve: Option<SolveRequest>,
     exaggerate: Option<(u64, f64)>,
-    exports: Vec<Command>,
+    exports: Vec<ExportRequest>,
 }
 
 fn fold(drained: &mut Drained, command: Command) {
@@ -334,14 +395,26 @@ fn fold(drained: &mut Drained, command: Command) {
             drained.exaggerate = None;
         }
         Command::Exaggerate { id, exaggeration } => drained.exaggerate = Some((id, exaggeration)),
-        export @ Command::Export { .. } => drained.exports.push(export),
+        Command::Export(export) => drained.exports.push(export),
     }
+}
+
+/// A fit the worker keeps.
+#[derive(Clone)]
+struct Kept {
+    fit: Arc<FitResult>,
+    request: SolveRequest,
+    /// The export's textures (final fits with an image).
+    textures: Option<HeadTextures>,
 }
 
 struct State {
     space: Arc<DeformationSpace>,
     pre: FitPrecomputation,
-    last: Option<(Arc<FitResult>, SolveRequest)>,
+    /// The last fit of either kind (for a new k).
+    last: Option<Kept>,
+    /// The last final fit that ran to its end (for exports).
+    last_final: Option<Kept>,
     warm_start: Option<Weights>,
 }
 
@@ -383,6 +456,7 @@ fn run(
         space,
         pre,
         last: None,
+        last_final: None,
         warm_start: None,
     };
     loop {
@@ -404,26 +478,10 @@ fn run(
             }
         }
         for export in drained.exports {
-            if let Command::Export {
-                path,
-                image,
-                exaggeration,
-            } = export
-            {
-                let result = match &state.last {
-                    Some((fit, _)) => crate::pipeline::write_result(
-                        &path,
-                        &state.space,
-                        fit,
-                        &image,
-                        exaggeration,
-                    )
-                    .map_err(|e| e.to_string()),
-                    None => Err("nothing is fitted yet".to_string()),
-                };
-                if !events.send(WorkerEvent::Exported { path, result }) {
-                    return;
-                }
+            let path = export.path.clone();
+            let result = export_final(&mut state, &export);
+            if !events.send(WorkerEvent::Exported { path, result }) {
+                return;
             }
         }
         if let Some(request) = drained.solve {
@@ -438,15 +496,18 @@ fn run(
         }
         if let Some((id, k)) = drained.exaggerate {
             let event = match &state.last {
-                Some((fit, request)) => match viewport_mesh(&state.space, fit, k) {
-                    Ok((mesh, markers_in_world)) => WorkerEvent::Solved(Box::new(SolvedMesh {
-                        id: request.id.max(id),
-                        fit: fit.clone(),
-                        mesh,
+                Some(kept) => match view_objects(&state.space, kept, k) {
+                    Ok((objects, markers_in_world)) => WorkerEvent::Solved(Box::new(SolvedMesh {
+                        id: kept.request.id.max(id),
+                        fit: kept.fit.clone(),
+                        kind: kept.request.kind,
+                        objects,
                         markers_in_world,
                         exaggeration: k,
                         solve_ms: 0.0,
-                        stopped: false,
+                        bake_ms: 0.0,
+                        stopped: kept.fit.stopped
+                            && kept.fit.iterations.len() < kept.request.settings.iterations,
                         changed_at: Instant::now(),
                     })),
                     Err(message) => WorkerEvent::SolveFailed { id, message },
@@ -463,15 +524,45 @@ fn run(
     }
 }
 
+/// Writes the final fit of `export`'s landmarks and settings, as
+/// `caricature3d fit` does; fits them first unless the last final fit was
+/// for them.
+fn export_final(state: &mut State, export: &ExportRequest) -> Result<(), String> {
+    let size = [export.image.width(), export.image.height()];
+    let fit = match &state.last_final {
+        Some(kept)
+            if kept
+                .request
+                .same_fit(&export.landmarks, size, &export.settings) =>
+        {
+            kept.fit.clone()
+        }
+        _ => Arc::new(
+            fit_for_export(
+                &state.space,
+                &state.pre,
+                &export.landmarks,
+                size,
+                &export.settings,
+                &|| false,
+            )
+            .map_err(|e| e.to_string())?,
+        ),
+    };
+    crate::pipeline::write_result(
+        &export.path,
+        &state.space,
+        &fit,
+        &export.image,
+        export.exaggeration,
+    )
+    .map_err(|e| e.to_string())
+}
+
 /// Fits one request. None when newer landmarks stopped it before its first
 /// P'-step (its mesh would not reflect these landmarks).
 fn solve(state: &mut State, request: SolveRequest, newest_id: &AtomicU64) -> Option<WorkerEvent> {
     let start = Instant::now();
-    let warm_start = if request.cold_start {
-        None
-    } else {
-        state.warm_start.as_ref()
-    };
     let id = request.id;
     // Never stop before the first P'-step (the fit polls first at the start
     // of its first iteration), so that every solve started yields a mesh
@@ -481,87 +572,141 @@ fn solve(state: &mut State, request: SolveRequest, newest_id: &AtomicU64) -> Opt
         polls.set(polls.get() + 1);
         polls.get() > 1 && newest_id.load(Ordering::SeqCst) > id
     };
-    let result = fit(
-        &state.space,
-        &state.pre,
-        &request.landmarks,
-        request.image_size,
-        &request.settings,
-        warm_start,
-        &should_stop,
-    );
+    let result = match request.kind {
+        SolveKind::Preview => fit(
+            &state.space,
+            &state.pre,
+            &request.landmarks,
+            request.image_size,
+            &request.settings,
+            state.warm_start.as_ref(),
+            &should_stop,
+        ),
+        SolveKind::Final => fit_for_export(
+            &state.space,
+            &state.pre,
+            &request.landmarks,
+            request.image_size,
+            &request.settings,
+            &should_stop,
+        ),
+    };
     let solve_ms = start.elapsed().as_secs_f64() * 1e3;
-    Some(match result {
+    let fit = match result {
         Ok(fit) if fit.stopped && fit.iterations.is_empty() => return None,
-        Ok(fit) => {
-            state.warm_start = Some(fit.weights.clone());
-            let fit = Arc::new(fit);
-            let outcome = viewport_mesh(&state.space, &fit, request.exaggeration);
-            // Cut short: stopped before all its iterations ran (a fit that
-            // finished its last iteration as newer landmarks came is whole).
-            let stopped = fit.stopped && fit.iterations.len() < request.settings.iterations;
-            state.last = Some((fit.clone(), request.clone()));
-            match outcome {
-                Ok((mesh, markers_in_world)) => WorkerEvent::Solved(Box::new(SolvedMesh {
-                    id,
-                    fit,
-                    mesh,
-                    markers_in_world,
-                    exaggeration: request.exaggeration,
-                    solve_ms,
-                    stopped,
-                    changed_at: request.changed_at,
-                })),
-                Err(message) => WorkerEvent::SolveFailed { id, message },
-            }
+        Ok(fit) => Arc::new(fit),
+        Err(e) => {
+            return Some(WorkerEvent::SolveFailed {
+                id,
+                message: e.to_string(),
+            });
         }
-        Err(e) => WorkerEvent::SolveFailed {
-            id,
-            message: e.to_string(),
+    };
+    state.warm_start = Some(fit.weights.clone());
+    // Cut short: stopped before all its iterations ran (a fit that finished
+    // its last iteration as newer landmarks came is whole).
+    let stopped = fit.stopped && fit.iterations.len() < request.settings.iterations;
+    let bake_start = Instant::now();
+    let textures = match (&request.image, request.kind, stopped) {
+        (Some(image), SolveKind::Final, false) => {
+            Some(bake_head_textures(&state.space, &fit, image))
+        }
+        _ => None,
+    };
+    let bake_ms = bake_start.elapsed().as_secs_f64() * 1e3;
+    let kept = Kept {
+        fit: fit.clone(),
+        request: SolveRequest {
+            // A final fit cut short is kept as a preview.
+            kind: if stopped {
+                SolveKind::Preview
+            } else {
+                request.kind
+            },
+            ..request.clone()
         },
+        textures,
+    };
+    let outcome = view_objects(&state.space, &kept, request.exaggeration);
+    if kept.request.kind == SolveKind::Final {
+        state.last_final = Some(kept.clone());
+    }
+    state.last = Some(kept);
+    Some(match outcome {
+        Ok((objects, markers_in_world)) => WorkerEvent::Solved(Box::new(SolvedMesh {
+            id,
+            fit,
+            kind: request.kind,
+            objects,
+            markers_in_world,
+            exaggeration: request.exaggeration,
+            solve_ms,
+            bake_ms,
+            stopped,
+            changed_at: request.changed_at,
+        })),
+        Err(message) => WorkerEvent::SolveFailed { id, message },
     })
 }
 
-/// The mesh the viewport shows for `fit` with exaggeration `k`: positions
-/// (rebuilt from k w and kept in the camera frame when k != 1), normals,
-/// and texture coordinates projecting the caricature (the fitted mesh seen
-/// by the fitted camera; vertices facing away get none).
+/// The objects the viewport shows for `kept` at exaggeration `k`: for a
+/// final fit with textures, exactly the export's objects
+/// ([`crate::pipeline::head_objects`]); otherwise the preview face.
+fn view_objects(
+    space: &DeformationSpace,
+    kept: &Kept,
+    k: f64,
+) -> Result<(Vec<ViewObject>, Vec<[f32; 3]>), String> {
+    let Some(textures) = &kept.textures else {
+        let (mesh, markers) = viewport_mesh(space, &kept.fit, k)?;
+        let object = ViewObject {
+            name: FACE_OBJECT.to_string(),
+            mesh,
+            triangles: Arc::new(space.reference.triangles.clone()),
+            texture: None,
+        };
+        return Ok((vec![object], markers));
+    };
+    let head = head_objects(space, &kept.fit, textures, k).map_err(|e| e.to_string())?;
+    let markers = markers_in_world(&kept.fit, &head[0].positions);
+    let objects = head
+        .into_iter()
+        .map(|o| ViewObject {
+            mesh: RenderMesh::from_positions(&o.positions, &o.triangles, Some(render_uv(&o.uv))),
+            name: o.name,
+            triangles: o.triangles,
+            texture: Some(o.texture),
+        })
+        .collect();
+    Ok((objects, markers))
+}
+
+/// Export texture coordinates (v up) as the renderer takes them (v down).
+fn render_uv(uv: &[[f32; 2]]) -> Vec<[f32; 2]> {
+    uv.iter().map(|[u, v]| [*u, 1.0 - *v]).collect()
+}
+
+fn markers_in_world(fit: &FitResult, positions: &[DVec3]) -> Vec<[f32; 3]> {
+    fit.landmark_vertices
+        .iter()
+        .map(|&v| positions[v as usize].as_vec3().to_array())
+        .collect()
+}
+
+/// The preview face for `fit` with exaggeration `k`: the export's positions
+/// ([`crate::pipeline::head_positions`]), normals, and the export's texture
+/// coordinates (the fixed unwrap of the reference), so that the last baked
+/// texture stays on the face while it moves.
 pub fn viewport_mesh(
     space: &DeformationSpace,
     fit: &FitResult,
     k: f64,
 ) -> Result<(RenderMesh, Vec<[f32; 3]>), String> {
-    let positions: Vec<DVec3> = if (k - 1.0).abs() > 1e-12 {
-        crate::pipeline::exaggerated_positions(space, fit, k).map_err(|e| e.to_string())?
-    } else {
-        fit.positions.clone()
-    };
-    let [width, height] = fit.image_size;
-    let towards_viewer = fit.camera.towards_viewer();
-    let fitted_normals = crate::mesh::vertex_normals(&fit.positions, &space.reference.triangles);
-    let uv = fit
-        .positions
-        .iter()
-        .zip(&fitted_normals)
-        .map(|(p, n)| {
-            if n.dot(towards_viewer) <= 0.0 {
-                return [-1.0, -1.0];
-            }
-            let [x, y] = fit.camera.project(*p);
-            let u = (x + 0.5) / f64::from(width.max(1));
-            let v = (y + 0.5) / f64::from(height.max(1));
-            if (0.0..=1.0).contains(&u) && (0.0..=1.0).contains(&v) {
-                [u as f32, v as f32]
-            } else {
-                [-1.0, -1.0]
-            }
-        })
-        .collect();
+    let positions = crate::pipeline::head_positions(space, fit, k).map_err(|e| e.to_string())?;
+    let uv = render_uv(&crate::fitting::texture::cylindrical_uv(
+        &space.reference.positions,
+    ));
     let mesh = RenderMesh::from_positions(&positions, &space.reference.triangles, Some(uv));
-    let markers_in_world = fit
-        .landmark_vertices
-        .iter()
-        .map(|&v| positions[v as usize].as_vec3().to_array())
-        .collect();
-    Ok((mesh, markers_in_world))
+    let markers = markers_in_world(fit, &positions);
+    Ok((mesh, markers))
 }

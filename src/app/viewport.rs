@@ -5,14 +5,30 @@
 //! and in egui_kittest, whose target is colour-only and single-sample. The
 //! pass is recorded only when something changed (mesh, camera, mode, size),
 //! and vertex data is uploaded only when a new mesh arrives.
+//!
+//! The scene is a list of named objects (the face first, then any parts the
+//! export carries), each with its own texture: after a final fit these are
+//! exactly the objects `caricature3d fit` writes, with the textures it
+//! bakes; a preview during a drag moves the face and keeps its texture.
 
 use std::sync::Arc;
 
 use egui::{Color32, Rect, Sense, Vec2};
 
+use super::solver_worker::ViewObject;
 use crate::render::{
     GpuContext, MeshRenderer, OffscreenTarget, OrbitCamera, RenderMesh, ShadingMode, ViewPreset,
 };
+
+/// An object as the viewport shows it now.
+#[derive(Clone)]
+pub struct ShownObject {
+    pub name: String,
+    pub mesh: RenderMesh,
+    pub triangles: Arc<Vec<[u32; 3]>>,
+    /// The texture uploaded for it (none: the blank one).
+    pub texture: Option<Arc<image::RgbaImage>>,
+}
 
 pub struct Viewport {
     gpu: GpuContext,
@@ -26,6 +42,7 @@ pub struct Viewport {
     dirty: bool,
     renders: u64,
     last_rect: Rect,
+    shown: Vec<ShownObject>,
 }
 
 impl Viewport {
@@ -44,17 +61,18 @@ impl Viewport {
             dirty: true,
             renders: 0,
             last_rect: Rect::NOTHING,
+            shown: Vec::new(),
         }
     }
 
-    /// The triangles (once per space).
+    /// The face's triangles (once per space).
     pub fn set_topology(&mut self, triangles: &[[u32; 3]]) {
         self.renderer.set_topology(&self.gpu, triangles);
         self.dirty = true;
     }
 
-    /// A new mesh to show (uploads its vertices now). The first one frames
-    /// the camera.
+    /// A new mesh for the face object alone, keeping its texture (the
+    /// reference face before the first fit).
     pub fn set_mesh(
         &mut self,
         mesh: &RenderMesh,
@@ -64,6 +82,65 @@ impl Viewport {
             .set_vertices(&self.gpu, mesh)
             .map_err(|e| e.to_string())?;
         self.renderer.set_markers(&self.gpu, markers_in_world);
+        self.frame_on(mesh);
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// Shows exactly `objects` (uploads their vertices now; topology and
+    /// textures only when they changed; an object without a texture keeps
+    /// the one it has). Objects not in the list are removed. The first mesh
+    /// frames the camera.
+    pub fn set_objects(
+        &mut self,
+        objects: &[ViewObject],
+        markers_in_world: &[[f32; 3]],
+    ) -> Result<(), String> {
+        let previous = std::mem::take(&mut self.shown);
+        for old in &previous {
+            if !objects.iter().any(|o| o.name == old.name) {
+                self.renderer.remove_object(&old.name);
+            }
+        }
+        for object in objects {
+            let before = previous.iter().find(|p| p.name == object.name);
+            if before.is_none_or(|b| *b.triangles != *object.triangles) {
+                self.renderer
+                    .set_object_topology(&self.gpu, &object.name, &object.triangles);
+            }
+            self.renderer
+                .set_object_vertices(&self.gpu, &object.name, &object.mesh)
+                .map_err(|e| e.to_string())?;
+            let kept = before.and_then(|b| b.texture.clone());
+            let texture = match &object.texture {
+                Some(t) if kept.as_ref().is_some_and(|k| Arc::ptr_eq(k, t)) => kept,
+                Some(t) => {
+                    self.renderer.set_object_texture(&self.gpu, &object.name, t);
+                    Some(t.clone())
+                }
+                None => kept,
+            };
+            self.shown.push(ShownObject {
+                name: object.name.clone(),
+                mesh: object.mesh.clone(),
+                triangles: object.triangles.clone(),
+                texture,
+            });
+        }
+        self.renderer.set_markers(&self.gpu, markers_in_world);
+        if let Some(face) = objects.first() {
+            self.frame_on(&face.mesh);
+        }
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// The objects shown now (after [`Viewport::set_objects`]).
+    pub fn shown_objects(&self) -> &[ShownObject] {
+        &self.shown
+    }
+
+    fn frame_on(&mut self, mesh: &RenderMesh) {
         if !self.framed {
             let mut camera = OrbitCamera::framing_points(&mesh.positions_vec3());
             camera.yaw_rad = self.camera.yaw_rad;
@@ -71,8 +148,6 @@ impl Viewport {
             self.camera = camera;
             self.framed = true;
         }
-        self.dirty = true;
-        Ok(())
     }
 
     /// Frames the next mesh again (a new image).
@@ -80,9 +155,21 @@ impl Viewport {
         self.framed = false;
     }
 
-    pub fn set_texture(&mut self, image: &image::RgbaImage) {
-        self.renderer.set_texture(&self.gpu, image);
+    /// Drops the objects' textures (a new image: its textures come with its
+    /// first final fit).
+    pub fn clear_textures(&mut self) {
+        let blank = image::RgbaImage::from_pixel(1, 1, image::Rgba([200, 170, 150, 255]));
+        for shown in &mut self.shown {
+            if shown.texture.take().is_some() {
+                self.renderer
+                    .set_object_texture(&self.gpu, &shown.name, &blank);
+            }
+        }
         self.dirty = true;
+    }
+
+    pub fn texture_upload_count(&self) -> u64 {
+        self.renderer.texture_upload_count()
     }
 
     pub fn vertex_upload_count(&self) -> u64 {
