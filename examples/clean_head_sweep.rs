@@ -227,25 +227,63 @@ fn main() -> anyhow::Result<()> {
                     let (c, f, i, a, _, s) = quality(&moved)?;
                     if c > 0 && std::env::var("DIAG").is_ok() {
                         let r = fit(&space, &pre, &moved, [w, h], &settings, None, &|| false)?;
-                        let pw = caricature3d::mesh::align_similarity(&space.reconstruct(&r.weights)?, &r.positions, true);
+                        let pw = caricature3d::mesh::align_similarity(
+                            &space.reconstruct(&r.weights)?,
+                            &r.positions,
+                            true,
+                        );
                         let rp = &space.reference.positions;
                         let near = |t: usize| -> usize {
-                            let c = tris[t].iter().map(|&v| rp[v as usize]).sum::<glam::DVec3>() / 3.0;
-                            (0..68).min_by(|&a, &b| rp[lm[a] as usize].distance(c).total_cmp(&rp[lm[b] as usize].distance(c))).unwrap()
+                            let c =
+                                tris[t].iter().map(|&v| rp[v as usize]).sum::<glam::DVec3>() / 3.0;
+                            (0..68)
+                                .min_by(|&a, &b| {
+                                    rp[lm[a] as usize]
+                                        .distance(c)
+                                        .total_cmp(&rp[lm[b] as usize].distance(c))
+                                })
+                                .unwrap()
                         };
                         for (label, pos) in [("P'", &r.positions), ("P_w", &pw)] {
                             let mask = lip_triangles(pos, tris, &lip_vs, [lm[48], lm[54]], 0.25);
-                            let pairs = caricature3d::mesh::crossing_triangle_pairs(pos, tris, &|t| mask[t] || ref_mask[t]);
+                            let pairs =
+                                caricature3d::mesh::crossing_triangle_pairs(pos, tris, &|t| {
+                                    mask[t] || ref_mask[t]
+                                });
                             let mut hist = std::collections::BTreeMap::new();
-                            for (a, b) in &pairs { *hist.entry((near(*a), near(*b))).or_insert(0) += 1; }
-                            println!("       {label}: crossing {} near landmark pairs {:?}", pairs.len(), hist);
+                            for (a, b) in &pairs {
+                                *hist.entry((near(*a), near(*b))).or_insert(0) += 1;
+                            }
+                            println!(
+                                "       {label}: crossing {} near landmark pairs {:?}",
+                                pairs.len(),
+                                hist
+                            );
                             if label == "P'" {
                                 for (a, b) in pairs.iter().step_by((pairs.len() / 4).max(1)) {
-                                    let ca = tris[*a].iter().map(|&v| rp[v as usize]).sum::<glam::DVec3>() / 3.0;
-                                    let cb = tris[*b].iter().map(|&v| rp[v as usize]).sum::<glam::DVec3>() / 3.0;
-                                    let na = caricature3d::mesh::triangle_normal(rp, &tris[*a]).normalize();
-                                    let nb = caricature3d::mesh::triangle_normal(rp, &tris[*b]).normalize();
-                                    println!("         ref distance {:.3} cm, normals dot {:.2}, nz {:.2} {:.2}, centroids {:.2?} {:.2?}", ca.distance(cb), na.dot(nb), na.z, nb.z, ca, cb);
+                                    let ca = tris[*a]
+                                        .iter()
+                                        .map(|&v| rp[v as usize])
+                                        .sum::<glam::DVec3>()
+                                        / 3.0;
+                                    let cb = tris[*b]
+                                        .iter()
+                                        .map(|&v| rp[v as usize])
+                                        .sum::<glam::DVec3>()
+                                        / 3.0;
+                                    let na = caricature3d::mesh::triangle_normal(rp, &tris[*a])
+                                        .normalize();
+                                    let nb = caricature3d::mesh::triangle_normal(rp, &tris[*b])
+                                        .normalize();
+                                    println!(
+                                        "         ref distance {:.3} cm, normals dot {:.2}, nz {:.2} {:.2}, centroids {:.2?} {:.2?}",
+                                        ca.distance(cb),
+                                        na.dot(nb),
+                                        na.z,
+                                        nb.z,
+                                        ca,
+                                        cb
+                                    );
                                 }
                             }
                         }

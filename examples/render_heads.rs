@@ -24,7 +24,11 @@ use caricature3d::render::{
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let out = PathBuf::from(args.first().map(String::as_str).unwrap_or("target/head-renders"));
+    let out = PathBuf::from(
+        args.first()
+            .map(String::as_str)
+            .unwrap_or("target/head-renders"),
+    );
     std::fs::create_dir_all(&out)?;
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut inputs: Vec<(PathBuf, PathBuf)> = args[1.min(args.len())..]
@@ -37,7 +41,12 @@ fn main() -> anyhow::Result<()> {
         inputs.push((dir.join("caricature.png"), dir.join("caricature.txt")));
     }
     let model = FaceModel::open(None)?;
-    let (space, _) = load_or_build(&model, &BasisSpec::default(), &default_cache_dir(), &mut |_, _, _| {})?;
+    let (space, _) = load_or_build(
+        &model,
+        &BasisSpec::default(),
+        &default_cache_dir(),
+        &mut |_, _, _| {},
+    )?;
     let pre = FitPrecomputation::new(&space)?;
     let parts = PartsModel::new(&model)?;
     let gpu = GpuContext::headless()?;
@@ -65,8 +74,11 @@ fn main() -> anyhow::Result<()> {
             let positions: Vec<glam::DVec3> = display.positions.iter().map(|p| r * *p).collect();
             let mut renderer = MeshRenderer::new(&gpu);
             renderer.set_topology(&gpu, &display.triangles);
-            let mesh =
-                RenderMesh::from_positions(&positions, &display.triangles, Some(display.uv_down.clone()));
+            let mesh = RenderMesh::from_positions(
+                &positions,
+                &display.triangles,
+                Some(display.uv_down.clone()),
+            );
             renderer.set_vertices(&gpu, &mesh)?;
             renderer.set_texture(&gpu, &display.atlas);
             let face: Vec<glam::Vec3> = result
@@ -77,14 +89,25 @@ fn main() -> anyhow::Result<()> {
             let mut camera = OrbitCamera::framing_points(&face);
             camera.distance_cm *= 1.25;
             let target = OffscreenTarget::new(&gpu, [tile, tile]);
-            for (k, view) in [ViewPreset::Front, ViewPreset::ThreeQuarter].into_iter().enumerate() {
+            for (k, view) in [ViewPreset::Front, ViewPreset::ThreeQuarter]
+                .into_iter()
+                .enumerate()
+            {
                 camera.set_view(view);
                 renderer.render(&gpu, &target, &camera, ShadingMode::Textured);
                 let picture = target.read_back(&gpu)?;
-                image::imageops::replace(&mut sheet, &picture, ((2 * column + k) as u32 * tile) as i64, 0);
+                image::imageops::replace(
+                    &mut sheet,
+                    &picture,
+                    ((2 * column + k) as u32 * tile) as i64,
+                    0,
+                );
             }
         }
-        let stem = image_path.file_stem().and_then(|s| s.to_str()).unwrap_or("head");
+        let stem = image_path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("head");
         let path = out.join(format!("{stem}_before_after.png"));
         sheet.save(&path)?;
         println!("{}", path.display());

@@ -217,7 +217,7 @@ fn the_symmetry_switch_moves_the_mirror_partner() {
     assert!(harness.state().landmark_editor().unwrap().symmetry);
     let before = harness.state().landmarks().unwrap().clone();
     let k = 36; // the right eye's outer corner; its partner is 45
-    let partner = mirror_partner(k);
+    let partner = mirror_partner(k).unwrap();
     assert_eq!(partner, 45);
     let expected_mirror = {
         let zoom = f64::from(harness.state().image_panel().zoom());

@@ -46,7 +46,8 @@ fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
                 &landmarks,
                 [w, h],
                 &s,
-            );
+            )
+            .unwrap();
             eprintln!(
                 "{id} {name}: RMS {:.3} px (ours {:.4})",
                 base.rms_px.all, ours.rms_px.all
@@ -81,7 +82,7 @@ fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
                     .iter()
                     .map(|&v| base.camera.project(moved[v as usize]))
                     .collect();
-                let rms = landmark_rms(&projected, &landmarks.points);
+                let rms = landmark_rms(&projected, &landmarks.points).unwrap();
                 eprintln!("{id} {name}+ARAP: RMS {:.3} px", rms.all);
                 assert!(
                     rms.all < 0.1 * base.rms_px.all,

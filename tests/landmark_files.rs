@@ -129,19 +129,22 @@ fn bad_files_get_one_clear_error_each() {
 #[test]
 fn mirror_partners_are_an_involution_that_swaps_sides() {
     for k in 0..68 {
-        assert_eq!(mirror_partner(mirror_partner(k)), k);
+        assert_eq!(mirror_partner(mirror_partner(k).unwrap()), Some(k));
     }
-    assert_eq!(mirror_partner(0), 16);
-    assert_eq!(mirror_partner(36), 45);
-    assert_eq!(mirror_partner(39), 42);
-    assert_eq!(mirror_partner(48), 54);
-    assert_eq!(mirror_partner(30), 30);
+    assert_eq!(mirror_partner(0), Some(16));
+    assert_eq!(mirror_partner(36), Some(45));
+    assert_eq!(mirror_partner(39), Some(42));
+    assert_eq!(mirror_partner(48), Some(54));
+    assert_eq!(mirror_partner(30), Some(30));
+    // Past the 68 points: no partner (it was an index panic).
+    assert_eq!(mirror_partner(68), None);
+    assert_eq!(mirror_partner(usize::MAX), None);
     // On the reference face, partners sit at mirrored x.
     let space = common::space();
     for k in 0..68 {
         let a = space.reference.positions[space.landmark_sets.landmarks[k] as usize];
-        let b =
-            space.reference.positions[space.landmark_sets.landmarks[mirror_partner(k)] as usize];
+        let b = space.reference.positions
+            [space.landmark_sets.landmarks[mirror_partner(k).unwrap()] as usize];
         assert!(
             (a.x + b.x).abs() < 0.05 && (a.y - b.y).abs() < 0.05,
             "landmark {k}"

@@ -291,3 +291,27 @@ fn crossing_triangle_pairs_are_counted() {
     let (gp, gt) = grid(6);
     assert_eq!(count_crossing_triangle_pairs(&gp, &gt, &|_| false), 0);
 }
+
+/// Bad input to public functions is an error, never a panic: a polygon
+/// with fewer than three vertices (an empty `f` line's polygon underflowed
+/// `len() - 1`), and landmark RMS of fewer than 68 points (an index panic).
+#[test]
+fn short_polygons_and_short_landmark_lists_are_errors() {
+    for poly in [vec![], vec![0u32], vec![0, 1]] {
+        let err = triangulate(&[poly.clone()], 3, "x.obj")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("at least 3 vertices"), "{poly:?}: {err}");
+    }
+    assert_eq!(
+        triangulate(&[vec![0, 1, 2]], 3, "x.obj").unwrap(),
+        vec![[0, 1, 2]]
+    );
+    use caricature3d::fitting::landmark_rms;
+    let full = vec![[1.0, 2.0]; 68];
+    assert_eq!(landmark_rms(&full, &full).unwrap().all, 0.0);
+    let short = vec![[1.0, 2.0]; 67];
+    let err = landmark_rms(&short, &full).unwrap_err().to_string();
+    assert!(err.contains("68 projected points, got 67"), "{err}");
+    assert!(landmark_rms(&full, &[]).is_err());
+}

@@ -102,8 +102,11 @@ impl LandmarkEditor {
         let mut moves: Vec<(usize, [f64; 2])> = Vec::new();
         for &k in indices.iter().filter(|&&k| k < LANDMARK_COUNT) {
             moves.push((k, delta_in_image));
-            let partner = mirror_partner(k);
-            if self.symmetry && partner != k && !indices.contains(&partner) {
+            if let Some(partner) = mirror_partner(k)
+                && self.symmetry
+                && partner != k
+                && !indices.contains(&partner)
+            {
                 moves.push((partner, mirrored));
             }
         }

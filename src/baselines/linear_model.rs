@@ -17,7 +17,7 @@ use glam::{DVec2, DVec3};
 use crate::face_model::{FaceModel, FaceModelError};
 use crate::fitting::silhouette::JAW_LANDMARKS;
 use crate::fitting::{
-    Camera, CameraLandmarks, FitPrecomputation, Rms, estimate_camera, landmark_rms,
+    Camera, CameraLandmarks, FitError, FitPrecomputation, Rms, estimate_camera, landmark_rms,
 };
 use crate::io::landmarks::Landmarks;
 
@@ -103,7 +103,8 @@ pub struct LinearFit {
     pub rms_px: Rms,
 }
 
-/// Fits the linear model to `landmarks` (image pixels, y down).
+/// Fits the linear model to `landmarks` (image pixels, y down; 68 points
+/// inside the image, else an error).
 pub fn fit_linear(
     model: &LinearModel,
     pre: &FitPrecomputation,
@@ -111,7 +112,8 @@ pub fn fit_linear(
     landmarks: &Landmarks,
     image_size: [u32; 2],
     settings: &LinearFitSettings,
-) -> LinearFit {
+) -> Result<LinearFit, FitError> {
+    landmarks.validate(image_size[0], image_size[1])?;
     let k = model.basis.ncols();
     let targets: Vec<DVec2> = landmarks
         .points
@@ -168,13 +170,13 @@ pub fn fit_linear(
         .iter()
         .map(|&v| camera.project(shape[v as usize]))
         .collect();
-    LinearFit {
-        rms_px: landmark_rms(&projected, &landmarks.points),
+    Ok(LinearFit {
+        rms_px: landmark_rms(&projected, &landmarks.points)?,
         positions: shape,
         coefficients: alpha,
         camera,
         landmark_vertices: vertices,
-    }
+    })
 }
 
 /// Ridge solution; with `expression_box`, active-set iterations clamp the

@@ -115,7 +115,7 @@ fn arap_onto_landmarks(
         .iter()
         .map(|&v| camera.project(moved[v as usize]))
         .collect();
-    let rms = landmark_rms(&projected, &landmarks.points).all;
+    let rms = landmark_rms(&projected, &landmarks.points)?.all;
     Ok((moved, rms))
 }
 
@@ -210,7 +210,7 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
                 &landmarks,
                 size,
                 &settings,
-            );
+            )?;
             if let Some(r) = pictures.as_mut() {
                 for view in [ViewPreset::Front, ViewPreset::Side] {
                     tiles.push(r.view(&base.positions, triangles, view)?);

@@ -318,8 +318,8 @@ pub fn cut_and_triangulate(
     ))
 }
 
-/// Fans each polygon from its first vertex; every index must be below
-/// `vertex_count`.
+/// Fans each polygon from its first vertex; every polygon needs at least
+/// three vertices and every index must be below `vertex_count`.
 pub fn triangulate(
     polygons: &[Vec<u32>],
     vertex_count: usize,
@@ -327,6 +327,13 @@ pub fn triangulate(
 ) -> Result<Vec<[u32; 3]>, FaceModelError> {
     let mut triangles = Vec::with_capacity(polygons.len() * 2);
     for (pi, poly) in polygons.iter().enumerate() {
+        if poly.len() < 3 {
+            return Err(FaceModelError::Mismatch {
+                file: file.to_string(),
+                expected: format!("polygon {pi} to have at least 3 vertices"),
+                found: format!("{} vertices", poly.len()),
+            });
+        }
         if let Some(&bad) = poly.iter().find(|&&v| v as usize >= vertex_count) {
             return Err(FaceModelError::Mismatch {
                 file: file.to_string(),

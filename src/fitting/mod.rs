@@ -239,13 +239,22 @@ fn rms_of(projected: &[[f64; 2]], targets: &[[f64; 2]], range: std::ops::Range<u
         .sqrt()
 }
 
-/// Landmark RMS of `projected` against `targets` (both image pixels).
-pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Rms {
-    Rms {
+/// Landmark RMS of `projected` against `targets` (both image pixels, 68
+/// points each; anything else is an error, not a panic).
+pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Result<Rms, FitError> {
+    for (what, points) in [("projected", projected), ("target", targets)] {
+        if points.len() != 68 {
+            return Err(FitError::Landmarks(LandmarkError::Invalid(format!(
+                "landmark RMS needs 68 {what} points, got {}",
+                points.len()
+            ))));
+        }
+    }
+    Ok(Rms {
         all: rms_of(projected, targets, 0..68),
         inner: rms_of(projected, targets, 17..68),
         jaw: rms_of(projected, targets, 0..17),
-    }
+    })
 }
 
 /// Runs Algorithm 1. `landmarks` are image pixels (y down) of an image of
@@ -459,7 +468,7 @@ pub fn fit(
         .iter()
         .map(|&v| camera.project(positions[v as usize]))
         .collect();
-    let rms_px = landmark_rms(&projected_px, &landmarks.points);
+    let rms_px = landmark_rms(&projected_px, &landmarks.points)?;
     timing.total = start.elapsed().as_secs_f64() * 1e3;
     Ok(FitResult {
         positions,

@@ -30,8 +30,9 @@ pub fn landmark_name(k: usize) -> String {
     }
 }
 
-/// The mirror partner of landmark `k` under left-right symmetry (iBUG order).
-pub fn mirror_partner(k: usize) -> usize {
+/// The mirror partner of landmark `k` under left-right symmetry (iBUG
+/// order); `None` for `k >= 68`.
+pub fn mirror_partner(k: usize) -> Option<usize> {
     const MIRROR: [usize; LANDMARK_COUNT] = [
         16, 15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, // jaw
         26, 25, 24, 23, 22, 21, 20, 19, 18, 17, // brows
@@ -42,7 +43,7 @@ pub fn mirror_partner(k: usize) -> usize {
         54, 53, 52, 51, 50, 49, 48, 59, 58, 57, 56, 55, // outer lip
         64, 63, 62, 61, 60, 67, 66, 65, // inner lip
     ];
-    MIRROR[k]
+    MIRROR.get(k).copied()
 }
 
 /// Polylines that join the landmarks for drawing: (first, last, closed).
