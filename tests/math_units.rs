@@ -298,7 +298,7 @@ fn crossing_triangle_pairs_are_counted() {
 #[test]
 fn short_polygons_and_short_landmark_lists_are_errors() {
     for poly in [vec![], vec![0u32], vec![0, 1]] {
-        let err = triangulate(&[poly.clone()], 3, "x.obj")
+        let err = triangulate(std::slice::from_ref(&poly), 3, "x.obj")
             .unwrap_err()
             .to_string();
         assert!(err.contains("at least 3 vertices"), "{poly:?}: {err}");
