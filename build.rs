@@ -35,7 +35,13 @@ fn candidates(manifest: &Path, version: &str) -> Vec<PathBuf> {
         out.push(PathBuf::from(p));
     }
     let package = format!("rustface-{version}");
-    out.push(manifest.join("vendor").join(&package).join("model").join(MODEL));
+    out.push(
+        manifest
+            .join("vendor")
+            .join(&package)
+            .join("model")
+            .join(MODEL),
+    );
     out.push(manifest.join("vendor/rustface/model").join(MODEL));
     let cargo_home = std::env::var_os("CARGO_HOME")
         .map(PathBuf::from)

@@ -109,7 +109,9 @@ pub fn load_or_build(
         match load(&path, key) {
             Ok(space) => return Ok((space, CacheOutcome::Loaded(path))),
             Err(LoadError::Unusable(why)) => reason = Some(why),
-            Err(LoadError::Space(e)) => return Err(e),
+            // Data that pass the checks but do not make a space (they do not
+            // factor, say) are rebuilt too, never fatal.
+            Err(LoadError::Space(e)) => reason = Some(format!("its data make no space ({e})")),
         }
     }
     let space = DeformationSpace::build(model, spec, progress)?;
@@ -232,12 +234,12 @@ fn encode(space: &DeformationSpace) -> Vec<u8> {
 
 fn decode(bytes: &[u8]) -> Result<Parts, String> {
     let mut r = Reader { bytes, at: 0 };
-    let n = r.len(50_000_000)?;
+    let n = r.count(50_000_000, 24)?;
     let mut positions = Vec::with_capacity(n);
     for _ in 0..n {
         positions.push(DVec3::new(r.f64()?, r.f64()?, r.f64()?));
     }
-    let t = r.len(100_000_000)?;
+    let t = r.count(100_000_000, 12)?;
     let mut triangles = Vec::with_capacity(t);
     for _ in 0..t {
         let tri = [r.u32()?, r.u32()?, r.u32()?];
@@ -250,11 +252,11 @@ fn decode(bytes: &[u8]) -> Result<Parts, String> {
     for l in &mut landmarks {
         *l = r.u32()?;
     }
-    let right_len = r.len(10_000)?;
+    let right_len = r.count(10_000, 4)?;
     let right = (0..right_len)
         .map(|_| r.u32())
         .collect::<Result<Vec<_>, _>>()?;
-    let left_len = r.len(10_000)?;
+    let left_len = r.count(10_000, 4)?;
     let left = (0..left_len)
         .map(|_| r.u32())
         .collect::<Result<Vec<_>, _>>()?;
@@ -267,7 +269,7 @@ fn decode(bytes: &[u8]) -> Result<Parts, String> {
         return Err("landmark index out of range".into());
     }
     let spec: BasisSpec = serde_json::from_slice(r.bytes()?).map_err(|e| e.to_string())?;
-    let m = r.len(100_000)?;
+    let m = r.count(100_000, 8)?;
     let names = (0..m)
         .map(|_| r.bytes().map(|b| String::from_utf8_lossy(b).to_string()))
         .collect::<Result<Vec<_>, _>>()?;
@@ -365,6 +367,19 @@ impl<'a> Reader<'a> {
             Ok(v)
         }
     }
+    /// A count of items of at least `item_bytes` each, checked against the
+    /// bytes left before anything is reserved for them.
+    fn count(&mut self, max: usize, item_bytes: usize) -> Result<usize, String> {
+        let v = self.len(max)?;
+        let left = self.bytes.len() - self.at;
+        if v.saturating_mul(item_bytes) > left {
+            Err(format!(
+                "{v} items of {item_bytes} bytes announced, {left} bytes left"
+            ))
+        } else {
+            Ok(v)
+        }
+    }
     fn bytes(&mut self) -> Result<&'a [u8], String> {
         let k = self.len(1 << 20)?;
         self.take(k)
@@ -397,5 +412,31 @@ impl<'a> Reader<'a> {
             }
         }
         Ok(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A payload that announces far more vertices than it holds is refused
+    /// by the count check, before anything is reserved for them (it used to
+    /// reserve 1.2 GB, then find the payload truncated).
+    #[test]
+    fn announced_counts_are_checked_against_the_bytes_left() {
+        let mut payload = Vec::new();
+        payload.extend_from_slice(&49_999_999u64.to_le_bytes());
+        payload.extend_from_slice(&[0u8; 48]);
+        let err = decode(&payload).err().expect("refused");
+        assert!(
+            err.contains("49999999 items of 24 bytes announced, 48 bytes left"),
+            "{err}"
+        );
+        // Counts that fit go on to the next check.
+        let mut payload = Vec::new();
+        payload.extend_from_slice(&2u64.to_le_bytes());
+        payload.extend_from_slice(&[0u8; 48]);
+        let err = decode(&payload).err().expect("refused");
+        assert!(err.contains("truncated"), "{err}");
     }
 }
