@@ -258,6 +258,9 @@ pub struct WeightProblem<'a> {
     /// `QuasiNewton::new(&space.weight_hessian)`; keep it between w-steps).
     pub quasi_newton: QuasiNewton,
     pub stop: Option<&'a dyn Fn() -> bool>,
+    /// The last blend (start it with `BlendMemo::default()`; keep it between
+    /// w-steps of the same space).
+    pub memo: BlendMemo,
     /// `gamma`: adds `gamma |theta|^2` to the energy (units of E_def, cm^2;
     /// 0 for Eq. 9 as it stands). The fit's w-step uses it to keep the
     /// weights from extrapolating into folds (README, "Fitting").
@@ -271,17 +274,17 @@ impl WeightProblem<'_> {
 }
 
 /// The last blend evaluated: LM evaluates the energy at a trial point and,
-/// when it accepts the step, linearises at the same point.
-/// Keyed by the space's address, the method and the point.
-#[allow(clippy::type_complexity)]
-mod memo {
-    use super::{Blend, WStepMethod};
-    thread_local! {
-        pub static LAST_BLEND: std::cell::RefCell<Option<((usize, WStepMethod, Vec<f64>), std::sync::Arc<Blend>)>> =
-            const { std::cell::RefCell::new(None) };
-    }
+/// when it accepts the step, linearises at the same point, and the next
+/// w-step starts where the last ended. Owned by whoever owns the problem (a
+/// fit keeps one across its w-steps, as it keeps the quasi-Newton state), so
+/// it always belongs to one space; keyed by the method and the point.
+#[derive(Default)]
+pub struct BlendMemo {
+    last: std::cell::RefCell<Option<MemoEntry>>,
 }
-use memo::LAST_BLEND;
+
+/// The method, the point and the blend there.
+type MemoEntry = (WStepMethod, Vec<f64>, std::sync::Arc<Blend>);
 
 /// The quasi-Newton state of the fast w-step: the current model Hessian and
 /// the last point and gradient, for the BFGS update.
@@ -344,15 +347,13 @@ impl WeightProblem<'_> {
     /// matrices on the plain path; the last result is kept, since LM
     /// linearises at the very point whose energy accepted the step.
     pub fn blend_at(&self, theta: &[f64]) -> std::sync::Arc<Blend> {
-        let space_id = self.space as *const DeformationSpace as usize;
-        let hit = LAST_BLEND.with(|m| {
-            m.borrow()
-                .as_ref()
-                .filter(|((id, method, t), _)| {
-                    *id == space_id && *method == self.method && t.as_slice() == theta
-                })
-                .map(|(_, b)| b.clone())
-        });
+        let hit = self
+            .memo
+            .last
+            .borrow()
+            .as_ref()
+            .filter(|(method, t, _)| *method == self.method && t.as_slice() == theta)
+            .map(|(_, _, b)| b.clone());
         if let Some(b) = hit {
             return b;
         }
@@ -364,8 +365,7 @@ impl WeightProblem<'_> {
                 &Weights::from_slice(theta),
             ),
         });
-        LAST_BLEND
-            .with(|m| *m.borrow_mut() = Some(((space_id, self.method, theta.to_vec()), b.clone())));
+        *self.memo.last.borrow_mut() = Some((self.method, theta.to_vec(), b.clone()));
         b
     }
 }
@@ -498,6 +498,7 @@ pub fn extract_weights(
     let target = DeformationTarget::new(space, deformed);
     let mut problem = WeightProblem {
         ridge: 0.0,
+        memo: BlendMemo::default(),
         space,
         target: &target,
         method: WStepMethod::FixedHessian,

@@ -26,7 +26,7 @@ use glam::{DVec2, DVec3};
 use serde::Serialize;
 
 use crate::deformation::extract_weights::{
-    DeformationTarget, QuasiNewton, WStepMethod, WeightProblem, deformation_energy,
+    BlendMemo, DeformationTarget, QuasiNewton, WStepMethod, WeightProblem, deformation_energy,
 };
 use crate::deformation::reconstruct::deformation_rhs;
 use crate::deformation::{DeformationSpace, SpaceError, Weights};
@@ -324,6 +324,7 @@ pub fn fit(
         space.reference.positions.clone()
     };
     let mut quasi_newton = QuasiNewton::new(&space.weight_hessian);
+    let mut blend_memo = BlendMemo::default();
     // The face the current weights describe, once a w-step has run.
     let mut model_shape: Option<Vec<DVec3>> = None;
     let mut timing = Timing::default();
@@ -424,6 +425,7 @@ pub fn fit(
                 target: &target,
                 method: settings.w_step,
                 quasi_newton: std::mem::take(&mut quasi_newton),
+                memo: std::mem::take(&mut blend_memo),
                 stop: Some(should_stop),
             };
             let lm = LmSettings {
@@ -435,6 +437,7 @@ pub fn fit(
             // The blend at the final weights is the one LM evaluated last.
             gradients = problem.blend_at(&theta).gradients();
             quasi_newton = problem.quasi_newton;
+            blend_memo = problem.memo;
             weights = Weights::from_slice(&theta);
             model_shape = Some(crate::deformation::reconstruct::reconstruct_from_gradients(
                 &space.precomputation,
