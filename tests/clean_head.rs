@@ -17,6 +17,8 @@ const DEV: [u32; 10] = [1, 3, 6, 10, 13, 21, 23, 30, 36, 44];
 struct Quality {
     crossing: usize,
     folds: usize,
+    /// Folds between triangles away from the lips (the reference has none).
+    folds_away: usize,
     stretch: f64,
 }
 
@@ -42,6 +44,7 @@ fn quality(r: &FitResult) -> Quality {
             near_fit[t] || near_ref[t]
         }),
         folds: count_folds(&r.positions, tris, 120.0),
+        folds_away: count_folds(&r.positions, &away, 120.0),
         stretch: max_edge_stretch(&space.reference.positions, &r.positions, tris),
     }
 }
@@ -78,6 +81,9 @@ fn reference_head_has_eight_folds_and_no_crossings() {
         0.25,
     );
     assert_eq!(count_folds(&space.reference.positions, tris, 120.0), 8);
+    // All eight at the lips.
+    let away: Vec<[u32; 3]> = (0..tris.len()).filter(|&t| !near[t]).map(|t| tris[t]).collect();
+    assert_eq!(count_folds(&space.reference.positions, &away, 120.0), 0);
     assert_eq!(
         count_crossing_triangle_pairs(&space.reference.positions, tris, &|t| near[t]),
         0
@@ -90,14 +96,15 @@ fn reference_head_has_eight_folds_and_no_crossings() {
 fn dev_caricatures_fit_clean_heads() {
     let mut inner = Vec::new();
     let mut folds = Vec::new();
+    let mut folds_away = Vec::new();
     for n in DEV {
         let (_, txt) = common::dev_caricature(n);
         let landmarks = Landmarks::read(&txt).expect("landmarks");
         let r = fit_dev(n, &landmarks);
         let q = quality(&r);
         eprintln!(
-            "dev {n}: crossing {} folds {} stretch {:.2} rms inner {:.4} all {:.4}",
-            q.crossing, q.folds, q.stretch, r.rms_px.inner, r.rms_px.all
+            "dev {n}: crossing {} folds {} ({} away from the lips) stretch {:.2} rms inner {:.4} all {:.4}",
+            q.crossing, q.folds, q.folds_away, q.stretch, r.rms_px.inner, r.rms_px.all
         );
         assert_eq!(
             q.crossing, 0,
@@ -110,6 +117,7 @@ fn dev_caricatures_fit_clean_heads() {
         );
         inner.push(r.rms_px.inner);
         folds.push(q.folds);
+        folds_away.push(q.folds_away);
     }
     let mean_inner = inner.iter().sum::<f64>() / inner.len() as f64;
     assert!(mean_inner <= 0.05, "mean inner RMS {mean_inner}");
@@ -117,6 +125,10 @@ fn dev_caricatures_fit_clean_heads() {
     // reference head has 8. README, "Fitting", has the figures.
     let mean_folds = folds.iter().sum::<usize>() as f64 / folds.len() as f64;
     assert!(mean_folds <= 30.0, "mean folds {mean_folds}: {folds:?}");
+    // Away from the lips (where the reference has none of its 8): 0-15,
+    // mean 3.8 with the defaults.
+    let mean_away = folds_away.iter().sum::<usize>() as f64 / folds_away.len() as f64;
+    assert!(mean_away <= 5.0, "mean folds away from the lips {mean_away}: {folds_away:?}");
 }
 
 /// Jaw and chin dragged by 10% of the face width
