@@ -46,8 +46,14 @@ fn main() -> anyhow::Result<()> {
     );
     let ref_cross =
         count_crossing_triangle_pairs(&space.reference.positions, tris, &|t| ref_mask[t]);
-    let ref_away: Vec<[u32; 3]> = (0..tris.len()).filter(|&t| !ref_mask[t]).map(|t| tris[t]).collect();
-    println!("reference: folds {ref_folds} ({} away from the lips), crossing away from lips {ref_cross}", count_folds(&space.reference.positions, &ref_away, 120.0));
+    let ref_away: Vec<[u32; 3]> = (0..tris.len())
+        .filter(|&t| !ref_mask[t])
+        .map(|t| tris[t])
+        .collect();
+    println!(
+        "reference: folds {ref_folds} ({} away from the lips), crossing away from lips {ref_cross}",
+        count_folds(&space.reference.positions, &ref_away, 120.0)
+    );
     let mut names: Vec<(u32, PathBuf)> = std::fs::read_dir(&dir)?
         .filter_map(|e| e.ok())
         .map(|e| e.path())
@@ -105,8 +111,14 @@ fn main() -> anyhow::Result<()> {
             let cross =
                 count_crossing_triangle_pairs(&r.positions, tris, &|t| mask[t] || ref_mask[t]);
             let folds = count_folds(&r.positions, tris, 120.0);
-            let away: Vec<[u32; 3]> = (0..tris.len()).filter(|&t| !(mask[t] || ref_mask[t])).map(|t| tris[t]).collect();
-            println!("     folds away from the lips: {}", count_folds(&r.positions, &away, 120.0));
+            let away: Vec<[u32; 3]> = (0..tris.len())
+                .filter(|&t| !(mask[t] || ref_mask[t]))
+                .map(|t| tris[t])
+                .collect();
+            println!(
+                "     folds away from the lips: {}",
+                count_folds(&r.positions, &away, 120.0)
+            );
             let stretch = max_edge_stretch(&space.reference.positions, &r.positions, tris);
             Ok((
                 cross,
@@ -122,7 +134,8 @@ fn main() -> anyhow::Result<()> {
             let r = fit(&space, &pre, &landmarks, [w, h], &settings, None, &|| false)?;
             let rp = &space.reference.positions;
             let p = &r.positions;
-            let mut edge_faces: std::collections::HashMap<(u32, u32), Vec<usize>> = Default::default();
+            let mut edge_faces: std::collections::HashMap<(u32, u32), Vec<usize>> =
+                Default::default();
             for (k, t) in tris.iter().enumerate() {
                 for e in 0..3 {
                     let (a, b) = (t[e], t[(e + 1) % 3]);
@@ -131,12 +144,23 @@ fn main() -> anyhow::Result<()> {
             }
             let mut hist = std::collections::BTreeMap::new();
             for ((a, _), f) in &edge_faces {
-                if f.len() != 2 { continue; }
+                if f.len() != 2 {
+                    continue;
+                }
                 let n0 = caricature3d::mesh::triangle_normal(p, &tris[f[0]]).normalize_or_zero();
                 let n1 = caricature3d::mesh::triangle_normal(p, &tris[f[1]]).normalize_or_zero();
-                if n0 != glam::DVec3::ZERO && n1 != glam::DVec3::ZERO && n0.dot(n1) < (120f64).to_radians().cos() {
+                if n0 != glam::DVec3::ZERO
+                    && n1 != glam::DVec3::ZERO
+                    && n0.dot(n1) < (120f64).to_radians().cos()
+                {
                     let c = rp[*a as usize];
-                    let k = (0..68).min_by(|&x, &y| rp[lm[x] as usize].distance(c).total_cmp(&rp[lm[y] as usize].distance(c))).unwrap();
+                    let k = (0..68)
+                        .min_by(|&x, &y| {
+                            rp[lm[x] as usize]
+                                .distance(c)
+                                .total_cmp(&rp[lm[y] as usize].distance(c))
+                        })
+                        .unwrap();
                     let near_lips = ref_mask[f[0]] || ref_mask[f[1]];
                     *hist.entry((k, near_lips)).or_insert(0) += 1;
                 }

@@ -24,8 +24,8 @@ struct Quality {
 
 /// Crossing pairs away from the lips (farther than a quarter of the mouth
 /// width from every lip landmark vertex, on the fitted and on the reference
-/// head), folds (normals more than 120 degrees apart), the largest edge
-/// stretch away from the lips (ICT's lip corners have near-zero edges).
+/// head), folds (normals more than 120 degrees apart) on the whole head and
+/// away from the lips, the largest edge stretch.
 fn quality(r: &FitResult) -> Quality {
     let space = common::space();
     let tris = &space.reference.triangles;
@@ -39,6 +39,10 @@ fn quality(r: &FitResult) -> Quality {
         [lm[48], lm[54]],
         0.25,
     );
+    let away: Vec<[u32; 3]> = (0..tris.len())
+        .filter(|&t| !(near_fit[t] || near_ref[t]))
+        .map(|t| tris[t])
+        .collect();
     Quality {
         crossing: count_crossing_triangle_pairs(&r.positions, tris, &|t| {
             near_fit[t] || near_ref[t]
@@ -82,7 +86,10 @@ fn reference_head_has_eight_folds_and_no_crossings() {
     );
     assert_eq!(count_folds(&space.reference.positions, tris, 120.0), 8);
     // All eight at the lips.
-    let away: Vec<[u32; 3]> = (0..tris.len()).filter(|&t| !near[t]).map(|t| tris[t]).collect();
+    let away: Vec<[u32; 3]> = (0..tris.len())
+        .filter(|&t| !near[t])
+        .map(|t| tris[t])
+        .collect();
     assert_eq!(count_folds(&space.reference.positions, &away, 120.0), 0);
     assert_eq!(
         count_crossing_triangle_pairs(&space.reference.positions, tris, &|t| near[t]),
@@ -128,7 +135,10 @@ fn dev_caricatures_fit_clean_heads() {
     // Away from the lips (where the reference has none of its 8): 0-15,
     // mean 3.8 with the defaults.
     let mean_away = folds_away.iter().sum::<usize>() as f64 / folds_away.len() as f64;
-    assert!(mean_away <= 5.0, "mean folds away from the lips {mean_away}: {folds_away:?}");
+    assert!(
+        mean_away <= 5.0,
+        "mean folds away from the lips {mean_away}: {folds_away:?}"
+    );
 }
 
 /// Jaw and chin dragged by 10% of the face width
