@@ -236,18 +236,14 @@ pub fn assemble_head(
         image,
     );
     timing.head_texture_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let positions = if (exaggeration - 1.0).abs() > 1e-12 {
-        exaggerated_positions(space, result, exaggeration)?
-    } else {
-        result.positions.clone()
-    };
+    let positions = head_positions(space, result, exaggeration)?;
     let mut objects = vec![NamedObject {
-        name: "head".into(),
+        name: FACE_OBJECT.into(),
         positions,
         triangles: space.reference.triangles.clone(),
         uv: Some(uv),
         material: ObjectMaterial {
-            name: "head".into(),
+            name: FACE_OBJECT.into(),
             base_colour_srgb: [255, 255, 255],
             texture: Some(texture),
         },
