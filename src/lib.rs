@@ -10,6 +10,7 @@ pub mod baselines;
 pub mod deformation;
 pub mod detect;
 pub mod export;
+pub mod expressions;
 pub mod face_model;
 pub mod fitting;
 pub mod io;

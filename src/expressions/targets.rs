@@ -1,0 +1,142 @@
+//! Morph targets: per target, the position deltas of the head and of every
+//! part it moves.
+
+use glam::DVec3;
+
+use super::{
+    ExpressionBasis, ExpressionError, ExpressionNames, FittedFrame, Transfer, target_recipes,
+};
+use crate::deformation::DeformationSpace;
+use crate::fitting::FitResult;
+use crate::parts::{PartKind, PartsModel, place_parts};
+
+/// A part vertex moving less than this (cm) does not count as moved.
+pub const MOVED_CM: f64 = 1e-5;
+
+/// The targets that move one part.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartTargets {
+    pub kind: PartKind,
+    /// Indices into [`ExpressionTargets::names`] of the targets that move it.
+    pub targets: Vec<usize>,
+    /// Per moving target, the deltas (shape: the part's vertices, cm, +y up):
+    /// placed on the expression head minus placed on the neutral head.
+    pub deltas: Vec<Vec<DVec3>>,
+}
+
+/// The morph targets of one exported head.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExpressionTargets {
+    /// Target names (ARKit's or ICT's).
+    pub names: Vec<String>,
+    /// Per target, the head's deltas (shape 11248, cm, +y up): the head with
+    /// the expression at weight 1 minus the exported head.
+    pub head: Vec<Vec<DVec3>>,
+    /// In the parts model's order; parts no target moves are absent.
+    pub parts: Vec<PartTargets>,
+}
+
+impl ExpressionTargets {
+    /// The targets of part `kind`, if any moves it.
+    pub fn part(&self, kind: PartKind) -> Option<&PartTargets> {
+        self.parts.iter().find(|p| p.kind == kind)
+    }
+
+    /// The head with target `name` at weight `t` (shape 11248, cm).
+    pub fn head_at(&self, head: &[DVec3], name: &str, t: f64) -> Option<Vec<DVec3>> {
+        let k = self.names.iter().position(|n| n == name)?;
+        Some(
+            head.iter()
+                .zip(&self.head[k])
+                .map(|(p, d)| *p + t * *d)
+                .collect(),
+        )
+    }
+}
+
+/// The targets of `head` (the exported head of `result` at `exaggeration`),
+/// one per name of `naming`, each the sum of its ICT expressions' deltas;
+/// with `parts`, each part placed ([`place_parts`]) on every expression head.
+#[allow(clippy::too_many_arguments)]
+pub fn expression_targets(
+    space: &DeformationSpace,
+    parts: Option<&PartsModel>,
+    result: &FitResult,
+    head: &[DVec3],
+    exaggeration: f64,
+    basis: &ExpressionBasis,
+    transfer: Transfer,
+    naming: ExpressionNames,
+) -> Result<ExpressionTargets, ExpressionError> {
+    let frame = FittedFrame::new(space, result, head, exaggeration)?;
+    let neutral_parts = match parts {
+        Some(p) => place_parts(p, head)?,
+        None => Vec::new(),
+    };
+    let recipes = target_recipes(&basis.names, naming);
+    // Deltas per ICT expression that some target uses.
+    let mut per_ict: Vec<Option<(Vec<DVec3>, Vec<Vec<DVec3>>)>> = vec![None; basis.names.len()];
+    for r in &recipes {
+        for &k in &r.ict {
+            if per_ict[k].is_some() {
+                continue;
+            }
+            let e = frame.expression_head(space, basis, k, transfer)?;
+            let d_head: Vec<DVec3> = e.iter().zip(head).map(|(a, b)| *a - *b).collect();
+            let d_parts = match parts {
+                Some(p) => place_parts(p, &e)?
+                    .iter()
+                    .zip(&neutral_parts)
+                    .map(|(on_e, on_0)| {
+                        on_e.positions
+                            .iter()
+                            .zip(&on_0.positions)
+                            .map(|(a, b)| *a - *b)
+                            .collect()
+                    })
+                    .collect(),
+                None => Vec::new(),
+            };
+            per_ict[k] = Some((d_head, d_parts));
+        }
+    }
+    let sum = |lists: Vec<&Vec<DVec3>>| -> Vec<DVec3> {
+        let mut out = lists[0].clone();
+        for l in &lists[1..] {
+            for (o, d) in out.iter_mut().zip(l.iter()) {
+                *o += *d;
+            }
+        }
+        out
+    };
+    let mut names = Vec::new();
+    let mut head_deltas = Vec::new();
+    let mut part_targets: Vec<PartTargets> = neutral_parts
+        .iter()
+        .map(|p| PartTargets {
+            kind: p.kind,
+            targets: Vec::new(),
+            deltas: Vec::new(),
+        })
+        .collect();
+    for r in &recipes {
+        let ict: Vec<&(Vec<DVec3>, Vec<Vec<DVec3>>)> =
+            r.ict.iter().filter_map(|&k| per_ict[k].as_ref()).collect();
+        let index = names.len();
+        names.push(r.name.clone());
+        head_deltas.push(sum(ict.iter().map(|(h, _)| h).collect()));
+        for (j, pt) in part_targets.iter_mut().enumerate() {
+            let d = sum(ict.iter().map(|(_, p)| &p[j]).collect());
+            if d.iter().any(|v| v.length() > MOVED_CM) {
+                pt.targets.push(index);
+                pt.deltas.push(d);
+            }
+        }
+    }
+    part_targets.retain(|p| !p.targets.is_empty());
+    Ok(ExpressionTargets {
+        names,
+        head: head_deltas,
+        parts: part_targets,
+    })
+}

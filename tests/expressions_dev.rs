@@ -1,0 +1,280 @@
+//! The fitted caricature's own expressions (issue 10) on dev caricatures:
+//! jawOpen opens the mouth, eyeBlinkLeft/Right close that eye, the smiles
+//! lift that mouth corner, and jawOpen adds no crossing triangles away from
+//! the lips. `expressions_table` (ignored) prints the README's comparison of
+//! the deformation-space and the naive transfer.
+
+mod common;
+
+use caricature3d::expressions::{
+    ExpressionNames, ExpressionTargets, Transfer, expression_basis, expression_targets,
+};
+use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
+use caricature3d::io::landmarks::Landmarks;
+use caricature3d::mesh::{count_crossing_triangle_pairs, lip_triangles};
+use caricature3d::parts::PartsModel;
+use glam::DVec3;
+
+fn fit_dev(n: u32) -> FitResult {
+    let space = common::space();
+    static PRE: std::sync::OnceLock<FitPrecomputation> = std::sync::OnceLock::new();
+    let pre = PRE.get_or_init(|| FitPrecomputation::new(space).expect("precomputation"));
+    let (image, txt) = common::dev_caricature(n);
+    let landmarks = Landmarks::read(&txt).expect("landmarks");
+    let (w, h) = image::image_dimensions(image).expect("image size");
+    fit(
+        space,
+        pre,
+        &landmarks,
+        [w, h],
+        &FitSettings::default(),
+        None,
+        &|| false,
+    )
+    .expect("fit")
+}
+
+fn targets(r: &FitResult, transfer: Transfer) -> ExpressionTargets {
+    let space = common::space();
+    let basis = expression_basis(space, common::face_model(), transfer == Transfer::Projected)
+        .expect("expression basis");
+    expression_targets(
+        space,
+        None,
+        r,
+        &r.positions,
+        1.0,
+        &basis,
+        transfer,
+        ExpressionNames::Arkit,
+    )
+    .expect("targets")
+}
+
+fn lm(k: usize) -> usize {
+    common::space().landmark_sets.landmarks[k] as usize
+}
+
+fn gap(p: &[DVec3], a: usize, b: usize) -> f64 {
+    p[lm(a)].distance(p[lm(b)])
+}
+
+/// Mean lid gap of the eye with landmarks 36-41 (`first = 36`) or 42-47.
+fn lid_gap(p: &[DVec3], first: usize) -> f64 {
+    0.5 * (gap(p, first + 1, first + 5) + gap(p, first + 2, first + 4))
+}
+
+/// Crossing pairs away from the lips (of the head and the reference).
+fn crossings(p: &[DVec3]) -> usize {
+    let space = common::space();
+    let tris = &space.reference.triangles;
+    let l = space.landmark_sets.landmarks;
+    let lips: Vec<u32> = l[48..68].to_vec();
+    let near = lip_triangles(p, tris, &lips, [l[48], l[54]], 0.25);
+    let near_ref = lip_triangles(
+        &space.reference.positions,
+        tris,
+        &lips,
+        [l[48], l[54]],
+        0.25,
+    );
+    count_crossing_triangle_pairs(p, tris, &|t| near[t] || near_ref[t])
+}
+
+struct Figures {
+    mouth_gain: f64,
+    blink_left: f64,
+    blink_right: f64,
+    smile_left_up: f64,
+    smile_right_up: f64,
+    jaw_crossings: usize,
+    all_crossings: usize,
+}
+
+/// The landmark eye that ICT's subject-left eye is (36 or 42), and the
+/// subject-left mouth corner (48 or 54), found on ICT's own meshes.
+fn sides() -> (usize, usize) {
+    let model = common::face_model();
+    let neutral = &model.reference.positions;
+    let blink = model.load_positions("eyeBlink_L").expect("eyeBlink_L");
+    let left_eye = if lid_gap(&blink, 42) < lid_gap(&blink, 36) {
+        42
+    } else {
+        36
+    };
+    let smile = model.load_positions("mouthSmile_L").expect("mouthSmile_L");
+    let rise = |k: usize| smile[lm(k)].y - neutral[lm(k)].y;
+    let left_corner = if rise(54) > rise(48) { 54 } else { 48 };
+    (left_eye, left_corner)
+}
+
+fn figures(r: &FitResult, t: &ExpressionTargets) -> Figures {
+    let (left_eye, left_corner) = sides();
+    let right_eye = 78 - left_eye; // 36 <-> 42
+    let right_corner = 102 - left_corner; // 48 <-> 54
+    let p = &r.positions;
+    let at = |name: &str| t.head_at(p, name, 1.0).expect(name);
+    let eyes = gap(p, 36, 45);
+    let jaw = at("jawOpen");
+    let mouth_gain = (gap(&jaw, 66, 62) - gap(p, 66, 62)) / eyes;
+    let blink_left = lid_gap(&at("eyeBlinkLeft"), left_eye) / lid_gap(p, left_eye);
+    let blink_right = lid_gap(&at("eyeBlinkRight"), right_eye) / lid_gap(p, right_eye);
+    let up =
+        |q: &[DVec3], k: usize| r.camera.project_up(q[lm(k)]).y - r.camera.project_up(p[lm(k)]).y;
+    let smile_left_up = up(&at("mouthSmileLeft"), left_corner);
+    let smile_right_up = up(&at("mouthSmileRight"), right_corner);
+    let all_crossings = t.names.iter().map(|n| crossings(&at(n))).sum::<usize>();
+    Figures {
+        mouth_gain,
+        blink_left,
+        blink_right,
+        smile_left_up,
+        smile_right_up,
+        jaw_crossings: crossings(&jaw),
+        all_crossings,
+    }
+}
+
+#[test]
+fn arkit_names_cover_ict() {
+    let names: Vec<String> = targets(&fit_dev(1), Transfer::DeformationSpace).names;
+    assert_eq!(names.len(), 51, "{names:?}");
+    for n in [
+        "eyeBlinkLeft",
+        "jawOpen",
+        "mouthSmileRight",
+        "browInnerUp",
+        "cheekPuff",
+    ] {
+        assert!(names.iter().any(|m| m == n), "{n} missing");
+    }
+    assert!(!names.iter().any(|m| m == "tongueOut"));
+}
+
+#[test]
+fn expressions_move_the_dev_caricatures_as_named() {
+    for n in [1u32, 6, 30] {
+        let r = fit_dev(n);
+        let t = targets(&r, Transfer::Composed);
+        let f = figures(&r, &t);
+        eprintln!(
+            "dev {n}: mouth +{:.2} eye dist, blink L {:.2} R {:.2}, smile up L {:.1} R {:.1} px, jaw crossings {}",
+            f.mouth_gain,
+            f.blink_left,
+            f.blink_right,
+            f.smile_left_up,
+            f.smile_right_up,
+            f.jaw_crossings
+        );
+        assert!(
+            f.mouth_gain >= 0.25,
+            "dev {n}: jawOpen opens by {}",
+            f.mouth_gain
+        );
+        assert!(
+            f.blink_left <= 0.25,
+            "dev {n}: eyeBlinkLeft gap {}",
+            f.blink_left
+        );
+        assert!(
+            f.blink_right <= 0.25,
+            "dev {n}: eyeBlinkRight gap {}",
+            f.blink_right
+        );
+        assert!(f.smile_left_up > 0.0, "dev {n}: mouthSmileLeft");
+        assert!(f.smile_right_up > 0.0, "dev {n}: mouthSmileRight");
+        assert_eq!(crossings(&r.positions), 0, "dev {n}: the fit");
+        assert_eq!(f.jaw_crossings, 0, "dev {n}: jawOpen crossings");
+    }
+}
+
+#[test]
+fn weight_zero_is_the_exported_head_and_parts_follow() {
+    let r = fit_dev(3);
+    let space = common::space();
+    let basis = expression_basis(space, common::face_model(), false).expect("basis");
+    let parts = PartsModel::new(common::face_model()).expect("parts");
+    let t = expression_targets(
+        space,
+        Some(&parts),
+        &r,
+        &r.positions,
+        1.0,
+        &basis,
+        Transfer::Composed,
+        ExpressionNames::Ict,
+    )
+    .expect("targets");
+    assert_eq!(t.names, common::face_model().expression_names);
+    // At weight 0 the target is the head: the deltas are what moves.
+    let neutral = t.head_at(&r.positions, "jawOpen", 0.0).unwrap();
+    assert_eq!(neutral, r.positions);
+    // The teeth and the mouth socket follow jawOpen; the eyes follow the blink
+    // (their sockets); no eye part moves with jawOpen alone.
+    let jaw = t.names.iter().position(|n| n == "jawOpen").unwrap();
+    let moved: Vec<_> = t
+        .parts
+        .iter()
+        .filter(|p| p.targets.contains(&jaw))
+        .map(|p| p.kind.name())
+        .collect();
+    assert!(moved.iter().any(|n| n.contains("teeth")), "{moved:?}");
+    assert!(moved.iter().any(|n| n.contains("mouth")), "{moved:?}");
+}
+
+/// The README's table: `cargo test --test expressions_dev -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn expressions_table() {
+    println!(
+        "| dev | transfer | jawOpen mouth gain (eye dist) | blink L gap | blink R gap | smile L up (px) | smile R up (px) | jawOpen crossings | crossings, all 51 |"
+    );
+    let dev: Vec<u32> = std::env::var("DEV")
+        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or(vec![1, 3, 6, 10, 13, 21, 23, 30, 36, 44]);
+    for n in dev {
+        let r = fit_dev(n);
+        for (name, tr) in [
+            ("space", Transfer::DeformationSpace),
+            ("composed", Transfer::Composed),
+            ("projected", Transfer::Projected),
+            ("naive", Transfer::Naive),
+        ] {
+            let f = figures(&r, &targets(&r, tr));
+            println!(
+                "| {n} | {name} | {:.2} | {:.2} | {:.2} | {:.1} | {:.1} | {} | {} |",
+                f.mouth_gain,
+                f.blink_left,
+                f.blink_right,
+                f.smile_left_up,
+                f.smile_right_up,
+                f.jaw_crossings,
+                f.all_crossings
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore]
+fn diag_ict_blink() {
+    let model = common::face_model();
+    let n = &model.reference.positions;
+    for name in ["eyeBlink_L", "eyeBlink_R", "jawOpen"] {
+        let e = model.load_positions(name).unwrap();
+        eprintln!(
+            "{name}: gap36 {:.3} gap42 {:.3} (neutral {:.3} {:.3}) mouth {:.3} -> {:.3}, eyes {:.3}",
+            lid_gap(&e, 36),
+            lid_gap(&e, 42),
+            lid_gap(n, 36),
+            lid_gap(n, 42),
+            gap(n, 66, 62),
+            gap(&e, 66, 62),
+            gap(n, 36, 45)
+        );
+        for k in 36..48 {
+            eprint!("{k}:{:.2},{:.2} ", e[lm(k)].y, n[lm(k)].y);
+        }
+        eprintln!();
+    }
+}
