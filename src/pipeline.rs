@@ -9,7 +9,13 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::deformation::DeformationSpace;
-use crate::export::{ExportError, ExportMesh, ExportObject, Texture, export_mesh, export_objects};
+use crate::export::{
+    ExportError, ExportMesh, ExportObject, MorphTarget, Texture, export_mesh, export_objects,
+};
+use crate::expressions::{
+    ExpressionBasis, ExpressionError, ExpressionNames, ExpressionTargets, Transfer,
+    expression_targets,
+};
 use crate::fitting::texture::bake_texture;
 use crate::fitting::{
     CameraReport, FitError, FitPrecomputation, FitResult, FitSettings, IterationReport, Rms,
@@ -321,6 +327,48 @@ pub fn assemble_head(
 /// written as today's single mesh (no OBJ groups; glTF node named after the
 /// file).
 pub fn write_assembled(assembled: &AssembledHead, path: &Path) -> Result<(), PipelineError> {
+    write_assembled_with_targets(assembled, None, path)
+}
+
+/// [`write_assembled`] with morph targets (glTF only): the head object gets
+/// every target of `targets`, each part object those that move it.
+pub fn write_assembled_with_targets(
+    assembled: &AssembledHead,
+    targets: Option<&ExpressionTargets>,
+    path: &Path,
+) -> Result<(), PipelineError> {
+    let morphs_of = |o: &NamedObject| -> Vec<MorphTarget> {
+        let Some(t) = targets else {
+            return Vec::new();
+        };
+        if o.name == FACE_OBJECT {
+            return t
+                .names
+                .iter()
+                .zip(&t.head)
+                .map(|(name, deltas)| MorphTarget { name, deltas })
+                .collect();
+        }
+        t.parts
+            .iter()
+            .find(|p| p.kind.name() == o.name)
+            .map(|p| {
+                p.targets
+                    .iter()
+                    .zip(&p.deltas)
+                    .map(|(&k, deltas)| MorphTarget {
+                        name: &t.names[k],
+                        deltas,
+                    })
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "mesh".into());
+    let single = assembled.objects.len() == 1;
     let export: Vec<ExportObject> = assembled
         .objects
         .iter()
@@ -336,10 +384,18 @@ pub fn write_assembled(assembled: &AssembledHead, path: &Path) -> Result<(), Pip
                 },
             },
             base_colour_srgb: o.material.base_colour_srgb,
+            morph_targets: morphs_of(o),
         })
         .collect();
-    if let [head] = &export[..] {
-        export_mesh(&head.mesh, path)?;
+    if single && targets.is_none() {
+        export_mesh(&export[0].mesh, path)?;
+    } else if single {
+        // As `export_mesh` writes one object (named after the file), with targets.
+        let mut export = export;
+        export[0].name = &stem;
+        export[0].material_name = "caricature";
+        export[0].base_colour_srgb = [255, 255, 255];
+        export_objects(&export, path)?;
     } else {
         export_objects(&export, path)?;
     }
@@ -359,6 +415,47 @@ pub fn write_result(
 ) -> Result<(), PipelineError> {
     let assembled = assemble_head(space, parts, result, image, exaggeration)?;
     write_assembled(&assembled, path)
+}
+
+/// How `fit` writes the expressions (issue 10).
+#[derive(Clone, Copy, Debug)]
+pub struct ExpressionOptions<'a> {
+    pub basis: &'a ExpressionBasis,
+    pub transfer: Transfer,
+    pub names: ExpressionNames,
+}
+
+/// [`write_result`], and into .glb/.gltf (with `expressions`) one morph
+/// target per expression on the head and on each part it moves
+/// ([`expression_targets`]). OBJ files get no targets.
+pub fn write_result_with_expressions(
+    path: &Path,
+    space: &DeformationSpace,
+    parts: Option<&PartsModel>,
+    result: &FitResult,
+    image: &image::RgbaImage,
+    exaggeration: f64,
+    expressions: Option<ExpressionOptions>,
+) -> Result<(), PipelineError> {
+    let assembled = assemble_head(space, parts, result, image, exaggeration)?;
+    let wants_targets = !matches!(
+        crate::export::Format::from_path(path)?,
+        crate::export::Format::Obj
+    );
+    let targets = match expressions {
+        Some(e) if wants_targets => Some(expression_targets(
+            space,
+            parts,
+            result,
+            &assembled.objects[0].positions,
+            exaggeration,
+            e.basis,
+            e.transfer,
+            e.names,
+        )?),
+        _ => None,
+    };
+    write_assembled_with_targets(&assembled, targets.as_ref(), path)
 }
 
 /// The face rebuilt from `k * w`, moved (best similarity on the landmark
@@ -392,6 +489,8 @@ pub enum PipelineError {
     Space(#[from] crate::deformation::SpaceError),
     #[error(transparent)]
     Parts(#[from] PartsError),
+    #[error(transparent)]
+    Expressions(#[from] ExpressionError),
     #[error("no texture was baked for the object {0:?}")]
     MissingTexture(String),
 }

@@ -306,6 +306,54 @@ fn head_only_writes_the_head_alone() {
     let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
     assert_eq!(doc["nodes"].as_array().unwrap().len(), 1);
     assert_eq!(doc["meshes"].as_array().unwrap().len(), 1);
+    // The head alone still carries the expressions.
+    let mesh = &doc["meshes"][0];
+    assert_eq!(mesh["extras"]["targetNames"].as_array().unwrap().len(), 51);
+    assert_eq!(
+        mesh["primitives"][0]["targets"].as_array().unwrap().len(),
+        51
+    );
+}
+
+fn glb_json(path: &Path) -> serde_json::Value {
+    let glb = std::fs::read(path).unwrap();
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    serde_json::from_slice(&glb[20..20 + json_len]).unwrap()
+}
+
+/// `--no-expressions` leaves the morph targets out; `--expression-names ict`
+/// writes ICT's own 53 names.
+#[test]
+fn expression_flags_choose_the_targets() {
+    let dir = tempfile::tempdir().unwrap();
+    let (image, landmarks) = example();
+    let fit = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "fit",
+            "--image",
+            image.to_str().unwrap(),
+            "--landmarks",
+            landmarks.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--head-only",
+        ];
+        args.extend_from_slice(extra);
+        let (ok, stderr) = run(&args);
+        assert!(ok, "{stderr}");
+        glb_json(&out)
+    };
+    let none = fit("none.glb", &["--no-expressions"]);
+    assert!(none["meshes"][0].get("extras").is_none());
+    assert!(none["meshes"][0]["primitives"][0].get("targets").is_none());
+    let ict = fit("ict.glb", &["--expression-names", "ict"]);
+    let names = ict["meshes"][0]["extras"]["targetNames"]
+        .as_array()
+        .unwrap();
+    assert_eq!(names.len(), 53);
+    assert!(names.iter().any(|n| n == "eyeBlink_L"));
+    assert!(names.iter().any(|n| n == "browInnerUp_R"));
 }
 
 /// The Khronos glTF Validator (npm package gltf-validator), installed on
@@ -387,6 +435,51 @@ fn the_glb_passes_the_khronos_gltf_validator() {
     assert_eq!(
         doc["accessors"][0]["count"], 11248,
         "the head's positions come first"
+    );
+    // The expressions: ARKit's names (no tongueOut), one target each, weights
+    // 0; the parts that move carry the targets that move them.
+    let head = &doc["meshes"][0];
+    let target_names: Vec<&str> = head["extras"]["targetNames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap())
+        .collect();
+    assert_eq!(target_names.len(), 51);
+    for n in [
+        "eyeBlinkLeft",
+        "eyeBlinkRight",
+        "jawOpen",
+        "mouthSmileLeft",
+        "mouthSmileRight",
+        "browInnerUp",
+        "cheekPuff",
+    ] {
+        assert!(target_names.contains(&n), "{n} missing");
+    }
+    assert!(!target_names.contains(&"tongueOut"));
+    assert!(
+        !target_names
+            .iter()
+            .any(|n| n.ends_with("_L") || n.ends_with("_R"))
+    );
+    let prim = &head["primitives"][0];
+    assert_eq!(prim["targets"].as_array().unwrap().len(), 51);
+    assert_eq!(prim["extras"]["targetNames"], head["extras"]["targetNames"]);
+    assert_eq!(head["weights"].as_array().unwrap().len(), 51);
+    assert!(head["weights"].as_array().unwrap().iter().all(|w| w == 0.0));
+    let teeth = doc["meshes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["name"] == "teeth")
+        .unwrap();
+    let teeth_names = teeth["extras"]["targetNames"].as_array().unwrap();
+    assert!(teeth_names.iter().any(|n| n == "jawOpen"));
+    assert!(!teeth_names.iter().any(|n| n == "eyeBlinkLeft"));
+    assert_eq!(
+        teeth["primitives"][0]["targets"].as_array().unwrap().len(),
+        teeth_names.len()
     );
     eprintln!(
         "glTF validator: {} errors, {} warnings",

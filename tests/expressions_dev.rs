@@ -254,27 +254,3 @@ fn expressions_table() {
         }
     }
 }
-
-#[test]
-#[ignore]
-fn diag_ict_blink() {
-    let model = common::face_model();
-    let n = &model.reference.positions;
-    for name in ["eyeBlink_L", "eyeBlink_R", "jawOpen"] {
-        let e = model.load_positions(name).unwrap();
-        eprintln!(
-            "{name}: gap36 {:.3} gap42 {:.3} (neutral {:.3} {:.3}) mouth {:.3} -> {:.3}, eyes {:.3}",
-            lid_gap(&e, 36),
-            lid_gap(&e, 42),
-            lid_gap(n, 36),
-            lid_gap(n, 42),
-            gap(n, 66, 62),
-            gap(&e, 66, 62),
-            gap(n, 36, 45)
-        );
-        for k in 36..48 {
-            eprint!("{k}:{:.2},{:.2} ", e[lm(k)].y, n[lm(k)].y);
-        }
-        eprintln!();
-    }
-}

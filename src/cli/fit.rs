@@ -7,12 +7,15 @@ use clap::Args;
 
 use caricature3d::deformation::DeformationSpace;
 use caricature3d::export::Format;
+use caricature3d::expressions::{ExpressionBasis, ExpressionNames, Transfer, expression_basis};
 use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings};
 use caricature3d::io::image_file::load_image;
 use caricature3d::io::landmarks::Landmarks;
 use caricature3d::parts::PartsModel;
-use caricature3d::pipeline::{fit_for_export, fit_report, write_result};
+use caricature3d::pipeline::{
+    ExpressionOptions, fit_for_export, fit_report, write_result_with_expressions,
+};
 
 use super::Context;
 
@@ -46,6 +49,16 @@ pub struct FitOptions {
     /// gums, tongue and mouth and eye sockets
     #[arg(long)]
     pub head_only: bool,
+    /// Leave the expression morph targets out of .glb/.gltf
+    #[arg(long)]
+    pub no_expressions: bool,
+    /// Names of the morph targets: arkit (51, ICT's split browInnerUp and
+    /// cheekPuff summed, no tongueOut) or ict (ICT's own 53)
+    #[arg(long, default_value = "arkit", value_parser = ["arkit", "ict"])]
+    pub expression_names: String,
+    /// How expressions are carried onto the caricature (README, "Expressions")
+    #[arg(long, default_value = "composed", value_parser = ["composed", "blend", "projected", "naive"])]
+    pub expression_transfer: String,
 }
 
 impl FitOptions {
@@ -60,6 +73,53 @@ impl FitOptions {
 }
 
 impl FitOptions {
+    /// The expression transfer and names chosen.
+    pub fn expression_choice(&self) -> (Transfer, ExpressionNames) {
+        let transfer = match self.expression_transfer.as_str() {
+            "blend" => Transfer::DeformationSpace,
+            "projected" => Transfer::Projected,
+            "naive" => Transfer::Naive,
+            _ => Transfer::Composed,
+        };
+        let names = if self.expression_names == "ict" {
+            ExpressionNames::Ict
+        } else {
+            ExpressionNames::Arkit
+        };
+        (transfer, names)
+    }
+
+    /// The expressions' basis, unless `--no-expressions` or `format` is OBJ.
+    pub fn expression_basis(
+        &self,
+        space: &DeformationSpace,
+        model: &FaceModel,
+        format: Format,
+    ) -> Result<Option<std::sync::Arc<ExpressionBasis>>> {
+        if self.no_expressions || format == Format::Obj {
+            return Ok(None);
+        }
+        let (transfer, _) = self.expression_choice();
+        Ok(Some(expression_basis(
+            space,
+            model,
+            transfer == Transfer::Projected,
+        )?))
+    }
+
+    /// What `write_outputs` needs of the expressions.
+    pub fn expression_options<'a>(
+        &self,
+        basis: Option<&'a ExpressionBasis>,
+    ) -> Option<ExpressionOptions<'a>> {
+        let (transfer, names) = self.expression_choice();
+        basis.map(|basis| ExpressionOptions {
+            basis,
+            transfer,
+            names,
+        })
+    }
+
     pub fn settings(&self) -> Result<FitSettings> {
         if !self.exaggeration.is_finite() {
             bail!("--exaggeration must be a finite number");
@@ -154,6 +214,8 @@ pub struct OutputPaths<'a> {
     pub exaggeration: f64,
     /// The parts written with the head (`None`: the head alone).
     pub parts: Option<&'a PartsModel>,
+    /// The expression morph targets (`None`: none).
+    pub expressions: Option<ExpressionOptions<'a>>,
 }
 
 /// Writes the mesh and (optionally) the report of one fit.
@@ -169,11 +231,27 @@ pub fn write_outputs(
     if let Some(report_path) = report {
         let json =
             serde_json::to_vec_pretty(&fit_report(space, result, &landmarks.points, settings))?;
-        write_result(out, space, paths.parts, result, image, exaggeration)?;
+        write_result_with_expressions(
+            out,
+            space,
+            paths.parts,
+            result,
+            image,
+            exaggeration,
+            paths.expressions,
+        )?;
         caricature3d::util::write_bytes_atomically(report_path, &json)
             .with_context(|| format!("{}: cannot write", report_path.display()))?;
     } else {
-        write_result(out, space, paths.parts, result, image, exaggeration)?;
+        write_result_with_expressions(
+            out,
+            space,
+            paths.parts,
+            result,
+            image,
+            exaggeration,
+            paths.expressions,
+        )?;
     }
     Ok(())
 }
@@ -205,11 +283,15 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     let size = [image.width(), image.height()];
     let result = fit_for_export(&space, &pre, &landmarks, size, &settings, &|| false)?;
     let parts = args.options.parts_model(&model)?;
+    let basis = args
+        .options
+        .expression_basis(&space, &model, Format::from_path(&args.out)?)?;
     let paths = OutputPaths {
         mesh: &args.out,
         report: args.report.as_deref(),
         exaggeration: args.options.exaggeration,
         parts: parts.as_ref(),
+        expressions: args.options.expression_options(basis.as_deref()),
     };
     write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
     eprintln!(
@@ -289,6 +371,8 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
     let space = ctx.space(&model)?;
     let pre = FitPrecomputation::new(&space)?;
     let parts = args.options.parts_model(&model)?;
+    let format = Format::from_path(Path::new(&format!("x.{}", args.format)))?;
+    let basis = args.options.expression_basis(&space, &model, format)?;
     let bar = indicatif::ProgressBar::new(pairs.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("fitting {bar:30} {pos}/{len} {msg}")
@@ -312,6 +396,7 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
                 report: Some(&report),
                 exaggeration: args.options.exaggeration,
                 parts: parts.as_ref(),
+                expressions: args.options.expression_options(basis.as_deref()),
             };
             write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
             Ok(result)

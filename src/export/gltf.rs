@@ -1,6 +1,8 @@
 //! glTF 2.0 export: one node and mesh per object, each with positions,
 //! normals, indices, its own material and (when textured) texture
-//! coordinates with its image, as a binary .glb or as .gltf + .bin + .png.
+//! coordinates with its image, as a binary .glb or as .gltf + .bin + .png;
+//! morph targets (position deltas, default weight 0) with their names in
+//! `mesh.extras.targetNames` and in the primitive's extras.
 //! Positions are written in metres (glTF's unit) from the model's cm.
 
 use std::path::Path;
@@ -138,7 +140,45 @@ fn pack(
             material["pbrMetallicRoughness"]["baseColorFactor"] = json!([r, g, b, 1.0]);
         }
         materials.push(material);
-        meshes.push(json!({"name": object.name, "primitives": [{"attributes": attributes, "indices": index_accessor, "material": materials.len() - 1, "mode": 4}]}));
+        let mut primitive = json!({"attributes": attributes, "indices": index_accessor, "material": materials.len() - 1, "mode": 4});
+        let mut gltf_mesh = json!({"name": object.name});
+        if !object.morph_targets.is_empty() {
+            let mut targets = Vec::new();
+            for target in &object.morph_targets {
+                if target.deltas.len() != n {
+                    return Err(ExportError::MorphTargetSize {
+                        object: object.name.to_string(),
+                        name: target.name.to_string(),
+                        expected: n,
+                        found: target.deltas.len(),
+                    });
+                }
+                let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+                bytes.clear();
+                for d in target.deltas {
+                    let v = [
+                        (d.x * 0.01) as f32,
+                        (d.y * 0.01) as f32,
+                        (d.z * 0.01) as f32,
+                    ];
+                    for k in 0..3 {
+                        lo[k] = lo[k].min(v[k]);
+                        hi[k] = hi[k].max(v[k]);
+                        bytes.extend_from_slice(&v[k].to_le_bytes());
+                    }
+                }
+                let view = push_view(&mut bin, &mut views, &bytes, Some(34962));
+                accessors.push(json!({"bufferView": view, "componentType": 5126, "count": target.deltas.len(), "type": "VEC3", "min": lo, "max": hi}));
+                targets.push(json!({"POSITION": accessors.len() - 1}));
+            }
+            let names: Vec<&str> = object.morph_targets.iter().map(|t| t.name).collect();
+            primitive["targets"] = json!(targets);
+            primitive["extras"] = json!({"targetNames": names});
+            gltf_mesh["weights"] = json!(vec![0.0; names.len()]);
+            gltf_mesh["extras"] = json!({"targetNames": names});
+        }
+        gltf_mesh["primitives"] = json!([primitive]);
+        meshes.push(gltf_mesh);
         nodes.push(json!({"mesh": meshes.len() - 1, "name": object.name}));
     }
     let mut doc = json!({

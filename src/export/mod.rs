@@ -19,6 +19,15 @@ pub enum ExportError {
     },
     #[error("{0}: unsupported output type (use .obj, .glb or .gltf)")]
     UnsupportedFormat(PathBuf),
+    #[error(
+        "morph target {name:?} of {object:?} has {found} deltas, the object {expected} vertices"
+    )]
+    MorphTargetSize {
+        object: String,
+        name: String,
+        expected: usize,
+        found: usize,
+    },
     #[error("encoding the texture failed: {0}")]
     Texture(String),
 }
@@ -41,6 +50,16 @@ pub struct ExportObject<'a> {
     pub material_name: &'a str,
     pub mesh: ExportMesh<'a>,
     pub base_colour_srgb: [u8; 3],
+    /// Morph targets (glTF only; OBJ ignores them), default weight 0.
+    pub morph_targets: Vec<MorphTarget<'a>>,
+}
+
+/// One morph target of an object: its name and position deltas (shape: the
+/// object's vertices, cm, +y up). glTF writes them in metres, the names in
+/// `mesh.extras.targetNames` and in each primitive's extras.
+pub struct MorphTarget<'a> {
+    pub name: &'a str,
+    pub deltas: &'a [DVec3],
 }
 
 /// A texture and the per-vertex coordinates into it.
@@ -92,6 +111,7 @@ pub fn export_mesh(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
             }),
         },
         base_colour_srgb: [255, 255, 255],
+        morph_targets: Vec::new(),
     };
     export_objects(std::slice::from_ref(&object), path)
 }

@@ -10,8 +10,14 @@ use crate::deformation::DeformationSpace;
 use crate::fitting::FitResult;
 use crate::parts::{PartKind, PartsModel, place_parts};
 
-/// A part vertex moving less than this (cm) does not count as moved.
-pub const MOVED_CM: f64 = 1e-5;
+/// A part moves with a target when some vertex moves more than this (cm,
+/// 0.2 mm): the reconstruction of Eq. 8 is global, so every expression
+/// moves the whole head a little (up to 0.1-0.2 mm at the mouth and nose for
+/// a blink or a brow on dev caricature 1).
+pub const MOVED_CM: f64 = 2e-2;
+
+/// One ICT expression's deltas: the head's and, per part, the part's.
+type IctDeltas = (Vec<DVec3>, Vec<Vec<DVec3>>);
 
 /// The targets that move one part.
 #[derive(Clone, Debug, PartialEq)]
@@ -75,7 +81,7 @@ pub fn expression_targets(
     };
     let recipes = target_recipes(&basis.names, naming);
     // Deltas per ICT expression that some target uses.
-    let mut per_ict: Vec<Option<(Vec<DVec3>, Vec<Vec<DVec3>>)>> = vec![None; basis.names.len()];
+    let mut per_ict: Vec<Option<IctDeltas>> = vec![None; basis.names.len()];
     for r in &recipes {
         for &k in &r.ict {
             if per_ict[k].is_some() {
@@ -120,8 +126,7 @@ pub fn expression_targets(
         })
         .collect();
     for r in &recipes {
-        let ict: Vec<&(Vec<DVec3>, Vec<Vec<DVec3>>)> =
-            r.ict.iter().filter_map(|&k| per_ict[k].as_ref()).collect();
+        let ict: Vec<&IctDeltas> = r.ict.iter().filter_map(|&k| per_ict[k].as_ref()).collect();
         let index = names.len();
         names.push(r.name.clone());
         head_deltas.push(sum(ict.iter().map(|(h, _)| h).collect()));
