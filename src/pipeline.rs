@@ -458,6 +458,92 @@ pub fn write_result_with_expressions(
     write_assembled_with_targets(&assembled, targets.as_ref(), path)
 }
 
+/// An untextured object of [`write_expression_objs`].
+struct PlainObject<'t> {
+    name: String,
+    /// cm, +y up.
+    positions: Vec<glam::DVec3>,
+    triangles: &'t [[u32; 3]],
+    colour: [u8; 3],
+}
+
+/// Writes one OBJ per expression target into `dir` (created), named
+/// `<target>.obj` (+ its `.mtl`): the head (and with `parts` the parts) with
+/// that target at weight 1, untextured (plain colours), in the fitted
+/// camera's frame (cm, +y up). Returns the files' target names.
+pub fn write_expression_objs(
+    dir: &Path,
+    space: &DeformationSpace,
+    parts: Option<&PartsModel>,
+    result: &FitResult,
+    exaggeration: f64,
+    expressions: ExpressionOptions,
+) -> Result<Vec<String>, PipelineError> {
+    std::fs::create_dir_all(dir).map_err(|e| ExportError::Write {
+        path: dir.to_path_buf(),
+        source: e,
+    })?;
+    let head = head_positions(space, result, exaggeration)?;
+    let placed = match parts {
+        Some(p) => place_parts(p, &head)?,
+        None => Vec::new(),
+    };
+    let targets = expression_targets(
+        space,
+        parts,
+        result,
+        &head,
+        exaggeration,
+        expressions.basis,
+        expressions.transfer,
+        expressions.names,
+    )?;
+    let moved = |base: &[glam::DVec3], d: Option<&Vec<glam::DVec3>>| -> Vec<glam::DVec3> {
+        match d {
+            Some(d) => base.iter().zip(d).map(|(p, q)| *p + *q).collect(),
+            None => base.to_vec(),
+        }
+    };
+    for (k, name) in targets.names.iter().enumerate() {
+        let mut objects = vec![PlainObject {
+            name: FACE_OBJECT.to_string(),
+            positions: moved(&head, Some(&targets.head[k])),
+            triangles: &space.reference.triangles,
+            colour: [230, 200, 180],
+        }];
+        if let Some(model) = parts {
+            for (reference, on_head) in model.parts.iter().zip(&placed) {
+                let kind = reference.kind;
+                let delta = targets
+                    .part(kind)
+                    .and_then(|t| t.targets.iter().position(|&j| j == k).map(|i| &t.deltas[i]));
+                objects.push(PlainObject {
+                    name: kind.name().to_string(),
+                    positions: moved(&on_head.positions, delta),
+                    triangles: &reference.geometry.triangles,
+                    colour: part_colour(kind),
+                });
+            }
+        }
+        let export: Vec<ExportObject> = objects
+            .iter()
+            .map(|o| ExportObject {
+                name: &o.name,
+                material_name: &o.name,
+                mesh: ExportMesh {
+                    positions: &o.positions,
+                    triangles: o.triangles,
+                    texture: None,
+                },
+                base_colour_srgb: o.colour,
+                morph_targets: Vec::new(),
+            })
+            .collect();
+        export_objects(&export, &dir.join(format!("{name}.obj")))?;
+    }
+    Ok(targets.names)
+}
+
 /// The face rebuilt from `k * w`, moved (best similarity on the landmark
 /// vertices) onto the fitted mesh so it stays in the camera frame.
 pub fn exaggerated_positions(

@@ -527,3 +527,45 @@ fn fit_detects_landmarks_when_asked() {
     assert!(stderr.contains("--eyes"), "{stderr}");
     assert!(!out2.exists());
 }
+
+/// `--expressions-dir` writes one OBJ per ARKit target: the head with it at
+/// weight 1 (here the head alone), moved where the expression moves it.
+#[test]
+fn expressions_dir_writes_one_obj_per_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let (image, landmarks) = example();
+    let out = dir.path().join("head.obj");
+    let exprs = dir.path().join("expressions");
+    let (ok, stderr) = run(&[
+        "fit",
+        "--image",
+        image.to_str().unwrap(),
+        "--landmarks",
+        landmarks.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--head-only",
+        "--expressions-dir",
+        exprs.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let objs: Vec<_> = std::fs::read_dir(&exprs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "obj"))
+        .collect();
+    assert_eq!(objs.len(), 51);
+    let vertices = |p: &Path| -> Vec<String> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .filter(|l| l.starts_with("v "))
+            .map(String::from)
+            .collect()
+    };
+    let neutral = vertices(&out);
+    let jaw = vertices(&exprs.join("jawOpen.obj"));
+    assert_eq!(jaw.len(), 11248);
+    let moved = jaw.iter().zip(&neutral).filter(|(a, b)| a != b).count();
+    assert!(moved > 1000, "jawOpen moved {moved} vertices");
+}

@@ -14,7 +14,8 @@ use caricature3d::io::image_file::load_image;
 use caricature3d::io::landmarks::Landmarks;
 use caricature3d::parts::PartsModel;
 use caricature3d::pipeline::{
-    ExpressionOptions, fit_for_export, fit_report, write_result_with_expressions,
+    ExpressionOptions, fit_for_export, fit_report, write_expression_objs,
+    write_result_with_expressions,
 };
 
 use super::Context;
@@ -159,6 +160,10 @@ pub struct FitArgs {
     /// JSON report (camera, landmarks, errors, energies, weights, timing)
     #[arg(long, value_name = "REPORT.json")]
     report: Option<PathBuf>,
+    /// Also write one OBJ per expression (the head and parts with it at
+    /// weight 1, untextured) into DIR (created)
+    #[arg(long, value_name = "DIR", conflicts_with = "no_expressions")]
+    expressions_dir: Option<PathBuf>,
     #[command(flatten)]
     options: FitOptions,
 }
@@ -294,6 +299,33 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
         expressions: args.options.expression_options(basis.as_deref()),
     };
     write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
+    if let Some(dir) = &args.expressions_dir {
+        let basis = match &basis {
+            Some(b) => b.clone(),
+            None => expression_basis(
+                &space,
+                &model,
+                args.options.expression_choice().0 == Transfer::Projected,
+            )?,
+        };
+        let options = args
+            .options
+            .expression_options(Some(&basis))
+            .context("expression options")?;
+        let names = write_expression_objs(
+            dir,
+            &space,
+            parts.as_ref(),
+            &result,
+            args.options.exaggeration,
+            options,
+        )?;
+        eprintln!(
+            "caricature3d: wrote {} expression OBJs into {}",
+            names.len(),
+            dir.display()
+        );
+    }
     eprintln!(
         "caricature3d: wrote {} (landmark RMS {:.3} px, inner {:.3} px, {:.0} ms)",
         args.out.display(),
