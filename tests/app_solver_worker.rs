@@ -209,3 +209,107 @@ fn final_fits_and_exports_are_what_caricature3d_fit_writes_after_previews() {
         std::fs::read(dir.path().join("cli.png")).unwrap()
     );
 }
+
+/// With the face model at hand (as the editor opens it) the editor's GLB
+/// export is byte for byte what `caricature3d fit` writes: the head, its
+/// parts, and the expressions as ARKit-named morph targets.
+#[test]
+fn the_editors_glb_export_carries_parts_and_expressions_as_fit_writes_them() {
+    use caricature3d::app::solver_worker::ExportRequest;
+    use caricature3d::expressions::{ExpressionNames, Transfer, expression_basis};
+    use caricature3d::fitting::FitPrecomputation;
+    use caricature3d::parts::PartsModel;
+    use caricature3d::pipeline::{
+        ExpressionOptions, fit_for_export, write_result_with_expressions,
+    };
+
+    let (image_path, landmark_file) = common::dev_caricature(1);
+    let image = Arc::new(caricature3d::io::image_file::load_image(&image_path).unwrap());
+    let size = [image.width(), image.height()];
+    let landmarks = Landmarks::read(&landmark_file).unwrap();
+    let mut worker = SolverWorker::spawn(
+        SpaceSource::Open {
+            face_model: Some(common::face_model_path()),
+            cache_dir: common::test_cache_dir(),
+        },
+        || {},
+    );
+    let start = Instant::now();
+    loop {
+        let events = worker.poll();
+        if events.iter().any(|e| matches!(e, WorkerEvent::Ready(_))) {
+            break;
+        }
+        if let Some(WorkerEvent::LoadFailed(why)) = events
+            .iter()
+            .find(|e| matches!(e, WorkerEvent::LoadFailed(_)))
+        {
+            panic!("{why}");
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "never ready");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let dir_editor = tempfile::tempdir().unwrap();
+    let ours = dir_editor.path().join("head.glb");
+    assert!(worker.request_export(ExportRequest {
+        path: ours.clone(),
+        image: image.clone(),
+        landmarks: landmarks.clone(),
+        settings: FitSettings::default(),
+        exaggeration: 1.0,
+    }));
+    let start = Instant::now();
+    loop {
+        let done = worker.poll().into_iter().find_map(|e| match e {
+            WorkerEvent::Exported { result, .. } => Some(result),
+            _ => None,
+        });
+        if let Some(result) = done {
+            result.unwrap();
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120));
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let space = common::space();
+    let pre = FitPrecomputation::new(space).unwrap();
+    let expected = fit_for_export(
+        space,
+        &pre,
+        &landmarks,
+        size,
+        &FitSettings::default(),
+        &|| false,
+    )
+    .unwrap();
+    let parts = PartsModel::new(common::face_model()).unwrap();
+    let basis = expression_basis(space, common::face_model(), false).unwrap();
+    let dir_cli = tempfile::tempdir().unwrap();
+    let cli = dir_cli.path().join("head.glb");
+    write_result_with_expressions(
+        &cli,
+        space,
+        Some(&parts),
+        &expected,
+        &image,
+        1.0,
+        Some(ExpressionOptions {
+            basis: &basis,
+            transfer: Transfer::default(),
+            names: ExpressionNames::default(),
+        }),
+    )
+    .unwrap();
+    let ours = std::fs::read(&ours).unwrap();
+    assert!(ours == std::fs::read(&cli).unwrap(), "the GLB files differ");
+    let text = String::from_utf8_lossy(&ours);
+    for needle in [
+        "targetNames",
+        "jawOpen",
+        "eyeBlinkLeft",
+        "eye_left",
+        "teeth",
+    ] {
+        assert!(text.contains(needle), "no {needle} in the editor's GLB");
+    }
+}

@@ -32,6 +32,7 @@ use glam::DVec3;
 
 use crate::deformation::cache::load_or_build;
 use crate::deformation::{BasisSpec, DeformationSpace, Weights};
+use crate::expressions::{ExpressionBasis, ExpressionNames, Transfer, expression_basis};
 use crate::face_model::FaceModel;
 use crate::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
 use crate::io::landmarks::Landmarks;
@@ -352,14 +353,18 @@ impl Events {
     }
 }
 
-/// The space, and the parts placed on the head when the face model is at
-/// hand (a loaded space comes without them: the head alone).
-fn load_space(
-    source: SpaceSource,
-    events: &Events,
-) -> Result<(Arc<DeformationSpace>, Option<Arc<PartsModel>>), String> {
+/// What the worker loads: the space, and when the face model is at hand
+/// the parts placed on the head and the expressions the export carries (a
+/// loaded space comes without them: the head alone, no morph targets).
+type Loaded = (
+    Arc<DeformationSpace>,
+    Option<Arc<PartsModel>>,
+    Option<Arc<ExpressionBasis>>,
+);
+
+fn load_space(source: SpaceSource, events: &Events) -> Result<Loaded, String> {
     match source {
-        SpaceSource::Loaded(space) => Ok((space, None)),
+        SpaceSource::Loaded(space) => Ok((space, None, None)),
         SpaceSource::Open {
             face_model,
             cache_dir,
@@ -383,7 +388,9 @@ fn load_space(
             )
             .map_err(|e| e.to_string())?;
             let parts = PartsModel::new(&model).map_err(|e| e.to_string())?;
-            Ok((Arc::new(space), Some(Arc::new(parts))))
+            events.send(WorkerEvent::Loading("reading the expressions".into()));
+            let expressions = expression_basis(&space, &model, false).map_err(|e| e.to_string())?;
+            Ok((Arc::new(space), Some(Arc::new(parts)), Some(expressions)))
         }
     }
 }
@@ -419,6 +426,8 @@ struct State {
     space: Arc<DeformationSpace>,
     /// The eyes and mouth parts (none: the head alone).
     parts: Option<Arc<PartsModel>>,
+    /// The expressions exports carry as morph targets, as `fit` writes them.
+    expressions: Option<Arc<ExpressionBasis>>,
     pre: FitPrecomputation,
     /// The last fit of either kind (for a new k).
     last: Option<Kept>,
@@ -434,7 +443,7 @@ fn run(
     newest_id: &AtomicU64,
     in_flight: &Mutex<Option<u64>>,
 ) {
-    let (space, parts) = match load_space(source, events) {
+    let (space, parts, expressions) = match load_space(source, events) {
         Ok(loaded) => loaded,
         Err(e) => {
             events.send(WorkerEvent::LoadFailed(e));
@@ -464,6 +473,7 @@ fn run(
     let mut state = State {
         space,
         parts,
+        expressions,
         pre,
         last: None,
         last_final: None,
@@ -559,13 +569,21 @@ fn export_final(state: &mut State, export: &ExportRequest) -> Result<(), String>
             .map_err(|e| e.to_string())?,
         ),
     };
-    crate::pipeline::write_result(
+    crate::pipeline::write_result_with_expressions(
         &export.path,
         &state.space,
         state.parts.as_deref(),
         &fit,
         &export.image,
         export.exaggeration,
+        state
+            .expressions
+            .as_deref()
+            .map(|basis| crate::pipeline::ExpressionOptions {
+                basis,
+                transfer: Transfer::default(),
+                names: ExpressionNames::default(),
+            }),
     )
     .map_err(|e| e.to_string())
 }
