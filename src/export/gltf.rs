@@ -21,6 +21,11 @@ struct Packed {
     png: Vec<(String, Vec<u8>)>,
 }
 
+/// Morph-target deltas smaller than this (cm, in every coordinate) are
+/// written as zero: 0.05 mm, far below what a viewer shows (README,
+/// "Expressions": the .glb sizes).
+pub const MORPH_EPSILON_CM: f64 = 5e-3;
+
 fn pad4(buf: &mut Vec<u8>, byte: u8) {
     while !buf.len().is_multiple_of(4) {
         buf.push(byte);
@@ -153,22 +158,78 @@ fn pack(
                         found: target.deltas.len(),
                     });
                 }
+                // Deltas below MORPH_EPSILON_CM are written as zero; a target
+                // that moves few vertices is a sparse accessor (indices and
+                // values of the moved ones only).
+                let moved: Vec<(u32, [f32; 3])> = target
+                    .deltas
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, d)| d.abs().max_element() >= MORPH_EPSILON_CM)
+                    .map(|(i, d)| {
+                        let v = [
+                            (d.x * 0.01) as f32,
+                            (d.y * 0.01) as f32,
+                            (d.z * 0.01) as f32,
+                        ];
+                        (i as u32, v)
+                    })
+                    .collect();
                 let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-                bytes.clear();
-                for d in target.deltas {
-                    let v = [
-                        (d.x * 0.01) as f32,
-                        (d.y * 0.01) as f32,
-                        (d.z * 0.01) as f32,
-                    ];
+                for (_, v) in &moved {
                     for k in 0..3 {
                         lo[k] = lo[k].min(v[k]);
                         hi[k] = hi[k].max(v[k]);
-                        bytes.extend_from_slice(&v[k].to_le_bytes());
                     }
                 }
-                let view = push_view(&mut bin, &mut views, &bytes, Some(34962));
-                accessors.push(json!({"bufferView": view, "componentType": 5126, "count": target.deltas.len(), "type": "VEC3", "min": lo, "max": hi}));
+                if moved.len() < n {
+                    // The vertices left out are zero.
+                    for k in 0..3 {
+                        lo[k] = lo[k].min(0.0);
+                        hi[k] = hi[k].max(0.0);
+                    }
+                }
+                if 2 * moved.len() < n {
+                    bytes.clear();
+                    for (i, _) in &moved {
+                        bytes.extend_from_slice(&i.to_le_bytes());
+                    }
+                    let indices = push_view(&mut bin, &mut views, &bytes, None);
+                    bytes.clear();
+                    for (_, v) in &moved {
+                        for x in v {
+                            bytes.extend_from_slice(&x.to_le_bytes());
+                        }
+                    }
+                    let values = push_view(&mut bin, &mut views, &bytes, None);
+                    let mut accessor = json!({"componentType": 5126, "count": n, "type": "VEC3", "min": lo, "max": hi});
+                    if !moved.is_empty() {
+                        accessor["sparse"] = json!({
+                            "count": moved.len(),
+                            "indices": {"bufferView": indices, "componentType": 5125},
+                            "values": {"bufferView": values},
+                        });
+                    }
+                    accessors.push(accessor);
+                } else {
+                    bytes.clear();
+                    let mut next = moved.iter().peekable();
+                    for i in 0..n as u32 {
+                        let v = match next.peek() {
+                            Some((j, v)) if *j == i => {
+                                let v = *v;
+                                next.next();
+                                v
+                            }
+                            _ => [0.0; 3],
+                        };
+                        for x in v {
+                            bytes.extend_from_slice(&x.to_le_bytes());
+                        }
+                    }
+                    let view = push_view(&mut bin, &mut views, &bytes, Some(34962));
+                    accessors.push(json!({"bufferView": view, "componentType": 5126, "count": n, "type": "VEC3", "min": lo, "max": hi}));
+                }
                 targets.push(json!({"POSITION": accessors.len() - 1}));
             }
             let names: Vec<&str> = object.morph_targets.iter().map(|t| t.name).collect();
