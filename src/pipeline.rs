@@ -319,15 +319,10 @@ pub fn assemble_head(
 }
 
 /// Writes `assembled` to `path` (.obj, .glb, .gltf), every object named,
-/// with its own material (see [`export_objects`]). A single object is
+/// with its own material (see [`export_objects`]); a single object is
 /// written as today's single mesh (no OBJ groups; glTF node named after the
-/// file).
-pub fn write_assembled(assembled: &AssembledHead, path: &Path) -> Result<(), PipelineError> {
-    write_assembled_with_targets(assembled, None, path)
-}
-
-/// [`write_assembled`] with morph targets (glTF only): the head object gets
-/// every target of `targets`, each part object those that move it.
+/// file). With `targets` (glTF only) the head object gets every morph
+/// target, each part object those that move it.
 pub fn write_assembled_with_targets(
     assembled: &AssembledHead,
     targets: Option<&ExpressionTargets>,
@@ -400,7 +395,7 @@ pub fn write_assembled_with_targets(
 
 /// Writes the fitted head, textured from `image`, and (unless `parts` is
 /// `None`, `--head-only`) its eyes and mouth parts to `path` (.obj, .glb,
-/// .gltf): [`assemble_head`] then [`write_assembled`].
+/// .gltf), without morph targets: [`write_result_with_expressions`] with none.
 pub fn write_result(
     path: &Path,
     space: &DeformationSpace,
@@ -409,8 +404,7 @@ pub fn write_result(
     image: &image::RgbaImage,
     exaggeration: f64,
 ) -> Result<(), PipelineError> {
-    let assembled = assemble_head(space, parts, result, image, exaggeration)?;
-    write_assembled(&assembled, path)
+    write_result_with_expressions(path, space, parts, result, image, exaggeration, None)
 }
 
 /// How `fit` writes the expressions (issue 10).

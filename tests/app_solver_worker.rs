@@ -35,6 +35,23 @@ fn request(
 }
 
 /// Meshes until one answers `id`.
+/// Waits (at most `limit`) for the worker's export and unwraps it.
+fn wait_for_export(worker: &mut SolverWorker, limit: Duration) {
+    let start = Instant::now();
+    loop {
+        let done = worker.poll().into_iter().find_map(|e| match e {
+            WorkerEvent::Exported { result, .. } => Some(result),
+            _ => None,
+        });
+        if let Some(result) = done {
+            result.unwrap();
+            return;
+        }
+        assert!(start.elapsed() < limit, "no export");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn meshes_until(worker: &mut SolverWorker, id: u64) -> Vec<SolvedMesh> {
     let start = Instant::now();
     let mut meshes = Vec::new();
@@ -187,19 +204,7 @@ fn final_fits_and_exports_are_what_caricature3d_fit_writes_after_previews() {
         settings: FitSettings::default(),
         exaggeration: 1.0,
     }));
-    let start = Instant::now();
-    loop {
-        let done = worker.poll().into_iter().find_map(|e| match e {
-            WorkerEvent::Exported { result, .. } => Some(result),
-            _ => None,
-        });
-        if let Some(result) = done {
-            result.unwrap();
-            break;
-        }
-        assert!(start.elapsed() < Duration::from_secs(60));
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_export(&mut worker, Duration::from_secs(60));
     let cli = dir.path().join("cli.obj");
     write_result(&cli, &space, None, &expected, &image, 1.0).unwrap();
     let text = |p: &std::path::Path| std::fs::read_to_string(p).unwrap().replace("cli", "editor");
@@ -258,19 +263,7 @@ fn the_editors_glb_export_carries_parts_and_expressions_as_fit_writes_them() {
         settings: FitSettings::default(),
         exaggeration: 1.0,
     }));
-    let start = Instant::now();
-    loop {
-        let done = worker.poll().into_iter().find_map(|e| match e {
-            WorkerEvent::Exported { result, .. } => Some(result),
-            _ => None,
-        });
-        if let Some(result) = done {
-            result.unwrap();
-            break;
-        }
-        assert!(start.elapsed() < Duration::from_secs(120));
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    wait_for_export(&mut worker, Duration::from_secs(120));
     let space = common::space();
     let pre = FitPrecomputation::new(space).unwrap();
     let expected = fit_for_export(

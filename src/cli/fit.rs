@@ -233,30 +233,23 @@ pub fn write_outputs(
     paths: &OutputPaths,
 ) -> Result<()> {
     let (out, report, exaggeration) = (paths.mesh, paths.report, paths.exaggeration);
-    if let Some(report_path) = report {
-        let json =
-            serde_json::to_vec_pretty(&fit_report(space, result, &landmarks.points, settings))?;
-        write_result_with_expressions(
-            out,
-            space,
-            paths.parts,
-            result,
-            image,
-            exaggeration,
-            paths.expressions,
-        )?;
+    // The report is encoded before anything is written, the mesh next, the
+    // report last.
+    let json = report
+        .map(|_| serde_json::to_vec_pretty(&fit_report(space, result, &landmarks.points, settings)))
+        .transpose()?;
+    write_result_with_expressions(
+        out,
+        space,
+        paths.parts,
+        result,
+        image,
+        exaggeration,
+        paths.expressions,
+    )?;
+    if let (Some(report_path), Some(json)) = (report, json) {
         caricature3d::util::write_bytes_atomically(report_path, &json)
             .with_context(|| format!("{}: cannot write", report_path.display()))?;
-    } else {
-        write_result_with_expressions(
-            out,
-            space,
-            paths.parts,
-            result,
-            image,
-            exaggeration,
-            paths.expressions,
-        )?;
     }
     Ok(())
 }
