@@ -124,7 +124,8 @@ impl Default for FitSettings {
 }
 
 impl FitSettings {
-    /// The faithful, plain path: refactor every iteration, dense-Jacobian LM.
+    /// The plain path: the dense-Jacobian LM w-step (the same P'-step as the
+    /// default, so both solve the same problem; the benchmarks' ratio).
     pub fn plain() -> Self {
         Self {
             p_step: PStepMethod::Space,
@@ -215,9 +216,11 @@ impl FitPrecomputation {
     pub fn new(space: &DeformationSpace) -> Result<Self, FitError> {
         let silhouette =
             SilhouetteLines::new(&space.reference.positions, &space.landmark_sets.landmarks);
+        // K^-1 columns of the per-vertex Woodbury P'-step: solved on its
+        // first use (the default P'-step does not need them).
         let green = GreenColumns::default();
-        // The inner landmark vertices never change: solve for them now.
-        green.get(space, &space.landmark_sets.landmarks);
+        // The inner landmark vertices never change: their kernel columns and
+        // Gram entries now, the jaw's silhouette vertices on first use.
         let space_basis = space_correction::SpaceCorrectionBasis::new(space);
         space_basis.prepare(space, &space.landmark_sets.landmarks);
         Ok(Self {
@@ -377,17 +380,21 @@ pub fn fit(
         let lan_norm = (CANONICAL_FACE_PIXELS / s_face).powi(2);
         // E = E_def / W^2 + lambda E_lan lan_norm  =>  multiply by W^2:
         let lambda_e = settings.lambda * lan_norm * w_norm2;
-        let b = deformation_rhs(&space.reference.positions, &space.edge_weights, &gradients);
-        let anchor_target = positions[space.anchor];
         let term = LandmarkTerm {
             camera: &camera,
             vertices: &vertices,
             targets_up: &targets_up,
             weight: lambda_e,
         };
+        // The per-vertex paths solve for P' from Eq. 8's right-hand side;
+        // the space correction moves the weights' face `shape` itself.
+        let rhs = || deformation_rhs(&space.reference.positions, &space.edge_weights, &gradients);
+        let anchor_target = positions[space.anchor];
         positions = match settings.p_step {
-            PStepMethod::Woodbury => p_step_woodbury(space, &pre.green, b, anchor_target, &term),
-            PStepMethod::Refactor => p_step_refactor(space, &b, anchor_target, &term)?,
+            PStepMethod::Woodbury => {
+                p_step_woodbury(space, &pre.green, rhs(), anchor_target, &term)
+            }
+            PStepMethod::Refactor => p_step_refactor(space, &rhs(), anchor_target, &term)?,
             PStepMethod::Space => {
                 space_correction::p_step_space(space, &pre.space_basis, shape, &term)
             }
