@@ -190,6 +190,7 @@ fn main() -> anyhow::Result<()> {
     );
     let (mut crossing, mut folds, mut folds_away, mut inner, mut all, mut ms) =
         (0, 0, 0, 0.0, 0.0, 0.0);
+    let (mut drag_count, mut drag_failures, mut drag_ms) = (0usize, 0usize, 0.0);
     for (n, txt) in &names {
         let landmarks = Landmarks::read(txt)?;
         let (w, h) = image::image_dimensions(dir.join(format!("{n}.jpg")))?;
@@ -232,7 +233,10 @@ fn main() -> anyhow::Result<()> {
                 }
                 let rd = fit_of(&moved)?;
                 let qd = measure.quality(&rd.positions);
+                drag_count += 1;
+                drag_ms += rd.timing_ms.total;
                 if !qd.crossing.is_empty() || qd.stretch > 2.0 * q.stretch {
+                    drag_failures += 1;
                     println!(
                         "     drag {k:>2} ({dx:+.1},{dy:+.1}): crossing {:>4} folds {:>3} rms {:.3}/{:.3} stretch {:.2}",
                         qd.crossing.len(),
@@ -257,5 +261,11 @@ fn main() -> anyhow::Result<()> {
         all / k,
         ms / k
     );
+    if drags {
+        println!(
+            "drags: {drag_failures} of {drag_count} cross or stretch over twice the undragged; mean time {:.0} ms",
+            drag_ms / drag_count.max(1) as f64
+        );
+    }
     Ok(())
 }

@@ -224,19 +224,30 @@ pub fn lip_triangles(
     mouth_corners: [u32; 2],
     fraction: f64,
 ) -> Vec<bool> {
+    let near = near_lips(positions, lip_vertices, mouth_corners, fraction);
+    triangles
+        .iter()
+        .map(|t| t.iter().any(|&v| near[v as usize]))
+        .collect()
+}
+
+/// The vertices (shape n) closer than `fraction` of the mouth width (the
+/// distance of the two `mouth_corners`) to any of `lip_vertices`.
+pub fn near_lips(
+    positions: &[DVec3],
+    lip_vertices: &[u32],
+    mouth_corners: [u32; 2],
+    fraction: f64,
+) -> Vec<bool> {
     let width = positions[mouth_corners[0] as usize].distance(positions[mouth_corners[1] as usize]);
     let radius2 = (fraction * width).powi(2);
     let lips: Vec<DVec3> = lip_vertices
         .iter()
         .map(|&v| positions[v as usize])
         .collect();
-    let near: Vec<bool> = positions
+    positions
         .iter()
         .map(|p| lips.iter().any(|q| p.distance_squared(*q) < radius2))
-        .collect();
-    triangles
-        .iter()
-        .map(|t| t.iter().any(|&v| near[v as usize]))
         .collect()
 }
 

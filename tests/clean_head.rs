@@ -175,3 +175,50 @@ fn dragged_landmarks_keep_the_head_clean() {
         }
     }
 }
+
+/// Eye corners, the nose base and the brows dragged by 10% of the face
+/// width in directions where the correction applied at once folds space
+/// (each of these crossed 6-50 pairs before the P'-step carried the rest
+/// of the way as a flow: README, "Fitting": drags). Not every direction of
+/// every landmark is clean yet (same section: known limits).
+#[test]
+fn far_drags_that_fold_space_are_carried_by_the_flow() {
+    let cases: [(u32, usize, (f64, f64)); 8] = [
+        (1, 36, (-1.0, 0.0)),
+        (1, 33, (0.0, -1.0)),
+        (1, 42, (0.0, -1.0)),
+        (1, 19, (0.0, 1.0)),
+        (1, 24, (0.0, 1.0)),
+        (6, 36, (0.0, -1.0)),
+        (6, 39, (0.0, -1.0)),
+        (6, 45, (1.0, 0.0)),
+    ];
+    for n in [1u32, 6] {
+        let (_, txt) = common::dev_caricature(n);
+        let landmarks = Landmarks::read(&txt).expect("landmarks");
+        let undragged = quality(&fit_dev(n, &landmarks));
+        let [x0, _, x1, _] = landmarks.bounding_box();
+        let step = 0.1 * (x1 - x0);
+        for &(_, k, (dx, dy)) in cases.iter().filter(|c| c.0 == n) {
+            let mut moved = landmarks.clone();
+            moved.points[k][0] += dx * step;
+            moved.points[k][1] += dy * step;
+            let r = fit_dev(n, &moved);
+            let q = quality(&r);
+            let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
+            assert_eq!(q.crossing, 0, "{what}: crossing pairs");
+            assert!(
+                q.stretch <= 2.0 * undragged.stretch,
+                "{what}: stretch {} against {}",
+                q.stretch,
+                undragged.stretch
+            );
+            assert!(
+                r.rms_px.inner <= 0.05,
+                "{what}: inner RMS {}",
+                r.rms_px.inner
+            );
+            assert!(r.rms_px.all <= 0.5, "{what}: RMS {}", r.rms_px.all);
+        }
+    }
+}

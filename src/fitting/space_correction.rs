@@ -56,6 +56,11 @@ struct ColumnData {
 pub struct SpaceCorrectionBasis {
     /// Reference positions relative to their centroid, in face widths.
     scaled: Vec<DVec3>,
+    /// Vertices away from the lips (farther than `LIP_MARGIN` mouth widths
+    /// from every lip landmark vertex, on the reference): where the field
+    /// must not fold space. The lips may crumple (closed and pursed mouths
+    /// do), and their crossings are not counted.
+    away_from_lips: Vec<bool>,
     columns: RwLock<HashMap<Column, Arc<ColumnData>>>,
     gram: RwLock<HashMap<(Column, Column), f64>>,
 }
@@ -64,7 +69,10 @@ impl SpaceCorrectionBasis {
     pub fn new(space: &DeformationSpace) -> Self {
         let r = &space.reference.positions;
         let centroid = r.iter().copied().sum::<DVec3>() / r.len().max(1) as f64;
+        let lm = &space.landmark_sets.landmarks;
+        let near = crate::mesh::near_lips(r, &lm[48..68], [lm[48], lm[54]], LIP_MARGIN);
         Self {
+            away_from_lips: near.iter().map(|n| !n).collect(),
             scaled: r
                 .iter()
                 .map(|p| (*p - centroid) / space.face_width)
@@ -145,14 +153,31 @@ fn apply_stiffness(space: &DeformationSpace, x: &[f64]) -> Vec<f64> {
     y
 }
 
-/// The P'-step over space deformations: `P' = P_w + D` for the face of the
-/// weights `base` (`P_w`, shape n, cm, camera world frame).
-pub fn p_step_space(
+/// The fitted field of one P'-step: the columns of `Phi` and `B` (m x 2,
+/// the camera's x and y, cm).
+struct Field {
+    columns: Vec<Column>,
+    data: Vec<Arc<ColumnData>>,
+    coefficients: Mat<f64>,
+    /// The camera's x and y axes in the world frame, per cm of the field.
+    axes: [DVec3; 2],
+}
+
+impl Field {
+    /// `w_a = ex B_a,x + ey B_a,y` (cm) of column `a`.
+    fn weight(&self, a: usize) -> DVec3 {
+        self.axes[0] * self.coefficients[(a, 0)] + self.axes[1] * self.coefficients[(a, 1)]
+    }
+}
+
+/// Solves the normal equations above for `base` (shape n, cm): `B` with the
+/// columns it multiplies.
+fn solve_field(
     space: &DeformationSpace,
     basis: &SpaceCorrectionBasis,
     base: &[DVec3],
     lm: &LandmarkTerm,
-) -> Vec<DVec3> {
+) -> Field {
     let mut centres: Vec<u32> = lm.vertices.to_vec();
     centres.sort_unstable();
     centres.dedup();
@@ -193,14 +218,225 @@ pub fn p_step_space(
         Ok(llt) => llt.solve_in_place(rhs.as_mut()),
         Err(_) => g.partial_piv_lu().solve_in_place(rhs.as_mut()),
     }
-    // D = Phi B in the camera's x and y (cm), back to the world frame.
-    let (ex, ey) = (m0 / s, m1 / s);
+    Field {
+        columns,
+        data,
+        coefficients: rhs,
+        axes: [m0 / s, m1 / s],
+    }
+}
+
+/// `base + Phi B`: the field applied at once (cm).
+fn apply_field(field: &Field, base: &[DVec3]) -> Vec<DVec3> {
     let mut out = base.to_vec();
-    for (a, d) in data.iter().enumerate() {
-        let v = ex * rhs[(a, 0)] + ey * rhs[(a, 1)];
+    for (a, d) in field.data.iter().enumerate() {
+        let v = field.weight(a);
         for (o, &f) in out.iter_mut().zip(&d.phi) {
             *o += v * f;
         }
     }
     out
+}
+
+/// The field's Jacobian at every vertex,
+/// `J_i = sum_a w_a grad phi_a(x_i)^T / W` (dimensionless; `x` the scaled
+/// reference positions, shape n). The map `x -> x + t D(x)` folds space over
+/// itself where `det(I + t J_i) <= 0`.
+fn field_jacobians(
+    field: &Field,
+    basis: &SpaceCorrectionBasis,
+    face_width: f64,
+) -> Vec<glam::DMat3> {
+    let mut affine = glam::DMat3::ZERO;
+    let mut kernels: Vec<(DVec3, DVec3)> = Vec::new();
+    for (a, c) in field.columns.iter().enumerate() {
+        let w = field.weight(a) / face_width;
+        match *c {
+            Column::Affine(0) => {}
+            Column::Affine(axis) => {
+                let mut e = DVec3::ZERO;
+                e[axis as usize - 1] = 1.0;
+                affine += outer(w, e);
+            }
+            Column::Kernel(v) => kernels.push((basis.scaled[v as usize], w)),
+        }
+    }
+    basis
+        .scaled
+        .iter()
+        .map(|&x| {
+            let mut j = affine;
+            for &(c, w) in &kernels {
+                let d = x - c;
+                let r = d.length();
+                if r > 1e-12 {
+                    j += outer(w, d / r);
+                }
+            }
+            j
+        })
+        .collect()
+}
+
+/// How far from the lip landmark vertices the field is checked for folds
+/// (mouth widths).
+const LIP_MARGIN: f64 = 0.25;
+
+/// `min_i det(I + t J_i)` over the vertices away from the lips.
+fn min_determinant(basis: &SpaceCorrectionBasis, jacobians: &[glam::DMat3], t: f64) -> f64 {
+    jacobians
+        .iter()
+        .zip(&basis.away_from_lips)
+        .filter(|(_, away)| **away)
+        .map(|(j, _)| (glam::DMat3::IDENTITY + *j * t).determinant())
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn outer(a: DVec3, b: DVec3) -> glam::DMat3 {
+    glam::DMat3::from_cols(a * b.x, a * b.y, a * b.z)
+}
+
+fn frobenius(m: &glam::DMat3) -> f64 {
+    (m.x_axis.length_squared() + m.y_axis.length_squared() + m.z_axis.length_squared()).sqrt()
+}
+
+/// Moves the kernel centres (the landmark vertices) by `displacement_cm`
+/// (one per centre, in the order of `field`'s kernel columns) as a flow of
+/// `steps` smooth fields: each step interpolates an equal share of what is
+/// left with the 3D biharmonic spline (`|x - c|` plus affine terms, side
+/// conditions `sum b = 0`, `sum b c = 0`) on the *current* positions, and
+/// moves every vertex along it. A composition of small smooth maps is
+/// one-to-one, so the skin ahead of a dragged landmark is pushed along
+/// instead of folded under it; the centres end exactly at their targets.
+/// Works in the scaled reference frame; returns `base` plus the flow's
+/// displacement (cm).
+fn flow_to_targets(
+    x_start: &[DVec3],
+    centres: &[u32],
+    displacement_cm: &[DVec3],
+    base: &[DVec3],
+    face_width: f64,
+    steps: usize,
+) -> Vec<DVec3> {
+    let k = centres.len();
+    let mut x = x_start.to_vec();
+    let start: Vec<DVec3> = centres.iter().map(|&v| x[v as usize]).collect();
+    let goal: Vec<DVec3> = start
+        .iter()
+        .zip(displacement_cm)
+        .map(|(p, d)| *p + *d / face_width)
+        .collect();
+    let mut velocity = vec![DVec3::ZERO; x.len()];
+    for step in 0..steps {
+        let c: Vec<DVec3> = centres.iter().map(|&v| x[v as usize]).collect();
+        let share = 1.0 / (steps - step) as f64;
+        // [A P; P^T 0] [b; a] = [delta; 0], A_jk = |c_j - c_k|, P = [1 c].
+        let n = k + 4;
+        let mut system = Mat::<f64>::zeros(n, n);
+        let mut rhs = Mat::<f64>::zeros(n, 3);
+        for j in 0..k {
+            for l in 0..k {
+                system[(j, l)] = c[j].distance(c[l]);
+            }
+            let row = [1.0, c[j].x, c[j].y, c[j].z];
+            for (a, &r) in row.iter().enumerate() {
+                system[(j, k + a)] = r;
+                system[(k + a, j)] = r;
+            }
+            let delta = (goal[j] - c[j]) * share;
+            for d in 0..3 {
+                rhs[(j, d)] = delta[d];
+            }
+        }
+        system.partial_piv_lu().solve_in_place(rhs.as_mut());
+        let b: Vec<DVec3> = (0..n)
+            .map(|j| DVec3::new(rhs[(j, 0)], rhs[(j, 1)], rhs[(j, 2)]))
+            .collect();
+        for (xi, v) in x.iter().zip(velocity.iter_mut()) {
+            let mut u = b[k] + b[k + 1] * xi.x + b[k + 2] * xi.y + b[k + 3] * xi.z;
+            for (cj, bj) in c.iter().zip(&b[..k]) {
+                u += *bj * xi.distance(*cj);
+            }
+            *v = u;
+        }
+        for (xi, v) in x.iter_mut().zip(&velocity) {
+            *xi += *v;
+        }
+    }
+    base.iter()
+        .zip(x.iter().zip(x_start))
+        .map(|(p, (x1, x0))| *p + (*x1 - *x0) * face_width)
+        .collect()
+}
+
+/// The smallest `det(I + J)` the correction may reach when applied at once
+/// (a tenth of the reference volume kept everywhere); below it, the rest of
+/// the correction is integrated as a flow.
+pub const MIN_FIELD_DETERMINANT: f64 = 0.2;
+
+/// Flow steps per unit of the field's largest Jacobian norm (Frobenius):
+/// each step's own Jacobian stays near 1/6 of it (README, "Fitting": drags,
+/// the choice measured against 2 and 20).
+const FLOW_STEPS_PER_JACOBIAN: f64 = 6.0;
+
+/// The P'-step over space deformations: `P' = P_w + D` for the face of the
+/// weights `base` (`P_w`, shape n, cm, camera world frame).
+///
+/// Where the minimiser's field `D` would fold space
+/// (`det(I + J) < MIN_FIELD_DETERMINANT` at some vertex, as when a landmark
+/// is dragged far), the largest fraction `t` of it that does not is applied
+/// at once, and the landmark vertices are carried the rest of the way to
+/// the same targets by a flow (`flow_to_targets`): the result stays
+/// one-to-one and the landmarks are met as before.
+pub fn p_step_space(
+    space: &DeformationSpace,
+    basis: &SpaceCorrectionBasis,
+    base: &[DVec3],
+    lm: &LandmarkTerm,
+) -> Vec<DVec3> {
+    let min_det = MIN_FIELD_DETERMINANT;
+    let field = solve_field(space, basis, base, lm);
+    let one_shot = apply_field(&field, base);
+    let jacobians = field_jacobians(&field, basis, space.face_width);
+    let det = min_determinant(basis, &jacobians, 1.0);
+    if det >= min_det {
+        return one_shot;
+    }
+    let t = [0.75, 0.5, 0.25]
+        .into_iter()
+        .find(|&t| min_determinant(basis, &jacobians, t) >= min_det)
+        .unwrap_or(0.0);
+    let partial: Vec<DVec3> = base
+        .iter()
+        .zip(&one_shot)
+        .map(|(b, o)| *b + (*o - *b) * t)
+        .collect();
+    let x_start: Vec<DVec3> = basis
+        .scaled
+        .iter()
+        .zip(base.iter().zip(&one_shot))
+        .map(|(x, (b, o))| *x + (*o - *b) * (t / space.face_width))
+        .collect();
+    let centres: Vec<u32> = field
+        .columns
+        .iter()
+        .filter_map(|c| match *c {
+            Column::Kernel(v) => Some(v),
+            Column::Affine(_) => None,
+        })
+        .collect();
+    let displacement: Vec<DVec3> = centres
+        .iter()
+        .map(|&v| one_shot[v as usize] - partial[v as usize])
+        .collect();
+    let steepest = jacobians.iter().map(frobenius).fold(0.0, f64::max);
+    let steps = ((FLOW_STEPS_PER_JACOBIAN * (1.0 - t) * steepest).ceil() as usize).clamp(2, 32);
+    flow_to_targets(
+        &x_start,
+        &centres,
+        &displacement,
+        &partial,
+        space.face_width,
+        steps,
+    )
 }
