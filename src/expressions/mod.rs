@@ -10,14 +10,21 @@
 //!   per-vertex offsets added (the naive transfer, kept for comparison).
 //! - [`arkit`]: ARKit's names and how ICT's expressions combine into them.
 //! - [`targets`]: position deltas per target for the head and each part.
+//! - [`recording`]: Live Link Face / plain CSV recordings of weights and
+//!   head / eye angles over time (for glTF animation and the editor's Play).
 
 pub mod arkit;
 pub mod basis;
+pub mod recording;
 pub mod targets;
 pub mod transfer;
 
 pub use arkit::{ARKIT_NAMES, ExpressionNames, TargetRecipe, target_recipes};
 pub use basis::{ExpressionBasis, ExpressionField, expression_basis};
+pub use recording::{
+    MAX_RECORDING_BYTES, Recording, RecordingError, RecordingProblem, parse_recording,
+    read_recording,
+};
 pub use targets::{ExpressionTargets, PartTargets, expression_targets};
 pub use transfer::{FittedFrame, Transfer};
 
