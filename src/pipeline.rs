@@ -10,11 +10,13 @@ use serde::Serialize;
 
 use crate::deformation::DeformationSpace;
 use crate::export::{
-    ExportError, ExportMesh, ExportObject, MorphTarget, Texture, export_mesh, export_objects,
+    AnimationChannel, ChannelValues, ExportAnimation, ExportError, ExportMesh, ExportObject,
+    MorphTarget, Texture, export_mesh, export_objects, export_objects_animated,
 };
+use crate::expressions::animation::Keyframes;
 use crate::expressions::{
-    ExpressionBasis, ExpressionError, ExpressionNames, ExpressionTargets, Transfer,
-    expression_targets,
+    ExpressionBasis, ExpressionError, ExpressionNames, ExpressionTargets, Recording, Transfer,
+    expression_targets, eye_look_rotation,
 };
 use crate::fitting::texture::bake_texture;
 use crate::fitting::{
@@ -328,6 +330,17 @@ pub fn write_assembled_with_targets(
     targets: Option<&ExpressionTargets>,
     path: &Path,
 ) -> Result<(), PipelineError> {
+    write_assembled_animated(assembled, targets, None, path)
+}
+
+/// [`write_assembled_with_targets`] with, from `recording`, one glTF
+/// animation ([`recording_animation`]); an error for OBJ or without targets.
+pub fn write_assembled_animated(
+    assembled: &AssembledHead,
+    targets: Option<&ExpressionTargets>,
+    recording: Option<&Recording>,
+    path: &Path,
+) -> Result<(), PipelineError> {
     let morphs_of = |o: &NamedObject| -> Vec<MorphTarget> {
         let Some(t) = targets else {
             return Vec::new();
@@ -378,6 +391,16 @@ pub fn write_assembled_with_targets(
             morph_targets: morphs_of(o),
         })
         .collect();
+    let animation = match recording {
+        Some(r) => {
+            if crate::export::Format::from_path(path)? == crate::export::Format::Obj {
+                return Err(ExportError::AnimationNeedsGltf(path.to_path_buf()).into());
+            }
+            let targets = targets.ok_or(PipelineError::AnimationWithoutTargets)?;
+            Some(recording_animation(assembled, targets, r))
+        }
+        None => None,
+    };
     if single && targets.is_none() {
         export_mesh(&export[0].mesh, path)?;
     } else if single {
@@ -386,11 +409,122 @@ pub fn write_assembled_with_targets(
         export[0].name = &stem;
         export[0].material_name = "caricature";
         export[0].base_colour_srgb = [255, 255, 255];
-        export_objects(&export, path)?;
+        export_objects_animated(&export, animation.as_ref(), path)?;
     } else {
-        export_objects(&export, path)?;
+        export_objects_animated(&export, animation.as_ref(), path)?;
     }
     Ok(())
+}
+
+/// The glTF animation of `recording` on `assembled` with `targets`:
+///
+/// - node layout: the head's node at the centre of the head's bounding box
+///   (the point it turns about), every part's node its child, each eyeball's
+///   node at the eyeball's centre (so it turns in place), the other parts'
+///   at the head's;
+/// - one keyframe per recording row ([`Keyframes`]), LINEAR;
+/// - a morph-weights channel on the head and on every part with targets
+///   (the recording's weights in each object's target order; ARKit or ICT
+///   names, [`Recording::column_of`]);
+/// - the head node's rotation from the head angles, each eyeball's (relative
+///   to the head) from its eye's angles, as
+///   [`ypr_rotation`](crate::expressions::animation::ypr_rotation) says.
+///   Where the eyes' angles are present they turn the eyeballs, and the
+///   eyeballs' own `eyeLook*` targets are keyed 0 so they do not turn twice
+///   (the lids still follow the `eyeLook*` weights).
+pub fn recording_animation(
+    assembled: &AssembledHead,
+    targets: &ExpressionTargets,
+    recording: &Recording,
+) -> ExportAnimation<'static> {
+    let objects = &assembled.objects;
+    let (lo, hi) = objects[0].positions.iter().fold(
+        (
+            glam::DVec3::splat(f64::INFINITY),
+            glam::DVec3::splat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let pivot = 0.5 * (lo + hi);
+    let eyeball_of = |o: &NamedObject| {
+        PartKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.is_eyeball() && k.name() == o.name)
+    };
+    let origins_cm = objects
+        .iter()
+        .enumerate()
+        .map(|(k, o)| match eyeball_of(o) {
+            Some(_) if k > 0 => crate::parts::eyeball_centre(&o.positions),
+            _ => pivot,
+        })
+        .collect();
+    let parents = (0..objects.len()).map(|k| (k > 0).then_some(0)).collect();
+    let frames = Keyframes::of(recording);
+    let mut channels = Vec::new();
+    let head_names: Vec<&str> = targets.names.iter().map(String::as_str).collect();
+    channels.push(AnimationChannel {
+        object: 0,
+        values: ChannelValues::Weights(frames.weights(recording, &head_names, &[])),
+    });
+    if let Some(ypr) = &recording.head_ypr_rad {
+        channels.push(AnimationChannel {
+            object: 0,
+            values: ChannelValues::Rotation(frames.rotations(ypr)),
+        });
+    }
+    for (k, o) in objects.iter().enumerate().skip(1) {
+        let eyeball = eyeball_of(o);
+        let eye_angles = match eyeball {
+            Some(PartKind::EyeLeft) => recording.eye_left_ypr_rad.as_ref(),
+            Some(PartKind::EyeRight) => recording.eye_right_ypr_rad.as_ref(),
+            _ => None,
+        };
+        if let Some(part) = targets.parts.iter().find(|p| p.kind.name() == o.name) {
+            let names: Vec<&str> = part
+                .targets
+                .iter()
+                .map(|&t| targets.names[t].as_str())
+                .collect();
+            // ARKit's eyeLook names and ICT's both end in the side: the
+            // eyeball's own eyeLook targets are those eye_look_rotation
+            // knows under either naming.
+            let zero: Vec<&str> = if eye_angles.is_some() {
+                names.iter().copied().filter(|n| is_eye_look(n)).collect()
+            } else {
+                Vec::new()
+            };
+            channels.push(AnimationChannel {
+                object: k,
+                values: ChannelValues::Weights(frames.weights(recording, &names, &zero)),
+            });
+        }
+        if let Some(ypr) = eye_angles {
+            channels.push(AnimationChannel {
+                object: k,
+                values: ChannelValues::Rotation(frames.rotations(ypr)),
+            });
+        }
+    }
+    ExportAnimation {
+        name: "recording",
+        origins_cm,
+        parents,
+        times_s: frames.times_s,
+        channels,
+    }
+}
+
+/// Whether target `name` is an eyeLook target (ARKit's `eyeLookUpLeft` or
+/// ICT's `eyeLookUp_L`).
+fn is_eye_look(name: &str) -> bool {
+    eye_look_rotation(name).is_some()
+        || name
+            .strip_suffix("Left")
+            .map(|b| format!("{b}_L"))
+            .or_else(|| name.strip_suffix("Right").map(|b| format!("{b}_R")))
+            .is_some_and(|ict| eye_look_rotation(&ict).is_some())
 }
 
 /// Writes the fitted head, textured from `image`, and (unless `parts` is
@@ -413,11 +547,16 @@ pub struct ExpressionOptions<'a> {
     pub basis: &'a ExpressionBasis,
     pub transfer: Transfer,
     pub names: ExpressionNames,
+    /// A recording to write as the glTF animation ([`recording_animation`];
+    /// .glb/.gltf only: OBJ output is an error).
+    pub animation: Option<&'a Recording>,
 }
 
 /// [`write_result`], and into .glb/.gltf (with `expressions`) one morph
 /// target per expression on the head and on each part it moves
-/// ([`expression_targets`]). OBJ files get no targets.
+/// ([`expression_targets`]), and the expressions' animation when given.
+/// OBJ files get no targets (and an animation is an error, before anything
+/// is computed or written).
 pub fn write_result_with_expressions(
     path: &Path,
     space: &DeformationSpace,
@@ -427,11 +566,15 @@ pub fn write_result_with_expressions(
     exaggeration: f64,
     expressions: Option<ExpressionOptions>,
 ) -> Result<(), PipelineError> {
-    let assembled = assemble_head(space, parts, result, image, exaggeration)?;
     let wants_targets = !matches!(
         crate::export::Format::from_path(path)?,
         crate::export::Format::Obj
     );
+    let recording = expressions.and_then(|e| e.animation);
+    if recording.is_some() && !wants_targets {
+        return Err(ExportError::AnimationNeedsGltf(path.to_path_buf()).into());
+    }
+    let assembled = assemble_head(space, parts, result, image, exaggeration)?;
     let targets = match expressions {
         Some(e) if wants_targets => Some(expression_targets(
             space,
@@ -445,7 +588,7 @@ pub fn write_result_with_expressions(
         )?),
         _ => None,
     };
-    write_assembled_with_targets(&assembled, targets.as_ref(), path)
+    write_assembled_animated(&assembled, targets.as_ref(), recording, path)
 }
 
 /// An untextured object of [`write_expression_objs`].
@@ -569,6 +712,8 @@ pub enum PipelineError {
     Expressions(#[from] ExpressionError),
     #[error("no texture was baked for the object {0:?}")]
     MissingTexture(String),
+    #[error("an animation needs the expression morph targets (drop --no-expressions)")]
+    AnimationWithoutTargets,
 }
 
 /// Fits `landmarks` exactly as `caricature3d fit` does: from `w = 0`, with

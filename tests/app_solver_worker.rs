@@ -290,6 +290,7 @@ fn the_editors_glb_export_carries_parts_and_expressions_as_fit_writes_them() {
             basis: &basis,
             transfer: Transfer::default(),
             names: ExpressionNames::default(),
+            animation: None,
         }),
     )
     .unwrap();

@@ -222,6 +222,111 @@ fn weight_zero_is_the_exported_head_and_parts_follow() {
     assert!(moved.iter().any(|n| n.contains("mouth")), "{moved:?}");
 }
 
+/// The eyeLook targets turn their eyeball about its centre by the stated
+/// angle (30 degrees in/out, 25 up/down at weight 1), the gaze going up,
+/// down, towards the nose (in) or away from it (out); the other eyeball
+/// stays; the turned eyeball adds no crossing with the head.
+#[test]
+fn eye_look_targets_turn_the_eyeballs() {
+    use caricature3d::expressions::{EYE_LOOK_HORIZONTAL_DEG, EYE_LOOK_VERTICAL_DEG};
+    use caricature3d::parts::{PartKind, SCLERA_LEFT, eyeball_centre, place_parts};
+    let r = fit_dev(3);
+    let space = common::space();
+    let basis = expression_basis(space, common::face_model(), false).expect("basis");
+    let parts = PartsModel::new(common::face_model()).expect("parts");
+    let t = expression_targets(
+        space,
+        Some(&parts),
+        &r,
+        &r.positions,
+        1.0,
+        &basis,
+        Transfer::Composed,
+        ExpressionNames::Arkit,
+    )
+    .expect("targets");
+    let placed = place_parts(&parts, &r.positions).expect("placed");
+    let eyeball = |kind: PartKind| placed.iter().find(|p| p.kind == kind).unwrap();
+    let gaze = |p: &[DVec3]| {
+        let iris = &p[SCLERA_LEFT.len()..];
+        (iris.iter().copied().sum::<DVec3>() / iris.len() as f64 - eyeball_centre(p)).normalize()
+    };
+    let sclera_tris =
+        |kind: PartKind| -> Vec<[u32; 3]> { parts.part(kind).unwrap().geometry.triangles.clone() };
+    for (side, kind, other) in [
+        ("Left", PartKind::EyeLeft, PartKind::EyeRight),
+        ("Right", PartKind::EyeRight, PartKind::EyeLeft),
+    ] {
+        let neutral = &eyeball(kind).positions;
+        let centre = eyeball_centre(neutral);
+        let outward = centre - eyeball_centre(&eyeball(other).positions);
+        let g0 = gaze(neutral);
+        // The head with this eyeball (neutral) and its crossings.
+        let with_eye = |eye: &[DVec3]| -> usize {
+            let mut p = r.positions.clone();
+            p.extend_from_slice(eye);
+            let mut tris = space.reference.triangles.clone();
+            let n = r.positions.len() as u32;
+            tris.extend(sclera_tris(kind).iter().map(|t| t.map(|v| v + n)));
+            caricature3d::mesh::count_crossing_triangle_pairs(&p, &tris, &|_| false)
+        };
+        let crossings_neutral = with_eye(neutral);
+        for dir in ["Up", "Down", "In", "Out"] {
+            let name = format!("eyeLook{dir}{side}");
+            let k = t.names.iter().position(|n| *n == name).expect(&name);
+            let part = t.part(kind).expect("eyeball targets");
+            let j = part
+                .targets
+                .iter()
+                .position(|&x| x == k)
+                .unwrap_or_else(|| panic!("{name} does not move {kind:?}"));
+            let turned: Vec<DVec3> = neutral
+                .iter()
+                .zip(&part.deltas[j])
+                .map(|(p, d)| *p + *d)
+                .collect();
+            assert!(
+                eyeball_centre(&turned).distance(centre) < 0.02,
+                "{name}: the centre moved {} cm",
+                eyeball_centre(&turned).distance(centre)
+            );
+            let g = gaze(&turned);
+            let angle = g0.angle_between(g).to_degrees();
+            let expected = if dir == "Up" || dir == "Down" {
+                EYE_LOOK_VERTICAL_DEG
+            } else {
+                EYE_LOOK_HORIZONTAL_DEG
+            };
+            assert!(
+                (angle - expected).abs() < 2.0,
+                "{name}: turned {angle:.1} degrees"
+            );
+            let moved = g - g0;
+            match dir {
+                "Up" => assert!(moved.y > 0.0, "{name}: {moved}"),
+                "Down" => assert!(moved.y < 0.0, "{name}: {moved}"),
+                "Out" => assert!(moved.dot(outward) > 0.0, "{name}: {moved}"),
+                _ => assert!(moved.dot(outward) < 0.0, "{name}: {moved}"),
+            }
+            // The other eyeball does not turn.
+            if let Some(o) = t.part(other)
+                && let Some(i) = o.targets.iter().position(|&x| x == k)
+            {
+                let most = o.deltas[i].iter().map(|d| d.length()).fold(0.0, f64::max);
+                assert!(most < 0.05, "{name} moves the other eyeball {most} cm");
+            }
+            let crossings = with_eye(&turned);
+            println!(
+                "{name}: {angle:.1} degrees, crossings {crossings} (neutral {crossings_neutral})"
+            );
+            assert!(
+                crossings <= crossings_neutral,
+                "{name}: {crossings} crossings, neutral {crossings_neutral}"
+            );
+        }
+    }
+}
+
 /// The README's table: `cargo test --test expressions_dev -- --ignored --nocapture`.
 #[test]
 #[ignore]

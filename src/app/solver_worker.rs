@@ -583,6 +583,7 @@ fn export_final(state: &mut State, export: &ExportRequest) -> Result<(), String>
                 basis,
                 transfer: Transfer::default(),
                 names: ExpressionNames::default(),
+                animation: None,
             }),
     )
     .map_err(|e| e.to_string())

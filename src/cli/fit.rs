@@ -7,7 +7,9 @@ use clap::Args;
 
 use caricature3d::deformation::DeformationSpace;
 use caricature3d::export::Format;
-use caricature3d::expressions::{ExpressionBasis, ExpressionNames, Transfer, expression_basis};
+use caricature3d::expressions::{
+    ExpressionBasis, ExpressionNames, Recording, Transfer, expression_basis, read_recording,
+};
 use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings};
 use caricature3d::io::image_file::load_image;
@@ -118,6 +120,7 @@ impl FitOptions {
             basis,
             transfer,
             names,
+            animation: None,
         })
     }
 
@@ -164,6 +167,19 @@ pub struct FitArgs {
     /// weight 1, untextured) into DIR (created)
     #[arg(long, value_name = "DIR", conflicts_with = "no_expressions")]
     expressions_dir: Option<PathBuf>,
+    /// A face-capture recording to write as the .glb/.gltf's animation: a
+    /// Live Link Face CSV (Timecode, ARKit names, head and eye angles) or a
+    /// CSV with `time` in seconds and ARKit names (README, "Expressions")
+    #[arg(long, value_name = "TAKE.csv", conflicts_with = "no_expressions")]
+    animation: Option<PathBuf>,
+    /// Frame rate of the recording's Live Link Face timecodes
+    #[arg(
+        long,
+        default_value_t = 30.0,
+        value_name = "FPS",
+        requires = "animation"
+    )]
+    fps: f32,
     #[command(flatten)]
     options: FitOptions,
 }
@@ -254,9 +270,30 @@ pub fn write_outputs(
     Ok(())
 }
 
+/// Reads `--animation` (before anything is fitted or written), its
+/// warnings on stderr.
+fn read_animation(path: &Path, fps: f32, out: &Path) -> Result<Recording> {
+    if Format::from_path(out)? == Format::Obj {
+        bail!(
+            "{}: --animation needs .glb or .gltf output (OBJ has no animation)",
+            out.display()
+        );
+    }
+    let recording = read_recording(path, fps)?;
+    for w in &recording.warnings {
+        eprintln!("caricature3d: warning: {}: {w}", path.display());
+    }
+    Ok(recording)
+}
+
 pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     let settings = args.options.settings()?;
     Format::from_path(&args.out)?;
+    let recording = args
+        .animation
+        .as_deref()
+        .map(|p| read_animation(p, args.fps, &args.out))
+        .transpose()?;
     check_writable(&args.out)?;
     if let Some(r) = &args.report {
         check_writable(r)?;
@@ -289,7 +326,13 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
         report: args.report.as_deref(),
         exaggeration: args.options.exaggeration,
         parts: parts.as_ref(),
-        expressions: args.options.expression_options(basis.as_deref()),
+        expressions: args
+            .options
+            .expression_options(basis.as_deref())
+            .map(|e| ExpressionOptions {
+                animation: recording.as_ref(),
+                ..e
+            }),
     };
     write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
     if let Some(dir) = &args.expressions_dir {
@@ -317,6 +360,13 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
             "caricature3d: wrote {} expression OBJs into {}",
             names.len(),
             dir.display()
+        );
+    }
+    if let Some(r) = &recording {
+        eprintln!(
+            "caricature3d: animation: {} frames over {:.2} s",
+            r.frame_count(),
+            r.duration_s()
         );
     }
     eprintln!(

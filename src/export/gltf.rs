@@ -4,13 +4,18 @@
 //! morph targets (position deltas, default weight 0) with their names in
 //! `mesh.extras.targetNames` and in the primitive's extras.
 //! Positions are written in metres (glTF's unit) from the model's cm.
+//!
+//! With an [`ExportAnimation`], each object's node sits at its origin
+//! (translation from its parent's), under its parent's node, and the
+//! animation's channels key morph weights and node rotations (LINEAR).
 
 use std::path::Path;
 
 use serde_json::json;
 
 use super::{
-    ExportError, ExportObject, FileSet, encode_png, sibling, srgb_to_linear, texture_file_name,
+    ChannelValues, ExportAnimation, ExportError, ExportObject, FileSet, encode_png, sibling,
+    srgb_to_linear, texture_file_name,
 };
 use crate::mesh::vertex_normals;
 
@@ -55,10 +60,19 @@ fn push_view(
 /// object k's image is referenced as [`texture_file_name`].
 fn pack(
     objects: &[ExportObject],
+    animation: Option<&ExportAnimation>,
     stem: &str,
     embed_image: bool,
     bin_uri: Option<String>,
 ) -> Result<Packed, ExportError> {
+    if let Some(a) = animation {
+        check_animation(objects, a)?;
+    }
+    let origin_of = |k: usize| {
+        animation
+            .map(|a| a.origins_cm[k])
+            .unwrap_or(glam::DVec3::ZERO)
+    };
     let mut bin = Vec::new();
     let mut views = Vec::new();
     let mut accessors = Vec::new();
@@ -70,9 +84,11 @@ fn pack(
         let n = mesh.positions.len();
         let normals = vertex_normals(mesh.positions, mesh.triangles);
         let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-        // Positions (cm -> m).
+        // Positions (cm -> m), relative to the node's origin.
+        let origin = origin_of(index);
         let mut bytes = Vec::with_capacity(n * 12);
         for p in mesh.positions {
+            let p = *p - origin;
             let v = [
                 (p.x * 0.01) as f32,
                 (p.y * 0.01) as f32,
@@ -242,10 +258,34 @@ fn pack(
         meshes.push(gltf_mesh);
         nodes.push(json!({"mesh": meshes.len() - 1, "name": object.name}));
     }
+    let mut roots: Vec<usize> = (0..nodes.len()).collect();
+    let mut animations = Vec::new();
+    if let Some(a) = animation {
+        roots.clear();
+        for k in 0..nodes.len() {
+            let parent_origin = a.parents[k].map(&origin_of).unwrap_or(glam::DVec3::ZERO);
+            let t = (origin_of(k) - parent_origin) * 0.01;
+            if t != glam::DVec3::ZERO {
+                nodes[k]["translation"] = json!([t.x as f32, t.y as f32, t.z as f32]);
+            }
+            match a.parents[k] {
+                Some(p) => {
+                    let children = nodes[p]
+                        .as_object_mut()
+                        .expect("node object")
+                        .entry("children")
+                        .or_insert_with(|| json!([]));
+                    children.as_array_mut().expect("array").push(json!(k));
+                }
+                None => roots.push(k),
+            }
+        }
+        animations.push(pack_animation(a, &mut bin, &mut views, &mut accessors));
+    }
     let mut doc = json!({
         "asset": {"version": "2.0", "generator": "caricature3d"},
         "scene": 0,
-        "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
+        "scenes": [{"nodes": roots}],
         "nodes": nodes,
         "meshes": meshes,
         "materials": materials,
@@ -255,6 +295,9 @@ fn pack(
         doc["images"] = json!(images);
         doc["samplers"] =
             json!([{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]);
+    }
+    if !animations.is_empty() {
+        doc["animations"] = json!(animations);
     }
     pad4(&mut bin, 0);
     let mut buffer = json!({"byteLength": bin.len()});
@@ -271,6 +314,97 @@ fn pack(
     })
 }
 
+/// Checks `animation` against `objects`: one origin and parent per object,
+/// parents first, strictly increasing finite times, and per channel one
+/// value (per target) per keyframe.
+fn check_animation(objects: &[ExportObject], a: &ExportAnimation) -> Result<(), ExportError> {
+    let bad = |what: String| Err(ExportError::Animation(what));
+    if a.origins_cm.len() != objects.len() || a.parents.len() != objects.len() {
+        return bad(format!(
+            "{} origins and {} parents for {} objects",
+            a.origins_cm.len(),
+            a.parents.len(),
+            objects.len()
+        ));
+    }
+    if let Some(k) = (0..objects.len()).find(|&k| a.parents[k].is_some_and(|p| p >= k)) {
+        return bad(format!("object {k}'s parent does not come before it"));
+    }
+    if a.times_s.is_empty() {
+        return bad("no keyframes".into());
+    }
+    if a.times_s.iter().any(|t| !t.is_finite()) || a.times_s.windows(2).any(|w| w[1] <= w[0]) {
+        return bad("keyframe times are not finite and strictly increasing".into());
+    }
+    let frames = a.times_s.len();
+    for c in &a.channels {
+        let Some(object) = objects.get(c.object) else {
+            return bad(format!("a channel names object {}", c.object));
+        };
+        match &c.values {
+            ChannelValues::Weights(w) => {
+                let targets = object.morph_targets.len();
+                if targets == 0 || w.len() != frames * targets {
+                    return bad(format!(
+                        "{}: {} weights for {frames} keyframes of {targets} targets",
+                        object.name,
+                        w.len()
+                    ));
+                }
+            }
+            ChannelValues::Rotation(r) => {
+                if r.len() != frames {
+                    return bad(format!(
+                        "{}: {} rotations for {frames} keyframes",
+                        object.name,
+                        r.len()
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The animation's JSON: one shared input accessor (the times), one output
+/// accessor and sampler per channel.
+fn pack_animation(
+    a: &ExportAnimation,
+    bin: &mut Vec<u8>,
+    views: &mut Vec<serde_json::Value>,
+    accessors: &mut Vec<serde_json::Value>,
+) -> serde_json::Value {
+    let mut bytes: Vec<u8> = a.times_s.iter().flat_map(|t| t.to_le_bytes()).collect();
+    let view = push_view(bin, views, &bytes, None);
+    let (first, last) = (a.times_s[0], a.times_s[a.times_s.len() - 1]);
+    accessors.push(json!({"bufferView": view, "componentType": 5126, "count": a.times_s.len(), "type": "SCALAR", "min": [first], "max": [last]}));
+    let input = accessors.len() - 1;
+    let (mut samplers, mut channels) = (Vec::new(), Vec::new());
+    for c in &a.channels {
+        bytes.clear();
+        let (path, count, kind) = match &c.values {
+            ChannelValues::Weights(w) => {
+                bytes.extend(w.iter().flat_map(|x| x.to_le_bytes()));
+                ("weights", w.len(), "SCALAR")
+            }
+            ChannelValues::Rotation(r) => {
+                bytes.extend(r.iter().flatten().flat_map(|x| x.to_le_bytes()));
+                ("rotation", r.len(), "VEC4")
+            }
+        };
+        let view = push_view(bin, views, &bytes, None);
+        accessors
+            .push(json!({"bufferView": view, "componentType": 5126, "count": count, "type": kind}));
+        samplers.push(
+            json!({"input": input, "output": accessors.len() - 1, "interpolation": "LINEAR"}),
+        );
+        channels.push(
+            json!({"sampler": samplers.len() - 1, "target": {"node": c.object, "path": path}}),
+        );
+    }
+    json!({"name": a.name, "samplers": samplers, "channels": channels})
+}
+
 fn stem_of(path: &Path) -> String {
     path.file_stem()
         .map(|s| s.to_string_lossy().to_string())
@@ -278,8 +412,12 @@ fn stem_of(path: &Path) -> String {
 }
 
 /// Writes a binary glTF (.glb) with everything embedded.
-pub fn write_glb(objects: &[ExportObject], path: &Path) -> Result<(), ExportError> {
-    let packed = pack(objects, &stem_of(path), true, None)?;
+pub fn write_glb(
+    objects: &[ExportObject],
+    animation: Option<&ExportAnimation>,
+    path: &Path,
+) -> Result<(), ExportError> {
+    let packed = pack(objects, animation, &stem_of(path), true, None)?;
     let mut json_bytes = serde_json::to_vec(&packed.json).expect("JSON value serialises");
     pad4(&mut json_bytes, b' ');
     let total = 12 + 8 + json_bytes.len() + 8 + packed.bin.len();
@@ -299,9 +437,19 @@ pub fn write_glb(objects: &[ExportObject], path: &Path) -> Result<(), ExportErro
 }
 
 /// Writes .gltf (JSON) with `<stem>.bin` and, when textured, `<stem>.png`.
-pub fn write_gltf(objects: &[ExportObject], path: &Path) -> Result<(), ExportError> {
+pub fn write_gltf(
+    objects: &[ExportObject],
+    animation: Option<&ExportAnimation>,
+    path: &Path,
+) -> Result<(), ExportError> {
     let stem = stem_of(path);
-    let packed = pack(objects, &stem, false, Some(format!("{stem}.bin")))?;
+    let packed = pack(
+        objects,
+        animation,
+        &stem,
+        false,
+        Some(format!("{stem}.bin")),
+    )?;
     let mut files = FileSet::default();
     files.stage(&sibling(path, "bin"), &packed.bin)?;
     for (name, png) in &packed.png {

@@ -30,6 +30,10 @@ pub enum ExportError {
     },
     #[error("encoding the texture failed: {0}")]
     Texture(String),
+    #[error("{0}: an animation needs .glb or .gltf output (OBJ has no animation)")]
+    AnimationNeedsGltf(PathBuf),
+    #[error("the animation does not fit the objects: {0}")]
+    Animation(String),
 }
 
 /// A mesh to export: positions in model units (cm, +y up), triangles, and
@@ -60,6 +64,40 @@ pub struct ExportObject<'a> {
 pub struct MorphTarget<'a> {
     pub name: &'a str,
     pub deltas: &'a [DVec3],
+}
+
+/// One glTF animation of an export, and the node layout it needs.
+///
+/// Each object's node is put at its origin (its mesh written relative to
+/// it), so a rotation channel turns the object about that point, and under
+/// its parent's node, so it follows the parent's rotation.
+pub struct ExportAnimation<'a> {
+    pub name: &'a str,
+    /// Per object: its node's origin (cm, the export's frame, +y up).
+    pub origins_cm: Vec<DVec3>,
+    /// Per object: the object whose node is its parent (`None`: a scene
+    /// root); a parent comes before its children.
+    pub parents: Vec<Option<usize>>,
+    /// Keyframe times (s), strictly increasing (glTF requires it).
+    pub times_s: Vec<f32>,
+    pub channels: Vec<AnimationChannel>,
+}
+
+/// One animated property of one object's node, linearly interpolated.
+pub struct AnimationChannel {
+    /// Index into the exported objects.
+    pub object: usize,
+    pub values: ChannelValues,
+}
+
+/// The keyframe values of a channel, one per keyframe time.
+pub enum ChannelValues {
+    /// The object's morph-target weights, in its target order (row-major:
+    /// keyframes x targets).
+    Weights(Vec<f32>),
+    /// The node's rotation relative to its parent, unit quaternions
+    /// `[x, y, z, w]`.
+    Rotation(Vec<[f32; 4]>),
 }
 
 /// A texture and the per-vertex coordinates into it.
@@ -122,10 +160,20 @@ pub fn export_mesh(mesh: &ExportMesh, path: &Path) -> Result<(), ExportError> {
 /// `<stem>.png`, the others' `<stem>_<name>.png`); glTF with one named node
 /// and mesh and one material per object. Staged: all files or none.
 pub fn export_objects(objects: &[ExportObject], path: &Path) -> Result<(), ExportError> {
-    match Format::from_path(path)? {
-        Format::Obj => obj::write_obj(objects, path),
-        Format::Glb => gltf::write_glb(objects, path),
-        Format::Gltf => gltf::write_gltf(objects, path),
+    export_objects_animated(objects, None, path)
+}
+
+/// [`export_objects`] with an optional glTF animation (an error for OBJ).
+pub fn export_objects_animated(
+    objects: &[ExportObject],
+    animation: Option<&ExportAnimation>,
+    path: &Path,
+) -> Result<(), ExportError> {
+    match (Format::from_path(path)?, animation) {
+        (Format::Obj, Some(_)) => Err(ExportError::AnimationNeedsGltf(path.to_path_buf())),
+        (Format::Obj, None) => obj::write_obj(objects, path),
+        (Format::Glb, a) => gltf::write_glb(objects, a, path),
+        (Format::Gltf, a) => gltf::write_gltf(objects, a, path),
     }
 }
 

@@ -12,7 +12,9 @@
 //! - [`targets`]: position deltas per target for the head and each part.
 //! - [`recording`]: Live Link Face / plain CSV recordings of weights and
 //!   head / eye angles over time (for glTF animation and the editor's Play).
+//! - [`animation`]: a recording as glTF keyframes; the axis conventions.
 
+pub mod animation;
 pub mod arkit;
 pub mod basis;
 pub mod recording;
@@ -25,7 +27,10 @@ pub use recording::{
     MAX_RECORDING_BYTES, Recording, RecordingError, RecordingProblem, parse_recording,
     read_recording,
 };
-pub use targets::{ExpressionTargets, PartTargets, expression_targets};
+pub use targets::{
+    EYE_LOOK_HORIZONTAL_DEG, EYE_LOOK_VERTICAL_DEG, ExpressionTargets, PartTargets,
+    expression_targets, eye_look_rotation,
+};
 pub use transfer::{FittedFrame, Transfer};
 
 /// Errors of building expressions.

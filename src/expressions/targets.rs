@@ -1,14 +1,52 @@
 //! Morph targets: per target, the position deltas of the head and of every
 //! part it moves.
+//!
+//! ICT's `eyeLook*` expressions move only the lids; here they also turn the
+//! eyeballs about their centres ([`eye_look_rotation`]), so the eyes look.
 
-use glam::DVec3;
+use glam::{DMat3, DQuat, DVec3};
 
 use super::{
     ExpressionBasis, ExpressionError, ExpressionNames, FittedFrame, Transfer, target_recipes,
 };
 use crate::deformation::DeformationSpace;
 use crate::fitting::FitResult;
-use crate::parts::{PartKind, PartsModel, place_parts};
+use crate::parts::{PartKind, PartsModel, eyeball_centre, place_parts};
+
+/// How far an `eyeLookIn*` / `eyeLookOut*` target at weight 1 turns its
+/// eyeball (degrees about the head's up axis): about the eyes' comfortable
+/// horizontal range.
+pub const EYE_LOOK_HORIZONTAL_DEG: f64 = 30.0;
+/// How far an `eyeLookUp*` / `eyeLookDown*` target at weight 1 turns its
+/// eyeball (degrees about the head's left axis).
+pub const EYE_LOOK_VERTICAL_DEG: f64 = 25.0;
+
+/// The eyeball turn of ICT expression `ict_name` (`eyeLook{Up,Down,In,Out}_{L,R}`):
+/// the eye side (0 left, 1 right) and the rotation in the head's frame
+/// (+x the subject's left, +y up, +z out of the face, right-handed), or
+/// `None` for any other expression. Up turns the gaze (+z) towards +y, out
+/// turns it away from the nose (left eye towards +x, right towards -x).
+pub fn eye_look_rotation(ict_name: &str) -> Option<(usize, DQuat)> {
+    let (base, side) = if let Some(b) = ict_name.strip_suffix("_L") {
+        (b, 0)
+    } else if let Some(b) = ict_name.strip_suffix("_R") {
+        (b, 1)
+    } else {
+        return None;
+    };
+    let h = EYE_LOOK_HORIZONTAL_DEG.to_radians();
+    let v = EYE_LOOK_VERTICAL_DEG.to_radians();
+    // A positive turn about +y takes the gaze towards +x; about +x, towards -y.
+    let towards_left = |a: f64| DQuat::from_rotation_y(a);
+    let rotation = match base {
+        "eyeLookUp" => DQuat::from_rotation_x(-v),
+        "eyeLookDown" => DQuat::from_rotation_x(v),
+        "eyeLookOut" => towards_left(if side == 0 { h } else { -h }),
+        "eyeLookIn" => towards_left(if side == 0 { -h } else { h }),
+        _ => return None,
+    };
+    Some((side, rotation))
+}
 
 /// A part moves with a target when some vertex moves more than this (cm,
 /// 0.2 mm): the reconstruction of Eq. 8 is global, so every expression
@@ -89,7 +127,7 @@ pub fn expression_targets(
             }
             let e = frame.expression_head(space, basis, k, transfer)?;
             let d_head: Vec<DVec3> = e.iter().zip(head).map(|(a, b)| *a - *b).collect();
-            let d_parts = match parts {
+            let d_parts: Vec<Vec<DVec3>> = match parts {
                 Some(p) => place_parts(p, &e)?
                     .iter()
                     .zip(&neutral_parts)
@@ -103,6 +141,25 @@ pub fn expression_targets(
                     .collect(),
                 None => Vec::new(),
             };
+            let mut d_parts = d_parts;
+            if let Some((side, turn)) = eye_look_rotation(&basis.names[k]) {
+                let eyeball = if side == 0 {
+                    PartKind::EyeLeft
+                } else {
+                    PartKind::EyeRight
+                };
+                if let Some(j) = neutral_parts.iter().position(|p| p.kind == eyeball) {
+                    // The turn in the head's frame: the fit's alignment of
+                    // the reference frame (rotation only).
+                    let turn: DMat3 =
+                        frame.rotation * DMat3::from_quat(turn) * frame.rotation.transpose();
+                    let neutral = &neutral_parts[j].positions;
+                    let centre = eyeball_centre(neutral);
+                    for (d, p) in d_parts[j].iter_mut().zip(neutral) {
+                        *d += centre + turn * (*p - centre) - *p;
+                    }
+                }
+            }
             per_ict[k] = Some((d_head, d_parts));
         }
     }

@@ -132,6 +132,14 @@ pub const UPPER_TEETH: Range<u32> = 17039..19247;
 pub const SCLERA_LEFT: Range<u32> = 21451..22221;
 pub const SCLERA_RIGHT: Range<u32> = 23021..23791;
 
+/// The centre of an eyeball (its positions, shape `n_eyeball`, sclera
+/// first): its sclera's centroid, as [`EyeClearance::centre`](model::EyeClearance)
+/// of the reference; placing is affine, so this is the placed centre.
+pub fn eyeball_centre(positions: &[glam::DVec3]) -> glam::DVec3 {
+    let n = SCLERA_LEFT.len().min(positions.len()).max(1);
+    positions.iter().take(n).copied().sum::<glam::DVec3>() / n as f64
+}
+
 /// iBUG landmarks of each eye opening: [left (42-47), right (36-41)],
 /// matching [`PartKind::eye_side`].
 pub const EYE_LANDMARKS: [Range<usize>; 2] = [42..48, 36..42];
