@@ -2,7 +2,14 @@
 //! part it moves.
 //!
 //! ICT's `eyeLook*` expressions move only the lids; here they also turn the
-//! eyeballs about their centres ([`eye_look_rotation`]), so the eyes look.
+//! eyeballs about their centres ([`eye_look_rotation`]), so the eyes look:
+//! the eyeball's delta for such a target is that rotation alone (the
+//! eyeball stays in its socket instead of following the lids' ring), made
+//! in the eyeball's reference frame (where ICT's eyeball is a sphere): the
+//! angles are those of the reference eyeball, and an eyeball stretched to
+//! a drawn eye keeps its shape while its iris slides over it. A
+//! morph target interpolates positions linearly, so at weight 0.5 the
+//! eyeball is 1-2 % smaller across the turn (cos of half the angle).
 
 use glam::{DMat3, DQuat, DVec3};
 
@@ -98,6 +105,24 @@ impl ExpressionTargets {
     }
 }
 
+/// The linear part `A` of the affine map taking the eyeball `reference` to
+/// `placed` (same vertices; placing is affine, so this is exact up to
+/// rounding): the least-squares `A` on the offsets from each centre.
+fn placement_linear(reference: &[DVec3], placed: &[DVec3]) -> DMat3 {
+    let (c_r, c_p) = (eyeball_centre(reference), eyeball_centre(placed));
+    let outer = |a: DVec3, b: DVec3| DMat3::from_cols(a * b.x, a * b.y, a * b.z);
+    let (mut m, mut s) = (DMat3::ZERO, DMat3::ZERO);
+    for (p, q) in reference.iter().zip(placed) {
+        let (u, v) = (*p - c_r, *q - c_p);
+        m += outer(v, u);
+        s += outer(u, u);
+    }
+    if s.determinant().abs() < 1e-12 {
+        return DMat3::IDENTITY;
+    }
+    m * s.inverse()
+}
+
 /// The targets of `head` (the exported head of `result` at `exaggeration`),
 /// one per name of `naming`, each the sum of its ICT expressions' deltas;
 /// with `parts`, each part placed ([`place_parts`]) on every expression head.
@@ -148,15 +173,27 @@ pub fn expression_targets(
                 } else {
                     PartKind::EyeRight
                 };
-                if let Some(j) = neutral_parts.iter().position(|p| p.kind == eyeball) {
-                    // The turn in the head's frame: the fit's alignment of
-                    // the reference frame (rotation only).
-                    let turn: DMat3 =
-                        frame.rotation * DMat3::from_quat(turn) * frame.rotation.transpose();
+                let reference = parts.and_then(|p| p.part(eyeball));
+                if let (Some(j), Some(reference)) = (
+                    neutral_parts.iter().position(|p| p.kind == eyeball),
+                    reference,
+                ) {
                     let neutral = &neutral_parts[j].positions;
                     let centre = eyeball_centre(neutral);
+                    // The turn in the eyeball's reference frame, where it is
+                    // a sphere looking along +z: `A R A^-1` with `A` the
+                    // placement's linear part, so a stretched eyeball keeps
+                    // its shape and the iris slides over it. The eyeball
+                    // turns in place: its placement on the expression head
+                    // (which follows the lids) is dropped.
+                    let a = placement_linear(&reference.geometry.positions, neutral);
+                    let turn: DMat3 = if a.determinant().abs() > 1e-12 {
+                        a * DMat3::from_quat(turn) * a.inverse()
+                    } else {
+                        frame.rotation * DMat3::from_quat(turn) * frame.rotation.transpose()
+                    };
                     for (d, p) in d_parts[j].iter_mut().zip(neutral) {
-                        *d += centre + turn * (*p - centre) - *p;
+                        *d = centre + turn * (*p - centre) - *p;
                     }
                 }
             }
