@@ -127,5 +127,10 @@ fn benches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(group, benches);
+criterion_group! {
+    name = group;
+    // No plots: criterion's plotters backend finds no font on this machine.
+    config = Criterion::default().without_plots();
+    targets = benches
+}
 criterion_main!(group);
