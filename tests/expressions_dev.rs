@@ -222,6 +222,126 @@ fn weight_zero_is_the_exported_head_and_parts_follow() {
     assert!(moved.iter().any(|n| n.contains("mouth")), "{moved:?}");
 }
 
+/// The eyeLook targets turn their eyeball about its centre by the stated
+/// angle (30 degrees in/out, 25 up/down at weight 1), the gaze going up,
+/// down, towards the nose (in) or away from it (out); the other eyeball
+/// stays in place; looking down crosses ICT's lowered lid less than the
+/// unturned eyeball does (the README gives the crossings of all eight).
+#[test]
+fn eye_look_targets_turn_the_eyeballs() {
+    use caricature3d::expressions::{EYE_LOOK_HORIZONTAL_DEG, EYE_LOOK_VERTICAL_DEG};
+    use caricature3d::parts::{PartKind, SCLERA_LEFT, eyeball_centre, place_parts};
+    let r = fit_dev(3);
+    let space = common::space();
+    let basis = expression_basis(space, common::face_model(), false).expect("basis");
+    let parts = PartsModel::new(common::face_model()).expect("parts");
+    let t = expression_targets(
+        space,
+        Some(&parts),
+        &r,
+        &r.positions,
+        1.0,
+        &basis,
+        Transfer::Composed,
+        ExpressionNames::Arkit,
+    )
+    .expect("targets");
+    let placed = place_parts(&parts, &r.positions).expect("placed");
+    let eyeball = |kind: PartKind| placed.iter().find(|p| p.kind == kind).unwrap();
+    let gaze = |p: &[DVec3]| {
+        let iris = &p[SCLERA_LEFT.len()..];
+        (iris.iter().copied().sum::<DVec3>() / iris.len() as f64 - eyeball_centre(p)).normalize()
+    };
+    let eyeball_tris =
+        |kind: PartKind| -> Vec<[u32; 3]> { parts.part(kind).unwrap().geometry.triangles.clone() };
+    for (side, kind, other) in [
+        ("Left", PartKind::EyeLeft, PartKind::EyeRight),
+        ("Right", PartKind::EyeRight, PartKind::EyeLeft),
+    ] {
+        let neutral = &eyeball(kind).positions;
+        let centre = eyeball_centre(neutral);
+        let outward = centre - eyeball_centre(&eyeball(other).positions);
+        let g0 = gaze(neutral);
+        // Crossing pairs between the head and this eyeball (the pairs of
+        // the two together less each one's own: ICT's iris crosses its
+        // sclera).
+        let eye_tris = eyeball_tris(kind);
+        let between = |head: &[DVec3], eye: &[DVec3]| -> usize {
+            let count = caricature3d::mesh::count_crossing_triangle_pairs;
+            let mut p = head.to_vec();
+            p.extend_from_slice(eye);
+            let mut tris = space.reference.triangles.clone();
+            let n = head.len() as u32;
+            tris.extend(eye_tris.iter().map(|t| t.map(|v| v + n)));
+            count(&p, &tris, &|_| false)
+                - count(head, &space.reference.triangles, &|_| false)
+                - count(eye, &eye_tris, &|_| false)
+        };
+        let crossings_neutral = between(&r.positions, neutral);
+        let mut worst = 0;
+        for dir in ["Up", "Down", "In", "Out"] {
+            let name = format!("eyeLook{dir}{side}");
+            let k = t.names.iter().position(|n| *n == name).expect(&name);
+            let part = t.part(kind).expect("eyeball targets");
+            let j = part
+                .targets
+                .iter()
+                .position(|&x| x == k)
+                .unwrap_or_else(|| panic!("{name} does not move {kind:?}"));
+            let turned: Vec<DVec3> = neutral
+                .iter()
+                .zip(&part.deltas[j])
+                .map(|(p, d)| *p + *d)
+                .collect();
+            assert!(
+                eyeball_centre(&turned).distance(centre) < 0.02,
+                "{name}: the centre moved {} cm",
+                eyeball_centre(&turned).distance(centre)
+            );
+            let g = gaze(&turned);
+            let angle = g0.angle_between(g).to_degrees();
+            let expected = if dir == "Up" || dir == "Down" {
+                EYE_LOOK_VERTICAL_DEG
+            } else {
+                EYE_LOOK_HORIZONTAL_DEG
+            };
+            // The stated angle is the reference eyeball's; a stretched
+            // eyeball turns its iris by somewhat more or less.
+            assert!(
+                (angle - expected).abs() < 0.35 * expected,
+                "{name}: turned {angle:.1} degrees"
+            );
+            let moved = g - g0;
+            match dir {
+                "Up" => assert!(moved.y > 0.0, "{name}: {moved}"),
+                "Down" => assert!(moved.y < 0.0, "{name}: {moved}"),
+                "Out" => assert!(moved.dot(outward) > 0.0, "{name}: {moved}"),
+                _ => assert!(moved.dot(outward) < 0.0, "{name}: {moved}"),
+            }
+            // The other eyeball does not turn.
+            if let Some(o) = t.part(other)
+                && let Some(i) = o.targets.iter().position(|&x| x == k)
+            {
+                let most = o.deltas[i].iter().map(|d| d.length()).fold(0.0, f64::max);
+                assert!(most < 0.05, "{name} moves the other eyeball {most} cm");
+            }
+            let head = t.head_at(&r.positions, &name, 1.0).unwrap();
+            let crossings = between(&head, &turned);
+            let unturned = between(&head, neutral);
+            println!(
+                "{name}: {angle:.1} degrees, head-eyeball crossings {crossings} (unturned {unturned}, neutral {crossings_neutral})"
+            );
+            worst = worst.max(crossings);
+            // Looking down takes the cornea away from ICT's lowered upper
+            // lid: fewer crossings than the unturned eyeball has with it.
+            if dir == "Down" {
+                assert!(crossings < unturned, "{name}: {crossings} >= {unturned}");
+            }
+        }
+        println!("{side}: worst {worst}, neutral {crossings_neutral}");
+    }
+}
+
 /// The README's table: `cargo test --test expressions_dev -- --ignored --nocapture`.
 #[test]
 #[ignore]
