@@ -54,7 +54,7 @@ fn bench(c: &mut Criterion) {
     });
     let first = predictor.predict(&gray, face_box);
     c.bench_function("refine pass, one face", |b| {
-        b.iter(|| black_box(refine(&predictor, &gray, &first)))
+        b.iter(|| black_box(refine(&predictor, &gray, &first).unwrap()))
     });
     let full = LandmarkDetector::with_predictor(predictor, DetectOptions::default());
     c.bench_function("detect 200x200 (box + 68 points)", |b| {

@@ -85,7 +85,7 @@ fn fallback_from_eye_centres_on_dev_caricatures() {
         let (r2, l2) = eye_centres(&placed.points);
         assert!((r2[0] - right[0]).hypot(r2[1] - right[1]) < 1e-9);
         assert!((l2[0] - left[0]).hypot(l2[1] - left[1]) < 1e-9);
-        let refined = refine(p, &gray, &placed);
+        let refined = refine(p, &gray, &placed).unwrap();
         let (e0, e1) = (
             normalised_error(&placed.points, &truth.points),
             normalised_error(&refined.points, &truth.points),
@@ -149,7 +149,7 @@ fn fallback_on_tilted_dev_caricatures() {
         let (turned, map) = rotate(&gray, 30f64.to_radians());
         let truth_t: Vec<[f64; 2]> = truth.points.iter().map(|&q| map(q)).collect();
         let (right, left) = eye_centres(&truth_t);
-        let refined = refine(p, &turned, &place_from_eyes(&mean_shape, right, left));
+        let refined = refine(p, &turned, &place_from_eyes(&mean_shape, right, left)).unwrap();
         let e = normalised_error(&refined.points, &truth_t);
         if detector.detect_gray(&turned).is_ok() {
             detected += 1;
@@ -190,7 +190,7 @@ fn fallback_on_oversized_dev_caricatures() {
             .map(|q| [q[0] - cx0 as f64, q[1] - cy0 as f64])
             .collect();
         let (right, left) = eye_centres(&truth_c);
-        let refined = refine(p, &crop, &place_from_eyes(&mean_shape, right, left));
+        let refined = refine(p, &crop, &place_from_eyes(&mean_shape, right, left)).unwrap();
         let e = normalised_error(&refined.points, &truth_c);
         if detector.detect_gray(&crop).is_ok() {
             detected += 1;

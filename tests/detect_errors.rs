@@ -137,7 +137,7 @@ fn fallback_places_the_template_without_a_detection() {
     }
     // Refining on an image with no face still gives 68 finite points.
     let flat = GrayImage::from_pixel(300, 240, image::Luma([128]));
-    let r = refine(p, &flat, &placed);
+    let r = refine(p, &flat, &placed).unwrap();
     assert!(
         r.points.len() == 68
             && r.points
@@ -168,7 +168,7 @@ fn refine_from_clicked_eyes_finds_the_astronauts_landmarks() {
         [r[0] + 2.0, r[1] - 1.5],
         [l[0] - 1.0, l[1] + 2.0],
     );
-    let refined = refine(p, &gray, &placed);
+    let refined = refine(p, &gray, &placed).unwrap();
     let before = detect_support::normalised_error(&placed.points, &reference.points);
     let after = detect_support::normalised_error(&refined.points, &reference.points);
     eprintln!("astronaut: placed {before:.4}, refined {after:.4}");

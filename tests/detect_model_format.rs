@@ -4,8 +4,10 @@
 
 use std::path::Path;
 
-use caricature3d::detect::FaceBox;
 use caricature3d::detect::shape_predictor::{ModelError, ShapePredictor};
+use caricature3d::detect::template::refine;
+use caricature3d::detect::{DetectError, FaceBox};
+use caricature3d::io::landmarks::Landmarks;
 use image::GrayImage;
 
 /// dlib's integer: a control byte (byte count, 0x80 if negative), then the
@@ -206,6 +208,43 @@ fn reads_a_model_and_walks_the_trees() {
         },
     );
     assert!((d.points[3][0] - (200.0 * mean[3][0] - 25.0)).abs() < 1e-4);
+}
+
+/// A start shape or placement with another number of points than the
+/// model's is an error, not a panic (it used to be an assert).
+#[test]
+fn predict_from_and_refine_refuse_a_start_shape_of_the_wrong_size() {
+    let p = ShapePredictor::from_bytes(&test_model(), Path::new("test.dat")).expect("valid model");
+    let image = image_with(50, 50);
+    let b = FaceBox {
+        left: 0.0,
+        top: 0.0,
+        right: 100.0,
+        bottom: 100.0,
+    };
+    let mean = p.predict(&image, b);
+    for n in [0, 5, 67, 69] {
+        let start = Landmarks {
+            points: vec![[10.0, 10.0]; n],
+        };
+        let err = p.predict_from(&image, b, &start).unwrap_err();
+        assert!(
+            matches!(err, DetectError::PointCount { expected: 68, found } if found == n),
+            "{err}"
+        );
+        assert!(
+            err.to_string().contains(&format!("has {n} points")),
+            "{err}"
+        );
+        assert!(matches!(
+            refine(&p, &image, &start),
+            Err(DetectError::PointCount { .. })
+        ));
+    }
+    // 68 points run: from the mean shape's own points, the same as predict.
+    let again = p.predict_from(&image, b, &mean).unwrap();
+    assert_eq!(again.points.len(), 68);
+    assert!(refine(&p, &image, &mean).is_ok());
 }
 
 fn corrupt(bytes: &[u8]) -> String {

@@ -3,15 +3,29 @@
 //! joining the points, hover names, dragging points, box and ctrl-click
 //! selection, and dragging a face box for the template.
 //!
-//! Coordinates: landmarks are image pixels with the top-left pixel's centre
-//! at (0, 0), so pixel (i, j) covers [i - 1/2, i + 1/2] x [j - 1/2, j + 1/2];
-//! `screen = panel origin + pan + zoom * (image + 1/2)`.
+//! Coordinates: landmarks follow `io::landmarks`' pixel origin (the top-left
+//! pixel's centre at (0, 0)); `screen = image corner + zoom * (image + 1/2)`
+//! ([`screen_from_image_at`]), the image corner being panel origin + pan.
 
 use std::collections::BTreeSet;
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 
-use crate::io::landmarks::{LANDMARK_CONTOURS, LANDMARK_COUNT, Landmarks, landmark_name};
+use crate::io::landmarks::{
+    CORNER_OFFSET_PX, LANDMARK_CONTOURS, LANDMARK_COUNT, Landmarks, landmark_name,
+};
+
+/// Where the image point `p` (landmark coordinates) is drawn when the image's
+/// top-left corner is at `corner` and one pixel is `zoom` screen points wide:
+/// pixel (i, j) fills `corner + zoom * [i, i + 1] x [j, j + 1]`, so its centre
+/// (i, j) lands in the middle of that square.
+pub fn screen_from_image_at(corner: Pos2, zoom: f32, p: [f64; 2]) -> Pos2 {
+    corner
+        + Vec2::new(
+            (p[0] + CORNER_OFFSET_PX) as f32,
+            (p[1] + CORNER_OFFSET_PX) as f32,
+        ) * zoom
+}
 
 /// How close (screen pixels) the pointer must be to pick a landmark.
 pub const PICK_RADIUS_PX: f32 = 9.0;
@@ -115,14 +129,15 @@ impl ImagePanel {
     }
 
     pub fn screen_from_image(&self, p: [f64; 2]) -> Pos2 {
-        self.last_rect.min
-            + self.pan_in_screen
-            + Vec2::new(p[0] as f32 + 0.5, p[1] as f32 + 0.5) * self.zoom
+        screen_from_image_at(self.last_rect.min + self.pan_in_screen, self.zoom, p)
     }
 
     pub fn image_from_screen(&self, p: Pos2) -> [f64; 2] {
         let v = (p - self.last_rect.min - self.pan_in_screen) / self.zoom;
-        [f64::from(v.x) - 0.5, f64::from(v.y) - 0.5]
+        [
+            f64::from(v.x) - CORNER_OFFSET_PX,
+            f64::from(v.y) - CORNER_OFFSET_PX,
+        ]
     }
 
     fn fit(&mut self, rect: Rect) {
@@ -332,8 +347,11 @@ impl ImagePanel {
         // Paint: the image, the contours, the points, the hover label.
         let [w, h] = self.image_size;
         let image_rect = Rect::from_min_max(
-            self.screen_from_image([-0.5, -0.5]),
-            self.screen_from_image([f64::from(w) - 0.5, f64::from(h) - 0.5]),
+            self.screen_from_image([-CORNER_OFFSET_PX, -CORNER_OFFSET_PX]),
+            self.screen_from_image([
+                f64::from(w) - CORNER_OFFSET_PX,
+                f64::from(h) - CORNER_OFFSET_PX,
+            ]),
         );
         painter.image(
             texture.id(),

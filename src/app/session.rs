@@ -11,6 +11,8 @@ use crate::io::landmarks::{LANDMARK_COUNT, Landmarks};
 /// Session files end with this (so that `.json` landmark files stay apart).
 pub const SESSION_SUFFIX: &str = ".session.json";
 pub const SESSION_VERSION: u32 = 1;
+/// Largest session file read (bytes; a session is a few kilobytes).
+pub const MAX_SESSION_FILE_BYTES: u64 = 16 * 1024 * 1024;
 
 /// The editor's settings that a session keeps.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -89,6 +91,10 @@ pub enum SessionError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error(
+        "{path}: {size} bytes is too large for a session file (at most {MAX_SESSION_FILE_BYTES})"
+    )]
+    TooLarge { path: PathBuf, size: u64 },
     #[error("{path}: not a session file ({what})")]
     Invalid { path: PathBuf, what: String },
 }
@@ -114,18 +120,40 @@ impl Session {
     }
 
     /// Reads and checks a session; a relative image path is resolved
-    /// against the session file's folder.
+    /// against the session file's folder. Files over
+    /// [`MAX_SESSION_FILE_BYTES`] are refused unread.
     pub fn read(path: &Path) -> Result<Self, SessionError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SessionError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let bytes = crate::io::landmarks::read_limited(
+            path,
+            MAX_SESSION_FILE_BYTES,
+            |source| SessionError::Read {
+                path: path.to_path_buf(),
+                source,
+            },
+            |size| SessionError::TooLarge {
+                path: path.to_path_buf(),
+                size,
+            },
+        )?;
+        Self::parse_bytes(&bytes, path)
+    }
+
+    /// Parses and checks the bytes of a session file; `path` names it in
+    /// errors and resolves a relative image path. The entry point of the
+    /// session fuzz target.
+    pub fn parse_bytes(bytes: &[u8], path: &Path) -> Result<Self, SessionError> {
+        if bytes.len() as u64 > MAX_SESSION_FILE_BYTES {
+            return Err(SessionError::TooLarge {
+                path: path.to_path_buf(),
+                size: bytes.len() as u64,
+            });
+        }
         let invalid = |what: String| SessionError::Invalid {
             path: path.to_path_buf(),
             what,
         };
         let mut session: Session =
-            serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+            serde_json::from_slice(bytes).map_err(|e| invalid(e.to_string()))?;
         if session.version != SESSION_VERSION {
             return Err(invalid(format!("version {}", session.version)));
         }

@@ -161,7 +161,7 @@ fn fallback(ctx: &Context, args: &DetectArgs, image: &image::RgbaImage) -> Resul
         place_in_box(&template, [x0.min(x1), y0.min(y1), x0.max(x1), y0.max(y1)])
     };
     Ok(match (&predictor, args.no_refine) {
-        (Some(p), false) => refine(p, &to_dlib_gray(image), &placed),
+        (Some(p), false) => refine(p, &to_dlib_gray(image), &placed)?,
         _ => placed,
     })
 }

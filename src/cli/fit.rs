@@ -20,12 +20,6 @@ use caricature3d::pipeline::{
 
 use super::Context;
 
-/// The bundled example caricature (made by `cargo run --example make_example_caricature`).
-pub fn example_paths() -> (PathBuf, PathBuf) {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/example");
-    (dir.join("caricature.png"), dir.join("caricature.txt"))
-}
-
 #[derive(Args, Clone)]
 pub struct FitOptions {
     /// lambda of Eq. 14 on the normalised energies (paper: 0.01)
@@ -262,7 +256,7 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
         check_writable(r)?;
     }
     let (image_path, landmarks) = if args.example {
-        let (img, lmk) = example_paths();
+        let (img, lmk) = caricature3d::io::example::bundled_example()?;
         (img, Landmarks::read(&lmk)?)
     } else {
         let image_path = args.image.clone().expect("clap requires --image");
@@ -352,7 +346,17 @@ pub fn find_pairs(dir: &Path) -> Result<Vec<(String, PathBuf, Option<PathBuf>)>>
     for entry in std::fs::read_dir(dir)
         .with_context(|| format!("{}: cannot read the folder", dir.display()))?
     {
-        let path = entry?.path();
+        // An entry the system cannot list is reported and skipped.
+        let path = match entry {
+            Ok(entry) => entry.path(),
+            Err(e) => {
+                eprintln!(
+                    "caricature3d: {}: an entry cannot be read ({e}); skipped",
+                    dir.display()
+                );
+                continue;
+            }
+        };
         let ext = path
             .extension()
             .and_then(|e| e.to_str())
@@ -375,6 +379,26 @@ pub fn find_pairs(dir: &Path) -> Result<Vec<(String, PathBuf, Option<PathBuf>)>>
     }
     out.sort_by_key(|a| natural_key(&a.0));
     Ok(out)
+}
+
+/// One image of a batch: RMS all, inner, jaw (px) and the time (ms), or why
+/// it failed.
+struct BatchRow {
+    stem: String,
+    outcome: Result<[f64; 4], String>,
+}
+
+/// Longest error kept per failed image of a batch (characters).
+const MAX_BATCH_ERROR_CHARS: usize = 300;
+
+/// An error message cut to [`MAX_BATCH_ERROR_CHARS`].
+fn short_error(message: &str) -> String {
+    if message.chars().count() <= MAX_BATCH_ERROR_CHARS {
+        message.to_string()
+    } else {
+        let cut: String = message.chars().take(MAX_BATCH_ERROR_CHARS).collect();
+        format!("{cut}...")
+    }
 }
 
 fn natural_key(s: &str) -> (u64, String) {
@@ -403,11 +427,20 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
         indicatif::ProgressStyle::with_template("fitting {bar:30} {pos}/{len} {msg}")
             .expect("template"),
     );
-    let mut rows = Vec::new();
+    // One small row per image (the figures, or the error cut to a line), so
+    // memory stays bounded however many images the folder holds; each
+    // failure is also reported as it happens.
+    let mut rows: Vec<BatchRow> = Vec::with_capacity(pairs.len());
     let mut failures = 0;
     for (stem, image_path, landmarks_path) in &pairs {
         bar.set_message(stem.clone());
         let outcome = (|| -> Result<FitResult> {
+            if !std::fs::metadata(image_path)
+                .with_context(|| format!("{}: cannot read", image_path.display()))?
+                .is_file()
+            {
+                bail!("{}: not a regular file", image_path.display());
+            }
             let lp = landmarks_path
                 .as_ref()
                 .with_context(|| format!("{stem}: no landmark file (.txt, .pts or .json)"))?;
@@ -426,13 +459,24 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
             write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
             Ok(result)
         })();
-        match outcome {
-            Ok(r) => rows.push((stem.clone(), None, Some(r))),
+        let outcome = match outcome {
+            Ok(r) => Ok([
+                r.rms_px.all,
+                r.rms_px.inner,
+                r.rms_px.jaw,
+                r.timing_ms.total,
+            ]),
             Err(e) => {
                 failures += 1;
-                rows.push((stem.clone(), Some(super::one_line(&e)), None));
+                let why = short_error(&super::one_line(&e));
+                bar.suspend(|| eprintln!("caricature3d: {stem}: failed: {why}"));
+                Err(why)
             }
-        }
+        };
+        rows.push(BatchRow {
+            stem: stem.clone(),
+            outcome,
+        });
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -440,26 +484,23 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
     let mut md = String::from(
         "| image | status | RMS all (px) | RMS inner (px) | RMS jaw (px) | time (ms) | error |\n| --- | --- | --- | --- | --- | --- | --- |\n",
     );
-    for (stem, err, result) in &rows {
-        match (err, result) {
-            (None, Some(r)) => {
+    for BatchRow { stem, outcome } in &rows {
+        match outcome {
+            Ok([all, inner, jaw, time_ms]) => {
                 csv.push_str(&format!(
-                    "{stem},ok,{:.4},{:.4},{:.4},{:.1},\n",
-                    r.rms_px.all, r.rms_px.inner, r.rms_px.jaw, r.timing_ms.total
+                    "{stem},ok,{all:.4},{inner:.4},{jaw:.4},{time_ms:.1},\n"
                 ));
                 md.push_str(&format!(
-                    "| {stem} | ok | {:.4} | {:.4} | {:.4} | {:.1} | |\n",
-                    r.rms_px.all, r.rms_px.inner, r.rms_px.jaw, r.timing_ms.total
+                    "| {stem} | ok | {all:.4} | {inner:.4} | {jaw:.4} | {time_ms:.1} | |\n"
                 ));
             }
-            (Some(e), _) => {
+            Err(e) => {
                 csv.push_str(&format!("{stem},failed,,,,,\"{}\"\n", e.replace('"', "'")));
                 md.push_str(&format!(
                     "| {stem} | failed | | | | | {} |\n",
                     e.replace('|', "/")
                 ));
             }
-            _ => {}
         }
     }
     caricature3d::util::write_bytes_atomically(&args.out.join("summary.csv"), csv.as_bytes())?;

@@ -148,7 +148,19 @@ pub fn save(space: &DeformationSpace, path: &Path, key: u64) -> std::io::Result<
 /// Reads and verifies the cache at `path`, expecting `key`.
 pub fn load(path: &Path, key: u64) -> Result<DeformationSpace, LoadError> {
     let bytes = std::fs::read(path).map_err(|e| LoadError::Unusable(e.to_string()))?;
-    let payload = verify(&bytes, key).map_err(LoadError::Unusable)?;
+    load_bytes(&bytes, key)
+}
+
+/// Verifies a whole cache file's bytes (header, key, checksum) and decodes it.
+pub fn load_bytes(bytes: &[u8], key: u64) -> Result<DeformationSpace, LoadError> {
+    let payload = verify(bytes, key).map_err(LoadError::Unusable)?;
+    space_from_payload(payload)
+}
+
+/// Decodes a payload (the bytes after the header, already verified) into a
+/// space. The entry point of the cache fuzz target, which skips the checksum
+/// so that mutations reach the decoder.
+pub fn space_from_payload(payload: &[u8]) -> Result<DeformationSpace, LoadError> {
     let parts = decode(payload).map_err(LoadError::Unusable)?;
     DeformationSpace::assemble(
         parts.reference,

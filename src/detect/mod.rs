@@ -191,6 +191,9 @@ pub enum DetectError {
     /// The detector found no face.
     #[error("no face found in the {width}x{height} image")]
     NoFace { width: u32, height: u32 },
+    /// A start shape for the cascade with the wrong number of points.
+    #[error("the start shape has {found} points, the landmark model needs {expected}")]
+    PointCount { expected: usize, found: usize },
 }
 
 impl From<ModelError> for DetectError {
@@ -282,7 +285,8 @@ impl LandmarkDetector {
     pub fn landmarks_in_box(&self, gray: &GrayImage, face_box: FaceBox) -> Landmarks {
         let mut lm = self.predictor.predict(gray, face_box);
         for _ in 0..self.options.refine_passes {
-            lm = template::refine(&self.predictor, gray, &lm);
+            lm = template::refine(&self.predictor, gray, &lm)
+                .expect("predict gives the model's number of points, which refine takes");
         }
         lm
     }

@@ -43,7 +43,7 @@ use std::path::{Path, PathBuf};
 
 use image::GrayImage;
 
-use crate::detect::FaceBox;
+use crate::detect::{DetectError, FaceBox};
 use crate::io::landmarks::{LANDMARK_COUNT, Landmarks};
 
 /// The file name dlib distributes the 68-point model under.
@@ -255,17 +255,20 @@ impl ShapePredictor {
 
     /// Runs the cascade from `start` (68 points in image pixels) instead of
     /// the mean shape, in `face_box`'s normalised frame; returns 68 points in
-    /// image pixels, not rounded.
-    ///
-    /// # Panics
-    ///
-    /// If `start` does not hold 68 points.
+    /// image pixels, not rounded. A `start` with another number of points
+    /// than the model's is an error.
     pub fn predict_from(
         &self,
         image: &GrayImage,
         face_box: FaceBox,
         start: &Landmarks,
-    ) -> Landmarks {
+    ) -> Result<Landmarks, DetectError> {
+        if start.points.len() != self.num_parts() {
+            return Err(DetectError::PointCount {
+                expected: self.num_parts(),
+                found: start.points.len(),
+            });
+        }
         let w = face_box.right - face_box.left;
         let h = face_box.bottom - face_box.top;
         let shape: Vec<f32> = start
@@ -278,13 +281,8 @@ impl ShapePredictor {
                 ]
             })
             .collect();
-        assert_eq!(
-            shape.len(),
-            self.mean.len(),
-            "start shape must have 68 points"
-        );
         let shape = self.run(image, face_box, shape);
-        to_image(&shape, face_box)
+        Ok(to_image(&shape, face_box))
     }
 
     /// The cascade on a box-normalised shape (2n values).

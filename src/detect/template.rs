@@ -14,8 +14,8 @@
 
 use image::GrayImage;
 
-use crate::detect::FaceBox;
 use crate::detect::shape_predictor::ShapePredictor;
+use crate::detect::{DetectError, FaceBox};
 use crate::io::landmarks::Landmarks;
 
 /// iBUG indices of the subject's right eye (image left).
@@ -150,12 +150,19 @@ const CHIP_MAX_SIDE: f64 = 600.0;
 /// and 600 pixels wide with half a box of margin on each side; the cascade
 /// starts from `initial` mapped there, and the result is mapped back. So
 /// tilted faces and faces larger or smaller than the detector handles still
-/// get points.
-///
-/// # Panics
-///
-/// If `initial` does not hold 68 points.
-pub fn refine(predictor: &ShapePredictor, image: &GrayImage, initial: &Landmarks) -> Landmarks {
+/// get points. An `initial` with another number of points than the model's
+/// is an error.
+pub fn refine(
+    predictor: &ShapePredictor,
+    image: &GrayImage,
+    initial: &Landmarks,
+) -> Result<Landmarks, DetectError> {
+    if initial.points.len() != predictor.num_parts() {
+        return Err(DetectError::PointCount {
+            expected: predictor.num_parts(),
+            found: initial.points.len(),
+        });
+    }
     let mean = predictor.mean_shape();
     // Normalised (mean-shape) frame -> image.
     let to_image = Similarity::fit(&mean, &initial.points);
@@ -183,14 +190,14 @@ pub fn refine(predictor: &ShapePredictor, image: &GrayImage, initial: &Landmarks
             .map(|&p| image_to_chip.apply(p))
             .collect(),
     };
-    let refined = predictor.predict_from(&chip, chip_box, &start);
-    Landmarks {
+    let refined = predictor.predict_from(&chip, chip_box, &start)?;
+    Ok(Landmarks {
         points: refined
             .points
             .iter()
             .map(|&p| chip_to_image.apply(p))
             .collect(),
-    }
+    })
 }
 
 /// A `size x size` image whose pixel (u, v) is the bilinear sample of

@@ -11,8 +11,10 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
-pub use obj::{ObjGeometry, parse_obj};
-pub use source::{FACE_MODEL_ENV, FaceModelSource, locate_face_model};
+pub use obj::{ObjGeometry, parse_obj, parse_obj_bytes};
+pub use source::{
+    FACE_MODEL_ENV, FaceModelSource, MAX_ZIP_ENTRY_BYTES, ZipReader, locate_face_model,
+};
 
 use crate::mesh::TriMesh;
 
@@ -104,7 +106,17 @@ impl FaceModel {
 
     /// Opens the face model at `path` (folder or zip).
     pub fn open_at(path: &Path) -> Result<Self, FaceModelError> {
-        let source = FaceModelSource::open(path)?;
+        Self::from_source(FaceModelSource::open(path)?)
+    }
+
+    /// Imports the face model from a zip archive held in memory (`path`
+    /// names it in errors): the entry point of the zip fuzz target.
+    pub fn from_zip_bytes(bytes: Vec<u8>, path: &Path) -> Result<Self, FaceModelError> {
+        Self::from_source(FaceModelSource::from_zip_bytes(bytes, path)?)
+    }
+
+    /// Imports the face model from an opened source.
+    pub fn from_source(source: FaceModelSource) -> Result<Self, FaceModelError> {
         let name = format!("{NEUTRAL_MESH}.obj");
         let text = source.read_model_file(&name)?;
         let geometry = parse_obj(&text, &name)?;

@@ -20,6 +20,16 @@ pub struct ObjGeometry {
     pub polygon_texcoords: Vec<Vec<Option<u32>>>,
 }
 
+/// Parses the bytes of an OBJ file (UTF-8 text); `name` is used in errors
+/// only. The entry point of the OBJ fuzz target.
+pub fn parse_obj_bytes(bytes: &[u8], name: &str) -> Result<ObjGeometry, FaceModelError> {
+    let text = std::str::from_utf8(bytes).map_err(|_| FaceModelError::Corrupt {
+        path: name.into(),
+        what: "UTF-8 text".into(),
+    })?;
+    parse_obj(text, name)
+}
+
 /// Parses OBJ text. `name` is used in errors only.
 pub fn parse_obj(text: &str, name: &str) -> Result<ObjGeometry, FaceModelError> {
     let mut positions = Vec::new();

@@ -12,6 +12,15 @@ use super::FaceModelError;
 /// Environment variable naming the face model (folder or zip).
 pub const FACE_MODEL_ENV: &str = "CARICATURE3D_FACE_MODEL";
 
+/// Largest zip entry read (bytes, after decompression): ICT's OBJ files are
+/// a few megabytes each, so anything far beyond is a corrupt or hostile entry
+/// (a declared or deflated size of gigabytes) and is refused, not read.
+pub const MAX_ZIP_ENTRY_BYTES: u64 = 256 * 1024 * 1024;
+
+/// What a zip archive is read from: a file, or bytes in memory.
+pub trait ZipReader: Read + std::io::Seek + Send {}
+impl<T: Read + std::io::Seek + Send> ZipReader for T {}
+
 /// Files of one ICT-FaceKit copy.
 pub enum FaceModelSource {
     /// An unpacked folder; `model_dir` is its `FaceXModel/`.
@@ -20,7 +29,7 @@ pub enum FaceModelSource {
     Zip {
         path: PathBuf,
         prefix: String,
-        archive: Mutex<zip::ZipArchive<File>>,
+        archive: Mutex<zip::ZipArchive<Box<dyn ZipReader>>>,
     },
 }
 
@@ -56,7 +65,17 @@ impl FaceModelSource {
             path: path.to_path_buf(),
             source: e,
         })?;
-        let archive = zip::ZipArchive::new(file).map_err(|e| FaceModelError::Corrupt {
+        Self::from_zip_reader(Box::new(file), path)
+    }
+
+    /// A zip archive held in memory (`path` names it in errors): the entry
+    /// point of the zip fuzz target.
+    pub fn from_zip_bytes(bytes: Vec<u8>, path: &Path) -> Result<Self, FaceModelError> {
+        Self::from_zip_reader(Box::new(std::io::Cursor::new(bytes)), path)
+    }
+
+    fn from_zip_reader(reader: Box<dyn ZipReader>, path: &Path) -> Result<Self, FaceModelError> {
+        let archive = zip::ZipArchive::new(reader).map_err(|e| FaceModelError::Corrupt {
             path: path.to_path_buf(),
             what: format!("a zip archive ({e})"),
         })?;
@@ -205,7 +224,7 @@ fn read_text(path: &Path) -> Result<String, FaceModelError> {
 
 fn read_zip_text(
     zip_path: &Path,
-    archive: &Mutex<zip::ZipArchive<File>>,
+    archive: &Mutex<zip::ZipArchive<Box<dyn ZipReader>>>,
     entry: &str,
 ) -> Result<String, FaceModelError> {
     let mut archive = archive.lock().unwrap_or_else(|e| e.into_inner());
@@ -216,13 +235,31 @@ fn read_zip_text(
             path: shown.clone(),
             what: format!("{entry} inside the zip"),
         })?;
-    let mut text = String::with_capacity(file.size() as usize);
-    file.read_to_string(&mut text)
+    // The declared size is only a hint: reserve no more than the limit and
+    // read no more than the limit (a deflated entry can expand far beyond
+    // what it declares).
+    let too_large = |size: u64| FaceModelError::Corrupt {
+        path: shown.clone(),
+        what: format!("a zip entry of at most {MAX_ZIP_ENTRY_BYTES} bytes, not {size}"),
+    };
+    if file.size() > MAX_ZIP_ENTRY_BYTES {
+        return Err(too_large(file.size()));
+    }
+    let mut bytes = Vec::with_capacity(file.size() as usize);
+    (&mut file)
+        .take(MAX_ZIP_ENTRY_BYTES + 1)
+        .read_to_end(&mut bytes)
         .map_err(|e| FaceModelError::Corrupt {
-            path: shown,
-            what: format!("a readable, UTF-8 zip entry ({e})"),
+            path: shown.clone(),
+            what: format!("a readable zip entry ({e})"),
         })?;
-    Ok(text)
+    if bytes.len() as u64 > MAX_ZIP_ENTRY_BYTES {
+        return Err(too_large(bytes.len() as u64));
+    }
+    String::from_utf8(bytes).map_err(|_| FaceModelError::Corrupt {
+        path: shown,
+        what: "a UTF-8 zip entry".into(),
+    })
 }
 
 /// Finds the face model: `explicit` (the `--face-model` flag), then

@@ -16,6 +16,8 @@
 use glam::{DVec2, DVec3};
 
 use super::FitResult;
+use crate::io::image_file::sample_bilinear;
+use crate::io::landmarks::{pixel_centre, pixel_containing};
 use crate::mesh::vertex_normals;
 
 /// Side of the baked texture (pixels).
@@ -116,7 +118,7 @@ pub fn bake_texture(
         }
         for y in y0..=y1 as usize {
             for x in x0..=x1 as usize {
-                let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                let p = DVec2::from(pixel_centre(x as u32, y as u32));
                 let (wa, wb, wc) = (
                     edge(pb, pc, p) / area,
                     edge(pc, pa, p) / area,
@@ -134,21 +136,7 @@ pub fn bake_texture(
         }
     }
     let normals = vertex_normals(positions, triangles);
-    let sample = |p: DVec2| -> [f64; 4] {
-        let x = (p.x - 0.5).clamp(0.0, iw as f64 - 1.0);
-        let y = (p.y - 0.5).clamp(0.0, ih as f64 - 1.0);
-        let (x0, y0) = (x.floor() as u32, y.floor() as u32);
-        let (x1, y1) = ((x0 + 1).min(iw as u32 - 1), (y0 + 1).min(ih as u32 - 1));
-        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
-        let px = |xx, yy| image.get_pixel(xx, yy).0.map(|c| c as f64);
-        let (a, b, c, d) = (px(x0, y0), px(x1, y0), px(x0, y1), px(x1, y1));
-        std::array::from_fn(|k| {
-            a[k] * (1.0 - fx) * (1.0 - fy)
-                + b[k] * fx * (1.0 - fy)
-                + c[k] * (1.0 - fx) * fy
-                + d[k] * fx * fy
-        })
-    };
+    let sample = |p: DVec2| sample_bilinear(image, [p.x, p.y]);
     let outline = face_outline(&result.projected_px);
     let feather = 0.03 * result.camera.scale * 18.0;
     let size = TEXTURE_SIZE as usize;
@@ -201,10 +189,11 @@ pub fn bake_texture(
                     (normals[a] * wa + normals[b] * wb + normals[c] * wc).normalize_or_zero();
                 let facing = normal.dot(towards);
                 let q = DVec2::from(cam.project(point));
-                let inside = q.x >= 0.0 && q.y >= 0.0 && q.x < iw as f64 && q.y < ih as f64;
+                let [qi, qj] = pixel_containing([q.x, q.y]);
+                let inside = qi >= 0 && qj >= 0 && qi < iw as i64 && qj < ih as i64;
                 let mut w = 0.0;
                 if facing > 0.0 && inside {
-                    let zi = (q.y as usize).min(ih - 1) * iw + (q.x as usize).min(iw - 1);
+                    let zi = qj as usize * iw + qi as usize;
                     if point.dot(towards) >= zbuf[zi] - depth_tol {
                         w = ((facing - 0.05) / 0.25).clamp(0.0, 1.0)
                             * inside_weight(&outline, q, feather);

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 pub const MAX_DIMENSION: u32 = 16_384;
 /// Largest accepted decoded size (bytes).
 pub const MAX_DECODED_BYTES: u64 = 512 * 1024 * 1024;
+/// Largest image file read (bytes); a bigger file is refused unread.
+pub const MAX_IMAGE_FILE_BYTES: u64 = 256 * 1024 * 1024;
 
 /// Errors of reading an image.
 #[derive(Debug, thiserror::Error)]
@@ -16,6 +18,8 @@ pub enum ImageError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error("{path}: {size} bytes is too large for an image file (at most {MAX_IMAGE_FILE_BYTES})")]
+    FileTooLarge { path: PathBuf, size: u64 },
     #[error("{path}: not a readable image ({what})")]
     Decode { path: PathBuf, what: String },
     #[error(
@@ -28,16 +32,26 @@ pub enum ImageError {
     },
 }
 
-/// Reads an image as RGBA8 (EXIF orientation applied).
+/// Reads an image as RGBA8 (EXIF orientation applied); files over
+/// [`MAX_IMAGE_FILE_BYTES`] are refused unread.
 pub fn load_image(path: &Path) -> Result<image::RgbaImage, ImageError> {
-    let bytes = std::fs::read(path).map_err(|e| ImageError::Read {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
+    let bytes = crate::io::landmarks::read_limited(
+        path,
+        MAX_IMAGE_FILE_BYTES,
+        |source| ImageError::Read {
+            path: path.to_path_buf(),
+            source,
+        },
+        |size| ImageError::FileTooLarge {
+            path: path.to_path_buf(),
+            size,
+        },
+    )?;
     decode_image(&bytes, path)
 }
 
-/// Decodes image bytes; `path` names the file in errors.
+/// Decodes image bytes; `path` names the file in errors. The entry point of
+/// the image fuzz target.
 pub fn decode_image(bytes: &[u8], path: &Path) -> Result<image::RgbaImage, ImageError> {
     use image::ImageDecoder;
     let derr = |e: image::ImageError| ImageError::Decode {
@@ -113,4 +127,29 @@ pub fn decode_image(bytes: &[u8], path: &Path) -> Result<image::RgbaImage, Image
     let mut img = image::DynamicImage::from_decoder(decoder).map_err(derr)?;
     img.apply_orientation(orientation);
     Ok(img.to_rgba8())
+}
+
+/// The bilinear sample of `image` (RGBA, channels 0-255) at `p_in_image`, a
+/// point in landmark coordinates (the top-left pixel's centre at (0, 0); see
+/// [`crate::io::landmarks`]): a point at a pixel's centre gives exactly that
+/// pixel; points outside take the nearest edge pixel. What the texture and
+/// eyeball bakes read the caricature with.
+pub fn sample_bilinear(image: &image::RgbaImage, p_in_image: [f64; 2]) -> [f64; 4] {
+    let (w, h) = (image.width(), image.height());
+    if w == 0 || h == 0 {
+        return [0.0; 4];
+    }
+    let x = p_in_image[0].clamp(0.0, f64::from(w - 1));
+    let y = p_in_image[1].clamp(0.0, f64::from(h - 1));
+    let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = (x - f64::from(x0), y - f64::from(y0));
+    let px = |xx, yy| image.get_pixel(xx, yy).0.map(f64::from);
+    let (a, b, c, d) = (px(x0, y0), px(x1, y0), px(x0, y1), px(x1, y1));
+    std::array::from_fn(|k| {
+        a[k] * (1.0 - fx) * (1.0 - fy)
+            + b[k] * fx * (1.0 - fy)
+            + c[k] * (1.0 - fx) * fy
+            + d[k] * fx * fy
+    })
 }

@@ -1,10 +1,21 @@
-//! 68-point landmark files (iBUG / Multi-PIE order) in image pixels, origin at
-//! the top-left corner, x right, y down.
+//! 68-point landmark files (iBUG / Multi-PIE order) in image pixels, x right,
+//! y down.
+//!
+//! # Pixel origin (the one convention of the whole crate)
+//!
+//! Landmark coordinates put the *centre* of the top-left pixel at (0, 0):
+//! pixel (i, j) covers [i - 1/2, i + 1/2] x [j - 1/2, j + 1/2] and its centre
+//! is ([`pixel_centre`]) (i, j); the image's top-left corner is
+//! (-1/2, -1/2). This is dlib's convention, so detection
+//! ([`crate::detect`]) uses it as is; the texture bake samples the image
+//! through [`crate::io::image_file::sample_bilinear`], and the editor's
+//! preview draws a point at `zoom * (p + 1/2)` from the image's corner
+//! ([`CORNER_OFFSET_PX`]).
 //!
 //! Formats, chosen by extension:
 //! - `.txt` (plain): 68 lines of `x y`;
 //! - `.pts` (iBUG): `version: 1`, `n_points: 68`, `{`, 68 lines, `}`, with
-//!   1-based coordinates (the pixel centre of the top-left pixel is (1, 1));
+//!   1-based coordinates (the top-left pixel's centre is (1, 1) there);
 //! - `.json`: `{"image_size": [w, h] (optional), "points": [[x, y], ...]}`.
 
 use std::path::{Path, PathBuf};
@@ -13,6 +24,72 @@ use serde::{Deserialize, Serialize};
 
 /// Number of landmarks.
 pub const LANDMARK_COUNT: usize = 68;
+
+/// Largest landmark file read (bytes): 68 points need a few kilobytes, so a
+/// bigger file is refused before it is read whole.
+pub const MAX_LANDMARK_FILE_BYTES: u64 = 16 * 1024 * 1024;
+
+/// From a landmark coordinate to the same point measured from the image's
+/// top-left corner (pixels): the top-left pixel's centre is half a pixel in.
+pub const CORNER_OFFSET_PX: f64 = 0.5;
+
+/// The centre of pixel `(i, j)` in landmark coordinates.
+pub fn pixel_centre(i: u32, j: u32) -> [f64; 2] {
+    [f64::from(i), f64::from(j)]
+}
+
+/// The pixel whose square holds the landmark point `p` (may lie outside the
+/// image).
+pub fn pixel_containing(p: [f64; 2]) -> [i64; 2] {
+    [
+        (p[0] + CORNER_OFFSET_PX).floor() as i64,
+        (p[1] + CORNER_OFFSET_PX).floor() as i64,
+    ]
+}
+
+/// At most 40 characters of `text`, for error messages (a line of a bad
+/// file can be megabytes long).
+fn shown(text: &str) -> String {
+    const MAX_CHARS: usize = 40;
+    if text.chars().count() <= MAX_CHARS {
+        text.to_string()
+    } else {
+        text.chars().take(MAX_CHARS).collect::<String>() + "..."
+    }
+}
+
+/// Reads at most `limit` bytes of the regular file `path`; a larger file is
+/// refused (by its size before reading, and by what was read for a file that
+/// grows) with `too_large(size)`. What every reader of user files uses.
+pub(crate) fn read_limited<E>(
+    path: &Path,
+    limit: u64,
+    io_error: impl Fn(std::io::Error) -> E,
+    too_large: impl Fn(u64) -> E,
+) -> Result<Vec<u8>, E> {
+    use std::io::Read;
+    // Not opened unless a regular file (opening a FIFO would wait for a
+    // writer).
+    if !std::fs::metadata(path).map_err(&io_error)?.is_file() {
+        return Err(io_error(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        )));
+    }
+    let file = std::fs::File::open(path).map_err(&io_error)?;
+    let size = file.metadata().map_err(&io_error)?.len();
+    if size > limit {
+        return Err(too_large(size));
+    }
+    let mut bytes = Vec::with_capacity(size as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(&io_error)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large(bytes.len() as u64));
+    }
+    Ok(bytes)
+}
 
 /// Names of the 68 iBUG landmarks, for display.
 pub fn landmark_name(k: usize) -> String {
@@ -59,7 +136,8 @@ pub const LANDMARK_CONTOURS: [(usize, usize, bool); 9] = [
     (60, 67, true),
 ];
 
-/// 68 points in image pixels (x right, y down, origin at the top-left corner).
+/// 68 points in image pixels (x right, y down, the top-left pixel's centre at
+/// the origin: see the module's "Pixel origin").
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Landmarks {
     pub points: Vec<[f64; 2]>,
@@ -78,6 +156,12 @@ pub enum LandmarkError {
         path: PathBuf,
         source: std::io::Error,
     },
+    #[error(
+        "{path}: {size} bytes is too large for a landmark file (at most {MAX_LANDMARK_FILE_BYTES})"
+    )]
+    TooLarge { path: PathBuf, size: u64 },
+    #[error("{path}: not UTF-8 text")]
+    NotText { path: PathBuf },
     #[error("{path}: unsupported landmark file type (use .txt, .pts or .json)")]
     UnsupportedFormat { path: PathBuf },
     #[error("{path}:{line}: {what}")]
@@ -126,13 +210,42 @@ struct JsonLandmarks {
 impl Landmarks {
     /// Reads a landmark file (format by extension). Only the count and the
     /// numbers are checked here; see [`Landmarks::validate`].
+    /// Files over [`MAX_LANDMARK_FILE_BYTES`] are refused unread.
     pub fn read(path: &Path) -> Result<Self, LandmarkError> {
         let format = LandmarkFormat::from_path(path)?;
-        let text = std::fs::read_to_string(path).map_err(|e| LandmarkError::Read {
+        let bytes = read_limited(
+            path,
+            MAX_LANDMARK_FILE_BYTES,
+            |source| LandmarkError::Read {
+                path: path.to_path_buf(),
+                source,
+            },
+            |size| LandmarkError::TooLarge {
+                path: path.to_path_buf(),
+                size,
+            },
+        )?;
+        Self::parse_bytes(&bytes, format, path)
+    }
+
+    /// Parses the bytes of a landmark file (UTF-8 text, at most
+    /// [`MAX_LANDMARK_FILE_BYTES`]); `path` names the file in errors. The
+    /// entry point of the landmark fuzz targets.
+    pub fn parse_bytes(
+        bytes: &[u8],
+        format: LandmarkFormat,
+        path: &Path,
+    ) -> Result<Self, LandmarkError> {
+        if bytes.len() as u64 > MAX_LANDMARK_FILE_BYTES {
+            return Err(LandmarkError::TooLarge {
+                path: path.to_path_buf(),
+                size: bytes.len() as u64,
+            });
+        }
+        let text = std::str::from_utf8(bytes).map_err(|_| LandmarkError::NotText {
             path: path.to_path_buf(),
-            source: e,
         })?;
-        Self::parse(&text, format, path)
+        Self::parse(text, format, path)
     }
 
     /// Parses landmark text; `path` names the file in errors.
@@ -145,11 +258,11 @@ impl Landmarks {
         let number = |tok: &str, line: usize| -> Result<f64, LandmarkError> {
             let v: f64 = tok
                 .parse()
-                .map_err(|_| perr(line, format!("{tok:?} is not a number")))?;
+                .map_err(|_| perr(line, format!("{:?} is not a number", shown(tok))))?;
             if v.is_finite() {
                 Ok(v)
             } else {
-                Err(perr(line, format!("{tok} is not a finite number")))
+                Err(perr(line, format!("{} is not a finite number", shown(tok))))
             }
         };
         let points = match format {
@@ -165,7 +278,10 @@ impl Landmarks {
                         .filter(|s| !s.is_empty())
                         .collect();
                     if toks.len() != 2 {
-                        return Err(perr(i + 1, format!("expected \"x y\", found {t:?}")));
+                        return Err(perr(
+                            i + 1,
+                            format!("expected \"x y\", found {:?}", shown(t)),
+                        ));
                     }
                     pts.push([number(toks[0], i + 1)?, number(toks[1], i + 1)?]);
                 }
@@ -183,12 +299,15 @@ impl Landmarks {
                     if !inside {
                         if let Some(n) = t.strip_prefix("n_points:") {
                             declared = Some(n.trim().parse::<usize>().map_err(|_| {
-                                perr(i + 1, format!("bad n_points {:?}", n.trim()))
+                                perr(i + 1, format!("bad n_points {:?}", shown(n.trim())))
                             })?);
                         } else if t == "{" {
                             inside = true;
                         } else if !t.starts_with("version") {
-                            return Err(perr(i + 1, format!("unexpected {t:?} before '{{'")));
+                            return Err(perr(
+                                i + 1,
+                                format!("unexpected {:?} before '{{'", shown(t)),
+                            ));
                         }
                         continue;
                     }
@@ -198,7 +317,10 @@ impl Landmarks {
                     }
                     let toks: Vec<&str> = t.split_whitespace().collect();
                     if toks.len() != 2 {
-                        return Err(perr(i + 1, format!("expected \"x y\", found {t:?}")));
+                        return Err(perr(
+                            i + 1,
+                            format!("expected \"x y\", found {:?}", shown(t)),
+                        ));
                     }
                     // 1-based to 0-based.
                     pts.push([number(toks[0], i + 1)? - 1.0, number(toks[1], i + 1)? - 1.0]);

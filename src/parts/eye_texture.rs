@@ -13,6 +13,8 @@
 use glam::{DVec2, DVec3};
 
 use crate::fitting::Camera;
+use crate::io::image_file::sample_bilinear;
+use crate::io::landmarks::pixel_centre;
 use crate::mesh::vertex_normals;
 
 /// Side of an eyeball texture (pixels).
@@ -85,7 +87,7 @@ pub fn sclera_colour(image: &image::RgbaImage, eyes_px: &[Vec<DVec2>]) -> [u8; 3
         let y1 = (hi.y.ceil().max(0.0) as u32).min(image.height().saturating_sub(1));
         for y in y0..=y1 {
             for x in x0..=x1 {
-                if inside_polygon(eye, DVec2::new(x as f64 + 0.5, y as f64 + 0.5)) {
+                if inside_polygon(eye, DVec2::from(pixel_centre(x, y))) {
                     let [r, g, b, _] = image.get_pixel(x, y).0;
                     let l = 0.299 * r as f64 + 0.587 * g as f64 + 0.114 * b as f64;
                     pixels.push((l, [r, g, b]));
@@ -129,28 +131,11 @@ pub fn bake_eye_texture(
     sclera: [u8; 3],
 ) -> image::RgbaImage {
     let size = EYE_TEXTURE_SIZE as usize;
-    let (iw, ih) = (image.width() as f64, image.height() as f64);
     let towards = camera.towards_viewer();
     let normals = vertex_normals(positions, triangles);
     let sample = |p: DVec2| -> [u8; 3] {
-        let x = (p.x - 0.5).clamp(0.0, iw - 1.0);
-        let y = (p.y - 0.5).clamp(0.0, ih - 1.0);
-        let (x0, y0) = (x.floor() as u32, y.floor() as u32);
-        let (x1, y1) = (
-            (x0 + 1).min(image.width() - 1),
-            (y0 + 1).min(image.height() - 1),
-        );
-        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
-        let px = |xx, yy| image.get_pixel(xx, yy).0.map(|c| c as f64);
-        let (a, b, c, d) = (px(x0, y0), px(x1, y0), px(x0, y1), px(x1, y1));
-        std::array::from_fn(|k| {
-            (a[k] * (1.0 - fx) * (1.0 - fy)
-                + b[k] * fx * (1.0 - fy)
-                + c[k] * (1.0 - fx) * fy
-                + d[k] * fx * fy)
-                .round()
-                .clamp(0.0, 255.0) as u8
-        })
+        let c = sample_bilinear(image, [p.x, p.y]);
+        std::array::from_fn(|k| c[k].round().clamp(0.0, 255.0) as u8)
     };
     let mut tex = image::RgbaImage::from_pixel(
         EYE_TEXTURE_SIZE,
