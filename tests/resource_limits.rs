@@ -181,3 +181,37 @@ fn batch_reports_every_failure_of_thousands_and_still_fits_the_good_image() {
         "good.glb, good.report.json, summary.csv, summary.md"
     );
 }
+
+/// A zip entry of the face model that inflates beyond
+/// `MAX_ZIP_ENTRY_BYTES` is refused before it is read (it used to be read
+/// whole into memory, after reserving its declared size).
+#[test]
+fn a_face_model_zip_entry_over_the_limit_is_refused_unread() {
+    use caricature3d::face_model::{FaceModel, FaceModelError, MAX_ZIP_ENTRY_BYTES};
+    use std::io::Write;
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated)
+        .large_file(true);
+    zip.start_file(
+        "ICT-FaceKit-master/FaceXModel/generic_neutral_mesh.obj",
+        options,
+    )
+    .unwrap();
+    let chunk = vec![b' '; 1 << 20];
+    for _ in 0..(MAX_ZIP_ENTRY_BYTES >> 20) + 1 {
+        zip.write_all(&chunk).unwrap();
+    }
+    let bytes = zip.finish().unwrap().into_inner();
+    assert!(bytes.len() < 4 << 20, "{} bytes", bytes.len());
+    let err = FaceModel::from_zip_bytes(bytes, Path::new("bomb.zip"))
+        .err()
+        .expect("refused");
+    assert!(matches!(err, FaceModelError::Corrupt { .. }), "{err}");
+    assert!(
+        err.to_string().contains(&format!(
+            "a zip entry of at most {MAX_ZIP_ENTRY_BYTES} bytes"
+        )),
+        "{err}"
+    );
+}

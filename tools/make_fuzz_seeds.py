@@ -166,6 +166,15 @@ def images():
                     os.path.join(d, "oriented.jpg")], check=True)
 
 
+def recording():
+    llf = ("Timecode,BlendShapeCount,EyeBlinkLeft,JawOpen,MouthSmileRight,BrowInnerUp,HeadYaw,"
+           "HeadPitch,HeadRoll,LeftEyeYaw,LeftEyePitch,LeftEyeRoll,RightEyeYaw,RightEyePitch,RightEyeRoll\n")
+    for f in range(4):
+        llf += f"10:20:30:{f:02d}.{f * 125:03d},61," + ",".join(f"{0.1 * (f + k) % 1:.3f}" for k in range(13)) + "\n"
+    write("recording", "live_link_face.csv", llf)
+    write("recording", "plain.csv", "time,eyeBlinkRight,mood,jawopen,cheekPuff\n0.5,0,3,0,1\n1.5,1,4,0.5,0\n2,1,1,1,1\n")
+
+
 if __name__ == "__main__":
     pts = landmarks()
     session(pts)
@@ -174,3 +183,4 @@ if __name__ == "__main__":
     cache()
     dlib()
     images()
+    recording()

@@ -11,6 +11,7 @@ use std::path::Path;
 
 use caricature3d::deformation::{Weights, cache};
 use caricature3d::detect::{FaceBox, ShapePredictor};
+use caricature3d::expressions::recording::parse_recording;
 use caricature3d::face_model::{
     FaceModel, FaceModelSource, parse_landmark_sets, parse_obj_bytes, part_geometry, triangulate,
 };
@@ -28,6 +29,7 @@ pub const TARGETS: &[(&str, fn(&[u8]))] = &[
     ("deformation_cache", deformation_cache),
     ("dlib_model", dlib_model),
     ("image", image),
+    ("recording", recording),
 ];
 
 pub fn landmarks_txt(data: &[u8]) {
@@ -150,5 +152,32 @@ pub fn image(data: &[u8]) {
     if let Ok(img) = decode_image(data, Path::new("fuzz.img")) {
         assert!(img.width() >= 1 && img.height() >= 1);
         assert!(img.width() <= MAX_DIMENSION && img.height() <= MAX_DIMENSION);
+    }
+}
+
+/// Face-capture recordings (Live Link Face or plain CSV, UTF-8 text, as
+/// `read_recording` hands them over): an accepted one has one time per
+/// frame, non-decreasing, a full weight table, and samples anywhere. (Not
+/// asserted: finite samples; a field such as 1e300 is finite as f64 and
+/// infinite as f32, see README's "Fuzzing".)
+pub fn recording(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let Ok(r) = parse_recording(text, 30.0) else {
+        return;
+    };
+    assert_eq!(r.weights.len(), r.frame_count() * r.target_names.len());
+    assert!(r.times_s.windows(2).all(|w| w[0] <= w[1]));
+    let names: Vec<String> = r
+        .target_names
+        .iter()
+        .cloned()
+        .chain(["eyeBlink_L".to_string(), "nothing".to_string()])
+        .collect();
+    let end = r.duration_s();
+    for t_s in [-1.0, 0.0, 0.5 * end, end, end + 1.0] {
+        let w = r.weights_at(t_s, &names);
+        assert_eq!(w.len(), names.len());
     }
 }
