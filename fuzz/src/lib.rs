@@ -18,8 +18,11 @@ use caricature3d::face_model::{
 use caricature3d::io::image_file::{MAX_DIMENSION, decode_image};
 use caricature3d::io::landmarks::{LANDMARK_COUNT, LandmarkFormat, Landmarks};
 
+/// What a target does with one input.
+pub type Driver = fn(&[u8]);
+
 /// Every target: its name (the binary, `fuzz/corpus/<name>/`) and driver.
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+pub const TARGETS: &[(&str, Driver)] = &[
     ("landmarks_txt", landmarks_txt),
     ("landmarks_pts", landmarks_pts),
     ("landmarks_json", landmarks_json),
