@@ -160,9 +160,8 @@ pub fn image(data: &[u8]) {
 
 /// Face-capture recordings (Live Link Face or plain CSV, UTF-8 text, as
 /// `read_recording` hands them over): an accepted one has one time per
-/// frame, non-decreasing, a full weight table, and samples anywhere. (Not
-/// asserted: finite samples; a field such as 1e300 is finite as f64 and
-/// infinite as f32, see README's "Fuzzing".)
+/// frame, non-decreasing, a full weight table of finite values, and finite
+/// samples anywhere.
 pub fn recording(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
@@ -172,6 +171,7 @@ pub fn recording(data: &[u8]) {
     };
     assert_eq!(r.weights.len(), r.frame_count() * r.target_names.len());
     assert!(r.times_s.windows(2).all(|w| w[0] <= w[1]));
+    assert!(r.weights.iter().chain(&r.times_s).all(|v| v.is_finite()));
     let names: Vec<String> = r
         .target_names
         .iter()
@@ -182,5 +182,6 @@ pub fn recording(data: &[u8]) {
     for t_s in [-1.0, 0.0, 0.5 * end, end, end + 1.0] {
         let w = r.weights_at(t_s, &names);
         assert_eq!(w.len(), names.len());
+        assert!(w.iter().all(|v| v.is_finite()));
     }
 }

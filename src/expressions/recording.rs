@@ -304,7 +304,9 @@ pub fn parse_recording(text: &str, fps: f32) -> Result<Recording, RecordingError
                 field
                     .parse::<f64>()
                     .ok()
-                    .filter(|v| v.is_finite())
+                    // Finite in single precision too: weights, angles and
+                    // times are kept as f32 (1e300 would become infinite).
+                    .filter(|v| v.is_finite() && (*v as f32).is_finite())
                     .ok_or_else(|| {
                         invalid(
                             Some(line),
@@ -568,6 +570,8 @@ mod tests {
         assert_eq!(line, "line 3: column jawOpen: \"abc\" is not a number");
         assert!(!line.contains('\n'));
         let e = parse_recording("time,jawOpen\n0,NaN\n", 30.0).unwrap_err();
+        assert!(matches!(problem(e), RecordingProblem::NotANumber { .. }));
+        let e = parse_recording("time,jawOpen\n0,1e300\n", 30.0).unwrap_err();
         assert!(matches!(problem(e), RecordingProblem::NotANumber { .. }));
         let e = parse_recording("time,jawOpen\n0,0\n1,0\n0.5,0\n", 30.0).unwrap_err();
         assert_eq!(
