@@ -438,7 +438,7 @@ impl Recording {
                 Some(c) => {
                     let a = self.weights[i * width + c];
                     let b = self.weights[j * width + c];
-                    a + (b - a) * f
+                    a * (1.0 - f) + b * f
                 }
                 None => 0.0,
             })
