@@ -572,16 +572,16 @@ pub enum PipelineError {
 }
 
 /// Fits `landmarks` exactly as `caricature3d fit` does: from `w = 0`, with
-/// `settings` as given, to the end unless `should_stop` says so (the result
-/// then has `stopped`; the CLI never stops). The editor's fit after a drag
-/// is this call too, so its preview is the export.
+/// `settings` as given, to the end unless `should_stop` says so (the
+/// result's `termination` then says where; the CLI never stops). The
+/// editor's fit after a drag is this call too, so its preview is the export.
 pub fn fit_for_export(
     space: &DeformationSpace,
     pre: &FitPrecomputation,
     landmarks: &Landmarks,
     image_size: [u32; 2],
     settings: &FitSettings,
-    should_stop: &dyn Fn() -> bool,
+    should_stop: &dyn crate::fitting::StopCheck,
 ) -> Result<FitResult, FitError> {
     fit(
         space,

@@ -1,9 +1,14 @@
 //! File dialogs (rfd, on a short-lived "file-dialog" thread so the UI never
-//! freezes) and what a path is by its name.
+//! freezes) and what a path is by its name. Where rfd has no backend (no
+//! desktop portal on the session bus and no zenity: it would return nothing,
+//! as if cancelled) the dialogs are the in-window chooser
+//! ([`super::file_chooser`]) and the status line says what to install.
 
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, Receiver};
 
+use super::file_chooser::{ChooserOutcome, FileChooser};
 use super::session::{SESSION_SUFFIX, is_session_path};
 
 /// What a dialog is for.
@@ -16,6 +21,146 @@ pub enum DialogPurpose {
     ExportGlb,
     OpenSession,
     SaveSession,
+}
+
+impl DialogPurpose {
+    pub fn title(self) -> &'static str {
+        match self {
+            Self::OpenImage => "Open a caricature image",
+            Self::OpenLandmarks => "Open landmarks",
+            Self::SaveLandmarks => "Save landmarks (.txt, .pts or .json)",
+            Self::ExportObj => "Export OBJ",
+            Self::ExportGlb => "Export GLB",
+            Self::OpenSession => "Open a session",
+            Self::SaveSession => "Save the session",
+        }
+    }
+
+    /// The extensions the dialog lists (without the dot).
+    pub fn extensions(self) -> &'static [&'static str] {
+        const SESSION: [&str; 1] = ["json"];
+        match self {
+            Self::OpenImage => &IMAGE_EXTENSIONS,
+            Self::OpenLandmarks | Self::SaveLandmarks => &LANDMARK_EXTENSIONS,
+            Self::ExportObj => &["obj"],
+            Self::ExportGlb => &["glb"],
+            Self::OpenSession | Self::SaveSession => &SESSION,
+        }
+    }
+
+    /// Whether it names a file to write.
+    pub fn is_save(self) -> bool {
+        matches!(
+            self,
+            Self::SaveLandmarks | Self::ExportObj | Self::ExportGlb | Self::SaveSession
+        )
+    }
+}
+
+/// Which file dialogs the editor shows.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DialogBackend {
+    /// rfd's: the desktop portal, or zenity.
+    System,
+    /// The in-window chooser; `reason` says why and what to install.
+    InWindow { reason: String },
+}
+
+/// What the status line says when rfd has no backend.
+pub const NO_DIALOG_BACKEND: &str = "no system file dialog (neither the desktop portal \
+     org.freedesktop.portal.Desktop nor zenity was found): install zenity (e.g. `apt install \
+     zenity`) or xdg-desktop-portal-gtk for one; the in-window file chooser is used";
+
+/// Whether rfd can show a dialog here: on Linux and the BSDs it needs the
+/// desktop portal on the session bus or zenity on `PATH` (rfd falls back
+/// to zenity only; kdialog is not used). Elsewhere the system always has one.
+pub fn detect_dialog_backend() -> DialogBackend {
+    if cfg!(any(
+        target_os = "linux",
+        target_os = "freebsd",
+        target_os = "dragonfly",
+        target_os = "netbsd",
+        target_os = "openbsd"
+    )) {
+        let path = std::env::var_os("PATH");
+        dialog_backend_for(path.as_deref(), portal_on_session_bus)
+    } else {
+        DialogBackend::System
+    }
+}
+
+/// [`detect_dialog_backend`] for a given `PATH` and portal probe (zenity is
+/// looked for first; the probe runs only without it).
+pub fn dialog_backend_for(
+    path_var: Option<&OsStr>,
+    portal: impl FnOnce() -> bool,
+) -> DialogBackend {
+    if path_var.is_some_and(|p| executable_on_path(p, "zenity")) || portal() {
+        DialogBackend::System
+    } else {
+        DialogBackend::InWindow {
+            reason: NO_DIALOG_BACKEND.to_string(),
+        }
+    }
+}
+
+/// Whether `PATH` has an executable file named `tool`.
+pub fn executable_on_path(path_var: &OsStr, tool: &str) -> bool {
+    std::env::split_paths(path_var).any(|dir| {
+        let candidate = dir.join(tool);
+        std::fs::metadata(&candidate).is_ok_and(|m| {
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                m.is_file() && m.permissions().mode() & 0o111 != 0
+            }
+            #[cfg(not(unix))]
+            {
+                m.is_file()
+            }
+        })
+    })
+}
+
+/// Whether the session bus has (or can start) the desktop portal: asked
+/// with `dbus-send` (no session bus, or no `dbus-send`: no portal).
+fn portal_on_session_bus() -> bool {
+    let bus = std::env::var_os("DBUS_SESSION_BUS_ADDRESS").is_some_and(|a| !a.is_empty())
+        || std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| Path::new(&d).join("bus").exists());
+    if !bus {
+        return false;
+    }
+    let ask = |method: &str, arg: Option<&str>| -> Option<String> {
+        let mut command = std::process::Command::new("dbus-send");
+        command.args([
+            "--session",
+            "--print-reply",
+            "--reply-timeout=1000",
+            "--dest=org.freedesktop.DBus",
+            "/org/freedesktop/DBus",
+            method,
+        ]);
+        if let Some(arg) = arg {
+            command.arg(arg);
+        }
+        let output = command
+            .stdin(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .output()
+            .ok()?;
+        output
+            .status
+            .success()
+            .then(|| String::from_utf8_lossy(&output.stdout).into_owned())
+    };
+    let portal = "org.freedesktop.portal.Desktop";
+    ask(
+        "org.freedesktop.DBus.NameHasOwner",
+        Some(&format!("string:{portal}")),
+    )
+    .is_some_and(|reply| reply.contains("boolean true"))
+        || ask("org.freedesktop.DBus.ListActivatableNames", None)
+            .is_some_and(|reply| reply.contains(portal))
 }
 
 /// The kinds of file the editor opens.
@@ -45,15 +190,62 @@ pub fn file_kind(path: &Path) -> Option<FileKind> {
     }
 }
 
-/// At most one dialog open at a time.
+/// At most one dialog open at a time: rfd's on a thread, or the in-window
+/// chooser.
 #[derive(Default)]
 pub struct FileDialogs {
     pending: Option<(DialogPurpose, Receiver<Option<PathBuf>>)>,
+    /// The in-window chooser, while open.
+    chooser: Option<FileChooser>,
+    /// The in-window chooser's outcome, until polled.
+    chosen: Option<(DialogPurpose, Option<PathBuf>)>,
+    /// Found on the first dialog (None: not yet looked for).
+    backend: Option<DialogBackend>,
+    /// Why the in-window chooser is used, until the UI has shown it.
+    notice: Option<String>,
 }
 
 impl FileDialogs {
     pub fn is_open(&self) -> bool {
-        self.pending.is_some()
+        self.pending.is_some() || self.chooser.is_some()
+    }
+
+    /// Sets the dialogs to use instead of looking for a backend.
+    pub fn set_backend(&mut self, backend: DialogBackend) {
+        self.backend = Some(backend);
+    }
+
+    /// The dialogs in use (looked for on the first call).
+    pub fn backend(&mut self) -> &DialogBackend {
+        self.backend.get_or_insert_with(detect_dialog_backend)
+    }
+
+    /// The in-window chooser, while it is open.
+    pub fn chooser_mut(&mut self) -> Option<&mut FileChooser> {
+        self.chooser.as_mut()
+    }
+
+    /// Why the in-window chooser opened instead of a system dialog (once).
+    pub fn take_notice(&mut self) -> Option<String> {
+        self.notice.take()
+    }
+
+    /// Draws the in-window chooser if it is open.
+    pub fn dialogs_ui(&mut self, ctx: &egui::Context) {
+        let Some(chooser) = &mut self.chooser else {
+            return;
+        };
+        if let Some(outcome) = chooser.chooser_ui(ctx) {
+            let purpose = chooser.purpose;
+            self.chooser = None;
+            self.chosen = Some((
+                purpose,
+                match outcome {
+                    ChooserOutcome::Chosen(path) => Some(path),
+                    ChooserOutcome::Cancelled => None,
+                },
+            ));
+        }
     }
 
     /// Opens a dialog; `repaint` wakes the UI when it closes. Returns false
@@ -65,8 +257,13 @@ impl FileDialogs {
         suggested_name: Option<String>,
         repaint: impl Fn() + Send + 'static,
     ) -> bool {
-        if self.pending.is_some() {
+        if self.is_open() {
             return false;
+        }
+        if let DialogBackend::InWindow { reason } = self.backend().clone() {
+            self.notice = Some(reason);
+            self.chooser = Some(FileChooser::new(purpose, start_dir, suggested_name));
+            return true;
         }
         let (sender, receiver) = mpsc::sync_channel(1);
         let spawned = std::thread::Builder::new()
@@ -122,6 +319,9 @@ impl FileDialogs {
 
     /// A closed dialog's purpose and choice (None: cancelled).
     pub fn poll(&mut self) -> Option<(DialogPurpose, Option<PathBuf>)> {
+        if let Some(chosen) = self.chosen.take() {
+            return Some(chosen);
+        }
         let (purpose, receiver) = self.pending.as_ref()?;
         let purpose = *purpose;
         match receiver.try_recv() {
@@ -165,5 +365,34 @@ mod tests {
             with_default_extension("x".into(), "glb"),
             PathBuf::from("x.glb")
         );
+    }
+
+    #[test]
+    fn without_portal_or_zenity_the_in_window_chooser_says_what_to_install() {
+        let empty = tempfile::tempdir().unwrap();
+        let backend = dialog_backend_for(Some(empty.path().as_os_str()), || false);
+        let DialogBackend::InWindow { reason } = backend else {
+            panic!("{backend:?}");
+        };
+        assert!(reason.contains("install zenity"), "{reason}");
+        assert_eq!(dialog_backend_for(None, || true), DialogBackend::System);
+
+        // zenity on PATH (executable): rfd's fallback works, the portal is
+        // not asked.
+        let zenity = empty.path().join("zenity");
+        std::fs::write(&zenity, "#!/bin/sh\n").unwrap();
+        let not_executable = dialog_backend_for(Some(empty.path().as_os_str()), || false);
+        assert!(matches!(not_executable, DialogBackend::InWindow { .. }));
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::set_permissions(&zenity, std::fs::Permissions::from_mode(0o755)).unwrap();
+            let path =
+                std::env::join_paths(["/nonexistent".into(), empty.path().to_path_buf()]).unwrap();
+            assert_eq!(
+                dialog_backend_for(Some(&path), || panic!("the portal was asked")),
+                DialogBackend::System
+            );
+        }
     }
 }

@@ -5,9 +5,13 @@
 //! One concern per file: [`image_panel`] (the image and the landmarks),
 //! [`viewport`] (the 3D view), [`solver_worker`] (the solver thread),
 //! [`landmark_edit`] and [`undo`] (editing), [`session`] (session files and
-//! autosave), [`files`] (dialogs and file kinds).
+//! autosave), [`document`] (crash-safe autosaves and their restore),
+//! [`files`] (dialogs and file kinds) and [`file_chooser`] (the in-window
+//! chooser where no system dialog can open).
 
 pub mod detection;
+pub mod document;
+pub mod file_chooser;
 pub mod files;
 pub mod image_panel;
 pub mod landmark_edit;
@@ -33,8 +37,8 @@ use image_panel::{ImagePanel, PanelAction};
 use landmark_edit::LandmarkEditor;
 use session::{EditorSettings, Session};
 use solver_worker::{
-    ExportRequest, SolveKind, SolveRequest, SolvedMesh, SolverWorker, SpaceInfo, SpaceSource,
-    WorkerEvent,
+    ExportRequest, SolveKey, SolveKind, SolveRequest, SolvedMesh, SolverWorker, SpaceInfo,
+    SpaceSource, WorkerEvent,
 };
 use viewport::Viewport;
 
@@ -74,6 +78,15 @@ pub fn example_paths() -> Option<(PathBuf, PathBuf)> {
 
 /// Opens the editor window (blocks until it closes).
 pub fn run_editor(options: EditorOptions) -> Result<(), eframe::Error> {
+    run_editor_with(options, |_| {})
+}
+
+/// [`run_editor`], with `setup` applied to the editor once it is created
+/// (restore the autosave, another autosave interval).
+pub fn run_editor_with(
+    options: EditorOptions,
+    setup: impl FnOnce(&mut EditorApp) + 'static,
+) -> Result<(), eframe::Error> {
     let native = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("caricature3d")
@@ -85,7 +98,11 @@ pub fn run_editor(options: EditorOptions) -> Result<(), eframe::Error> {
     eframe::run_native(
         "caricature3d",
         native,
-        Box::new(move |cc| Ok(Box::new(EditorApp::new(cc, options)))),
+        Box::new(move |cc| {
+            let mut app = EditorApp::new(cc, options);
+            setup(&mut app);
+            Ok(Box::new(app))
+        }),
     )
 }
 
@@ -133,8 +150,8 @@ pub struct EditorApp {
     status: SolveStatus,
     last_mesh: Option<Box<SolvedMesh>>,
     meshes_received: u64,
-    /// (landmark revision, lambda, iterations, dragging) last sent.
-    sent: Option<(u64, f64, usize, bool)>,
+    /// What the last solve was made from.
+    sent: Option<SolveKey>,
     sent_exaggeration: f64,
     drag_indices: BTreeSet<usize>,
     autosave_path: Option<PathBuf>,
@@ -147,6 +164,12 @@ pub struct EditorApp {
     /// What to do once the "save session" dialog has saved.
     after_save: Option<Pending>,
     detection: Option<DetectionJob>,
+    /// dlib's model, read once and shared by every detection.
+    detector: detection::SharedDetector,
+    autosave_interval: Duration,
+    /// The autosave the status line offers to restore.
+    autosave_offer: Option<document::AutosaveOffer>,
+    test_edits: Option<document::TestEdits>,
 }
 
 impl EditorApp {
@@ -184,7 +207,17 @@ impl EditorApp {
             pending_unprompted: None,
             after_save: None,
             detection: None,
+            detector: detection::SharedDetector::default(),
+            autosave_interval: AUTOSAVE_INTERVAL,
+            autosave_offer: None,
+            test_edits: document::TestEdits::from_env(),
         };
+        if let Some(path) = app.autosave_path.clone() {
+            // What a killed editor left half-written goes; the newest whole
+            // autosave is offered.
+            document::remove_stale_temporaries(&path);
+            app.offer_autosave();
+        }
         if app.viewport.is_none() {
             app.errors
                 .push("no wgpu device: the 3D preview is off (the solver still runs)".into());
@@ -203,10 +236,68 @@ impl EditorApp {
                 }
             },
         };
-        if let Some(image) = image {
-            app.open_image_with(&cc.egui_ctx, &image, landmarks.as_deref());
+        match image {
+            Some(session) if file_kind(&session) == Some(FileKind::Session) => {
+                app.load_session(&session)
+            }
+            Some(image) => app.open_image_with(&cc.egui_ctx, &image, landmarks.as_deref()),
+            None => {}
         }
         app
+    }
+
+    // ----- autosaves -----
+
+    /// Looks for the newest whole autosave to offer (a damaged one is an
+    /// error line and the previous one is offered).
+    fn offer_autosave(&mut self) -> bool {
+        let Some(path) = &self.autosave_path else {
+            return false;
+        };
+        let (offer, damaged) = document::last_good_autosave(path);
+        if let Some(damaged) = damaged {
+            self.error(format!("the autosave is damaged: {damaged}"));
+        }
+        self.autosave_offer = offer;
+        self.autosave_offer.is_some()
+    }
+
+    /// The autosave the status line offers to restore.
+    pub fn autosave_offer(&self) -> Option<&document::AutosaveOffer> {
+        self.autosave_offer.as_ref()
+    }
+
+    /// Opens the newest autosave that reads back whole (the previous one if
+    /// the last is damaged); false if there is none.
+    pub fn restore_autosave(&mut self) -> bool {
+        if !self.offer_autosave() {
+            self.error("there is no autosaved session to restore".into());
+            return false;
+        }
+        let Some(offer) = self.autosave_offer.take() else {
+            return false;
+        };
+        self.load_session(&offer.path);
+        // Saving asks for a session file of its own.
+        self.session_path = None;
+        self.notice = Some(format!("restored {}", offer.describe()));
+        true
+    }
+
+    /// How often unsaved work is autosaved (default [`AUTOSAVE_INTERVAL`]).
+    pub fn set_autosave_interval(&mut self, interval: Duration) {
+        self.autosave_interval = interval;
+    }
+
+    /// The solver's handle (tests use its hooks).
+    #[doc(hidden)]
+    pub fn solver_worker(&self) -> &SolverWorker {
+        &self.worker
+    }
+
+    /// The file dialogs (tests set the in-window chooser).
+    pub fn file_dialogs_mut(&mut self) -> &mut FileDialogs {
+        &mut self.dialogs
     }
 
     // ----- state for tests and tools -----
@@ -391,6 +482,8 @@ impl EditorApp {
         let symmetry = self.settings.symmetry;
         match landmarks {
             Some(l) => {
+                // A detection still running must not replace these.
+                self.detection = None;
                 // Reset returns to the landmarks the image came with.
                 let mut editor = LandmarkEditor::new(l);
                 editor.symmetry = symmetry;
@@ -427,13 +520,22 @@ impl EditorApp {
             return;
         };
         let ctx = ctx.clone();
-        self.detection =
-            DetectionJob::start(image, path, automatic, editor.revision(), move || {
-                ctx.request_repaint()
-            });
+        self.detection = DetectionJob::start(
+            self.detector.clone(),
+            image,
+            path,
+            automatic,
+            editor.revision(),
+            move || ctx.request_repaint(),
+        );
         if self.detection.is_none() {
             self.error("cannot start the landmark detection".into());
         }
+    }
+
+    /// The detector the detections share.
+    pub fn detector(&self) -> &detection::SharedDetector {
+        &self.detector
     }
 
     /// Whether a detection is running.
@@ -496,7 +598,15 @@ impl EditorApp {
     fn load_session(&mut self, path: &Path) {
         let session = match Session::read(path) {
             Ok(s) => s,
-            Err(e) => return self.error(e.to_string()),
+            Err(e) => {
+                // A damaged session: the last good autosave is offered.
+                let offered = self.autosave_path.as_deref() != Some(path) && self.offer_autosave();
+                return self.error(if offered {
+                    format!("{e}; the last good autosave can be restored")
+                } else {
+                    e.to_string()
+                });
+            }
         };
         let Some(image_path) = session.image_path.clone() else {
             return self.error(format!("{}: the session names no image", path.display()));
@@ -610,13 +720,17 @@ impl EditorApp {
         if self.autosaved_revision == Some(revision) || !editor.is_modified() {
             return;
         }
-        if !force && self.last_autosave.elapsed() < AUTOSAVE_INTERVAL {
+        if !force && self.last_autosave.elapsed() < self.autosave_interval {
             return;
         }
         self.last_autosave = Instant::now();
         if let Some(session) = self.current_session() {
-            match session.write(&path) {
-                Ok(()) => self.autosaved_revision = Some(revision),
+            match document::write_autosave(&path, &session) {
+                Ok(()) => {
+                    self.autosaved_revision = Some(revision);
+                    // The autosave offered at start is now the previous one.
+                    self.autosave_offer = None;
+                }
                 Err(e) => self.error(format!("autosave failed: {e}")),
             }
         }
@@ -631,13 +745,13 @@ impl EditorApp {
         self.sent != Some(self.solve_key(editor))
     }
 
-    fn solve_key(&self, editor: &LandmarkEditor) -> (u64, f64, usize, bool) {
-        (
-            editor.revision(),
-            self.settings.lambda,
-            self.settings.iterations,
-            editor.is_dragging(),
-        )
+    fn solve_key(&self, editor: &LandmarkEditor) -> SolveKey {
+        SolveKey {
+            landmark_revision: editor.revision(),
+            lambda: self.settings.lambda,
+            iterations: self.settings.iterations,
+            dragging: editor.is_dragging(),
+        }
     }
 
     /// The fit settings: while a point is dragged, a preview of one
@@ -828,6 +942,8 @@ impl EditorApp {
             .open(purpose, start_dir, suggested, move || ctx.request_repaint())
         {
             self.notice = Some("a file dialog is already open".into());
+        } else if let Some(reason) = self.dialogs.take_notice() {
+            self.notice = Some(reason);
         }
     }
 
@@ -910,10 +1026,10 @@ impl EditorApp {
                     self.open_dialog(&ctx, DialogPurpose::SaveSession);
                 }
                 if let Some(path) = self.autosave_path.clone()
-                    && path.is_file()
+                    && (path.is_file() || document::previous_autosave_path(&path).is_file())
                     && ui.button("Restore the autosaved session").clicked()
                 {
-                    self.load_session(&path);
+                    self.restore_autosave();
                 }
             });
             ui.menu_button("Edit", |ui| {
@@ -1063,6 +1179,20 @@ impl EditorApp {
                 ui.label(notice.as_str());
             }
         });
+        if let Some(offer) = &self.autosave_offer {
+            let what = offer.describe();
+            let mut restore = false;
+            ui.horizontal(|ui| {
+                ui.label(format!("{what} is there"));
+                restore = ui.small_button("Restore").clicked();
+                if ui.small_button("Ignore").clicked() {
+                    self.autosave_offer = None;
+                }
+            });
+            if restore {
+                self.restore_autosave();
+            }
+        }
         let mut dismiss = None;
         for (i, e) in self.errors.iter().enumerate() {
             ui.horizontal(|ui| {
@@ -1145,6 +1275,7 @@ impl eframe::App for EditorApp {
             self.perform(&ctx, pending);
         }
         self.handle_worker_events(&ctx);
+        self.dialogs.dialogs_ui(&ctx);
         self.handle_dialogs(&ctx);
         self.handle_detection();
         if ctx.input(|i| i.viewport().close_requested()) && !self.allow_close {
@@ -1196,7 +1327,17 @@ impl eframe::App for EditorApp {
             && self.last_mesh.is_some()
         {
             self.sent_exaggeration = self.settings.exaggeration;
-            self.worker.request_exaggeration(self.settings.exaggeration);
+            // The mesh that answers it carries its id (is_idle waits for it).
+            self.last_request_id =
+                Some(self.worker.request_exaggeration(self.settings.exaggeration));
+        }
+        if let Some(edits) = &mut self.test_edits {
+            if let (Some(delta), Some(editor)) = (edits.due(), &mut self.editor)
+                && !editor.is_dragging()
+            {
+                editor.move_points(&BTreeSet::from([48]), delta);
+            }
+            ctx.request_repaint_after(edits.every);
         }
         self.autosave(false);
         if self
@@ -1204,7 +1345,7 @@ impl eframe::App for EditorApp {
             .as_ref()
             .is_some_and(LandmarkEditor::is_modified)
         {
-            ctx.request_repaint_after(AUTOSAVE_INTERVAL);
+            ctx.request_repaint_after(self.autosave_interval);
         }
     }
 

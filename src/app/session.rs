@@ -124,8 +124,13 @@ impl Session {
             path: path.to_path_buf(),
             what,
         };
-        let mut session: Session =
-            serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        let mut session: Session = serde_json::from_str(&text).map_err(|e| {
+            invalid(if e.is_eof() {
+                format!("the file ends early, it was truncated: {e}")
+            } else {
+                e.to_string()
+            })
+        })?;
         if session.version != SESSION_VERSION {
             return Err(invalid(format!("version {}", session.version)));
         }
@@ -148,7 +153,9 @@ impl Session {
         Ok(session)
     }
 
-    /// Writes atomically (an older file stays whole if writing fails).
+    /// Writes atomically: a temporary file in the same folder, synced, then
+    /// renamed over `path` (an older file stays whole if writing fails or
+    /// the editor is killed meanwhile).
     pub fn write(&self, path: &Path) -> Result<(), SessionError> {
         let text = serde_json::to_string_pretty(self).expect("a session serialises");
         if let Some(dir) = path.parent()

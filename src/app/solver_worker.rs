@@ -15,14 +15,23 @@
 //!   from `w = 0` with the full settings, exactly what `caricature3d fit`
 //!   writes, shown with the export's objects and baked textures. A final fit
 //!   stopped by newer landmarks comes back marked `stopped`, as a preview.
-//! - A fit is never stopped before its first P'-step, so a continuous drag
-//!   still gets a mesh per solve.
+//! - A fit is never stopped before its first P'-step
+//!   ([`crate::fitting::StopToken`]), so a continuous drag still gets a mesh
+//!   per solve.
+//! - A new k ([`SolverWorker::request_exaggeration`]) is a request of its
+//!   own: its id is answered by a mesh with that id (and the id of the fit
+//!   it shows); one the full channel could not take is kept and sent later.
+//! - A panic inside a fit, an export or a mesh rebuild is caught: the
+//!   request is answered with [`WorkerEvent::SolveFailed`] (or a failed
+//!   export), the worker restarts its fit state from the loaded space, keeps
+//!   the last good fit and serves the next request.
 //! - Exports write the final fit of the landmarks and settings they name,
 //!   fitting them first if the last final fit was for others.
 //! - Results come back through a bounded channel with a repaint request.
 
+use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TryRecvError, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -34,7 +43,9 @@ use crate::deformation::cache::load_or_build;
 use crate::deformation::{BasisSpec, DeformationSpace, Weights};
 use crate::expressions::{ExpressionBasis, ExpressionNames, Transfer, expression_basis};
 use crate::face_model::FaceModel;
-use crate::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
+use crate::fitting::{
+    FitPhase, FitPrecomputation, FitResult, FitSettings, StopCheck, StopToken, fit,
+};
 use crate::io::landmarks::Landmarks;
 use crate::parts::PartsModel;
 use crate::pipeline::{
@@ -101,6 +112,18 @@ impl SolveRequest {
     }
 }
 
+/// What a solve request was made from: the editor sends a new one when any
+/// of these changes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveKey {
+    pub landmark_revision: u64,
+    /// `lambda` of Eq. 14.
+    pub lambda: f64,
+    pub iterations: usize,
+    /// A preview while a point is dragged, else the final fit.
+    pub dragging: bool,
+}
+
 /// Write the final fit of these landmarks and settings, textured from
 /// `image`, as `caricature3d fit` does.
 #[derive(Clone, Debug)]
@@ -112,13 +135,16 @@ pub struct ExportRequest {
     pub exaggeration: f64,
 }
 
+/// Rebuild the last fit's mesh with another k.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExaggerationRequest {
+    pub id: u64,
+    pub exaggeration: f64,
+}
+
 enum Command {
     Solve(SolveRequest),
-    /// Rebuild the last fit's mesh with another k.
-    Exaggerate {
-        id: u64,
-        exaggeration: f64,
-    },
+    Exaggerate(ExaggerationRequest),
     Export(ExportRequest),
 }
 
@@ -143,8 +169,10 @@ pub struct ViewObject {
 
 /// Meshes ready for the viewport.
 pub struct SolvedMesh {
-    /// The newest request this mesh answers.
+    /// The request this mesh answers (a solve, or a new k).
     pub id: u64,
+    /// The solve whose fit it shows (`id` itself for a solve).
+    pub fit_id: u64,
     pub fit: Arc<FitResult>,
     pub kind: SolveKind,
     /// The objects to show, the face first (for a final fit, the objects
@@ -195,6 +223,8 @@ pub struct SolverWorker {
     commands: Option<SyncSender<Command>>,
     /// A solve the full channel could not take yet (only the newest).
     deferred: Option<SolveRequest>,
+    /// A new k the full channel could not take yet (only the newest).
+    deferred_exaggeration: Option<ExaggerationRequest>,
     events: Receiver<WorkerEvent>,
     newest_id: Arc<AtomicU64>,
     next_id: u64,
@@ -202,6 +232,8 @@ pub struct SolverWorker {
     newest_sent: u64,
     newest_answered: u64,
     in_flight: Arc<Mutex<Option<u64>>>,
+    /// Test hook: the next fit panics inside [`fit`].
+    panic_next_fit: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
 
@@ -212,9 +244,11 @@ impl SolverWorker {
         let (event_tx, event_rx) = mpsc::sync_channel(RESULT_CAPACITY);
         let newest_id = Arc::new(AtomicU64::new(0));
         let in_flight = Arc::new(Mutex::new(None));
+        let panic_next_fit = Arc::new(AtomicBool::new(false));
         let thread = {
             let newest_id = newest_id.clone();
             let in_flight = in_flight.clone();
+            let panic_next_fit = panic_next_fit.clone();
             std::thread::Builder::new()
                 .name("solver".into())
                 .spawn(move || {
@@ -225,8 +259,11 @@ impl SolverWorker {
                             sender: event_tx,
                             repaint: Box::new(repaint),
                         },
-                        &newest_id,
-                        &in_flight,
+                        &Shared {
+                            newest_id: &newest_id,
+                            in_flight: &in_flight,
+                            panic_next_fit: &panic_next_fit,
+                        },
                     )
                 })
                 .expect("spawning the solver thread")
@@ -234,14 +271,23 @@ impl SolverWorker {
         Self {
             commands: Some(command_tx),
             deferred: None,
+            deferred_exaggeration: None,
             events: event_rx,
             newest_id,
             next_id: 1,
             newest_sent: 0,
             newest_answered: 0,
             in_flight,
+            panic_next_fit,
             thread: Some(thread),
         }
+    }
+
+    /// Test hook: makes the next fit panic inside [`fit`] (at its first
+    /// stop check), to show that the worker survives it.
+    #[doc(hidden)]
+    pub fn inject_panic_in_next_fit(&self) {
+        self.panic_next_fit.store(true, Ordering::SeqCst);
     }
 
     /// A new id for a request (increasing).
@@ -257,6 +303,8 @@ impl SolverWorker {
         self.newest_id.fetch_max(request.id, Ordering::SeqCst);
         self.newest_sent = self.newest_sent.max(request.id);
         self.deferred = None;
+        // The solve carries its own k.
+        self.deferred_exaggeration = None;
         self.send_solve(request);
     }
 
@@ -271,15 +319,25 @@ impl SolverWorker {
         }
     }
 
-    /// Asks for the last fit's mesh with another k.
-    pub fn request_exaggeration(&mut self, exaggeration: f64) {
+    /// Asks for the last fit's mesh with another k; never blocks, never
+    /// drops it (a full channel takes it on a later [`SolverWorker::poll`]).
+    /// Returns the request's id: the mesh that answers it has this id.
+    pub fn request_exaggeration(&mut self, exaggeration: f64) -> u64 {
         let id = self.next_request_id();
-        if let Some(commands) = &self.commands
-            && commands
-                .try_send(Command::Exaggerate { id, exaggeration })
-                .is_ok()
-        {
-            self.newest_sent = self.newest_sent.max(id);
+        self.newest_sent = self.newest_sent.max(id);
+        self.deferred_exaggeration = None;
+        self.send_exaggeration(ExaggerationRequest { id, exaggeration });
+        id
+    }
+
+    fn send_exaggeration(&mut self, request: ExaggerationRequest) {
+        let Some(commands) = &self.commands else {
+            return;
+        };
+        match commands.try_send(Command::Exaggerate(request)) {
+            Ok(()) => {}
+            Err(TrySendError::Full(Command::Exaggerate(r))) => self.deferred_exaggeration = Some(r),
+            Err(_) => {}
         }
     }
 
@@ -297,6 +355,11 @@ impl SolverWorker {
     pub fn poll(&mut self) -> Vec<WorkerEvent> {
         if let Some(request) = self.deferred.take() {
             self.send_solve(request);
+        }
+        if self.deferred.is_none()
+            && let Some(request) = self.deferred_exaggeration.take()
+        {
+            self.send_exaggeration(request);
         }
         let mut events = Vec::new();
         while let Ok(event) = self.events.try_recv() {
@@ -322,6 +385,7 @@ impl SolverWorker {
     pub fn is_busy(&self) -> bool {
         self.solving().is_some()
             || self.deferred.is_some()
+            || self.deferred_exaggeration.is_some()
             || self.newest_answered < self.newest_sent
     }
 }
@@ -395,10 +459,18 @@ fn load_space(source: SpaceSource, events: &Events) -> Result<Loaded, String> {
     }
 }
 
+/// What the worker shares with the UI's handle.
+struct Shared<'a> {
+    /// The newest solve id sent (a running fit stops for a newer one).
+    newest_id: &'a AtomicU64,
+    in_flight: &'a Mutex<Option<u64>>,
+    panic_next_fit: &'a AtomicBool,
+}
+
 /// The newest solve, other commands in order.
 struct Drained {
     solve: Option<SolveRequest>,
-    exaggerate: Option<(u64, f64)>,
+    exaggerate: Option<ExaggerationRequest>,
     exports: Vec<ExportRequest>,
 }
 
@@ -408,7 +480,7 @@ fn fold(drained: &mut Drained, command: Command) {
             drained.solve = Some(r);
             drained.exaggerate = None;
         }
-        Command::Exaggerate { id, exaggeration } => drained.exaggerate = Some((id, exaggeration)),
+        Command::Exaggerate(request) => drained.exaggerate = Some(request),
         Command::Export(export) => drained.exports.push(export),
     }
 }
@@ -436,14 +508,10 @@ struct State {
     warm_start: Option<Weights>,
 }
 
-fn run(
-    source: SpaceSource,
-    commands: Receiver<Command>,
-    events: &Events,
-    newest_id: &AtomicU64,
-    in_flight: &Mutex<Option<u64>>,
-) {
-    let (space, parts, expressions) = match load_space(source, events) {
+fn run(source: SpaceSource, commands: Receiver<Command>, events: &Events, shared: &Shared<'_>) {
+    let loaded = catch_unwind(AssertUnwindSafe(|| load_space(source, events)))
+        .unwrap_or_else(|panic| Err(format!("the loader panicked: {}", panic_message(&*panic))));
+    let (space, parts, expressions) = match loaded {
         Ok(loaded) => loaded,
         Err(e) => {
             events.send(WorkerEvent::LoadFailed(e));
@@ -499,48 +567,95 @@ fn run(
         }
         for export in drained.exports {
             let path = export.path.clone();
-            let result = export_final(&mut state, &export);
+            let result =
+                guarded(&mut state, |state| export_final(state, &export)).unwrap_or_else(Err);
             if !events.send(WorkerEvent::Exported { path, result }) {
                 return;
             }
         }
         if let Some(request) = drained.solve {
-            *in_flight.lock().unwrap_or_else(|e| e.into_inner()) = Some(request.id);
-            let event = solve(&mut state, request, newest_id);
-            *in_flight.lock().unwrap_or_else(|e| e.into_inner()) = None;
-            if let Some(event) = event
-                && !events.send(event)
-            {
-                return;
-            }
-        }
-        if let Some((id, k)) = drained.exaggerate {
-            let event = match &state.last {
-                Some(kept) => match view_objects(&state.space, state.parts.as_deref(), kept, k) {
-                    Ok((objects, markers_in_world)) => WorkerEvent::Solved(Box::new(SolvedMesh {
-                        id: kept.request.id.max(id),
-                        fit: kept.fit.clone(),
-                        kind: kept.request.kind,
-                        objects,
-                        markers_in_world,
-                        exaggeration: k,
-                        solve_ms: 0.0,
-                        bake_ms: 0.0,
-                        stopped: kept.fit.stopped
-                            && kept.fit.iterations.len() < kept.request.settings.iterations,
-                        changed_at: Instant::now(),
-                    })),
-                    Err(message) => WorkerEvent::SolveFailed { id, message },
-                },
-                None => WorkerEvent::SolveFailed {
-                    id,
-                    message: "nothing is fitted yet".into(),
-                },
-            };
+            let id = request.id;
+            *shared.in_flight.lock().unwrap_or_else(|e| e.into_inner()) = Some(id);
+            let event = guarded(&mut state, |state| solve(state, request, shared))
+                .unwrap_or_else(|message| WorkerEvent::SolveFailed { id, message });
+            *shared.in_flight.lock().unwrap_or_else(|e| e.into_inner()) = None;
             if !events.send(event) {
                 return;
             }
         }
+        if let Some(request) = drained.exaggerate {
+            let event =
+                guarded(&mut state, |state| exaggerate(state, request)).unwrap_or_else(|message| {
+                    WorkerEvent::SolveFailed {
+                        id: request.id,
+                        message,
+                    }
+                });
+            if !events.send(event) {
+                return;
+            }
+        }
+    }
+}
+
+/// Runs `work` on the state; a panic inside it comes back as an error and
+/// restarts the fit state (the precomputation is rebuilt from the loaded
+/// space, as a fresh worker would; the last good fits are kept).
+fn guarded<T>(state: &mut State, work: impl FnOnce(&mut State) -> T) -> Result<T, String> {
+    match catch_unwind(AssertUnwindSafe(|| work(state))) {
+        Ok(value) => Ok(value),
+        Err(panic) => {
+            let what = panic_message(&*panic);
+            state.warm_start = None;
+            let restarted = match FitPrecomputation::new(&state.space) {
+                Ok(pre) => {
+                    state.pre = pre;
+                    "the solver was restarted"
+                }
+                Err(_) => "the solver could not be restarted",
+            };
+            Err(format!(
+                "the solver panicked ({what}); {restarted}, the last good mesh is kept"
+            ))
+        }
+    }
+}
+
+/// A panic's message, when it has one.
+fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = panic.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = panic.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "no message".into()
+    }
+}
+
+/// The last fit's mesh with another k.
+fn exaggerate(state: &State, request: ExaggerationRequest) -> WorkerEvent {
+    let ExaggerationRequest { id, exaggeration } = request;
+    let Some(kept) = &state.last else {
+        return WorkerEvent::SolveFailed {
+            id,
+            message: "nothing is fitted yet".into(),
+        };
+    };
+    match view_objects(&state.space, state.parts.as_deref(), kept, exaggeration) {
+        Ok((objects, markers_in_world)) => WorkerEvent::Solved(Box::new(SolvedMesh {
+            id,
+            fit_id: kept.request.id,
+            fit: kept.fit.clone(),
+            kind: kept.request.kind,
+            objects,
+            markers_in_world,
+            exaggeration,
+            solve_ms: 0.0,
+            bake_ms: 0.0,
+            stopped: kept.fit.stopped(),
+            changed_at: Instant::now(),
+        })),
+        Err(message) => WorkerEvent::SolveFailed { id, message },
     }
 }
 
@@ -588,18 +703,31 @@ fn export_final(state: &mut State, export: &ExportRequest) -> Result<(), String>
     .map_err(|e| e.to_string())
 }
 
-/// Fits one request. None when newer landmarks stopped it before its first
-/// P'-step (its mesh would not reflect these landmarks).
-fn solve(state: &mut State, request: SolveRequest, newest_id: &AtomicU64) -> Option<WorkerEvent> {
+/// The worker's stop check: newer landmarks stop a fit after its first
+/// P'-step ([`StopToken`]); the test hook's panic fires at the first check.
+struct SolveStop<'a> {
+    token: StopToken<'a>,
+    panic_next_fit: &'a AtomicBool,
+}
+
+impl StopCheck for SolveStop<'_> {
+    fn should_stop(&self, phase: FitPhase) -> bool {
+        if self.panic_next_fit.swap(false, Ordering::SeqCst) {
+            panic!("a panic injected into the fit by the test hook");
+        }
+        self.token.should_stop(phase)
+    }
+}
+
+/// Fits one request; every solve started yields a mesh that meets its
+/// landmarks, even while they change at every frame.
+fn solve(state: &mut State, request: SolveRequest, shared: &Shared<'_>) -> WorkerEvent {
     let start = Instant::now();
     let id = request.id;
-    // Never stop before the first P'-step (the fit polls first at the start
-    // of its first iteration), so that every solve started yields a mesh
-    // that meets its landmarks even while they change at every frame.
-    let polls = std::cell::Cell::new(0u32);
-    let should_stop = || {
-        polls.set(polls.get() + 1);
-        polls.get() > 1 && newest_id.load(Ordering::SeqCst) > id
+    let newer = || shared.newest_id.load(Ordering::SeqCst) > id;
+    let should_stop = SolveStop {
+        token: StopToken::after_first_p_step(&newer),
+        panic_next_fit: shared.panic_next_fit,
     };
     let result = match request.kind {
         SolveKind::Preview => fit(
@@ -622,29 +750,28 @@ fn solve(state: &mut State, request: SolveRequest, newest_id: &AtomicU64) -> Opt
     };
     let solve_ms = start.elapsed().as_secs_f64() * 1e3;
     let fit = match result {
-        Ok(fit) if fit.stopped && fit.iterations.is_empty() => return None,
         Ok(fit) => Arc::new(fit),
         Err(e) => {
-            return Some(WorkerEvent::SolveFailed {
+            return WorkerEvent::SolveFailed {
                 id,
                 message: e.to_string(),
-            });
+            };
         }
     };
     state.warm_start = Some(fit.weights.clone());
-    // Cut short: stopped before all its iterations ran (a fit that finished
-    // its last iteration as newer landmarks came is whole).
-    let stopped = fit.stopped && fit.iterations.len() < request.settings.iterations;
+    // Cut short by newer landmarks (a fit that finished its last iteration
+    // as they came is whole).
+    let stopped = fit.stopped();
     let bake_start = Instant::now();
     let textures = match (&request.image, request.kind, stopped) {
         (Some(image), SolveKind::Final, false) => {
             match bake_head_textures(&state.space, state.parts.as_deref(), &fit, image) {
                 Ok(t) => Some(t),
                 Err(e) => {
-                    return Some(WorkerEvent::SolveFailed {
+                    return WorkerEvent::SolveFailed {
                         id,
                         message: e.to_string(),
-                    });
+                    };
                 }
             }
         }
@@ -674,9 +801,10 @@ fn solve(state: &mut State, request: SolveRequest, newest_id: &AtomicU64) -> Opt
         state.last_final = Some(kept.clone());
     }
     state.last = Some(kept);
-    Some(match outcome {
+    match outcome {
         Ok((objects, markers_in_world)) => WorkerEvent::Solved(Box::new(SolvedMesh {
             id,
+            fit_id: id,
             fit,
             kind: request.kind,
             objects,
@@ -688,7 +816,7 @@ fn solve(state: &mut State, request: SolveRequest, newest_id: &AtomicU64) -> Opt
             changed_at: request.changed_at,
         })),
         Err(message) => WorkerEvent::SolveFailed { id, message },
-    })
+    }
 }
 
 /// The objects the viewport shows for `kept` at exaggeration `k`: for a

@@ -150,6 +150,82 @@ pub enum FitError {
     NonFinite,
 }
 
+/// Where in Algorithm 1 a fit is when it asks its [`StopCheck`] whether to
+/// stop (`iteration` counts from 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "phase", rename_all = "snake_case")]
+pub enum FitPhase {
+    /// Before the iteration's camera update and P'-step.
+    BeforeIteration { iteration: usize },
+    /// After the iteration's P'-step, before its w-step.
+    BeforeWStep { iteration: usize },
+    /// Between the LM steps of the iteration's w-step.
+    WStep { iteration: usize },
+    /// After the iteration's w-step, before the next iteration.
+    AfterIteration { iteration: usize },
+}
+
+impl FitPhase {
+    /// P'-steps completed when the fit is in this phase (a fit stopped here
+    /// has a P' that meets its landmarks when this is at least 1).
+    pub fn p_steps_done(self) -> usize {
+        match self {
+            Self::BeforeIteration { iteration } => iteration,
+            Self::BeforeWStep { iteration }
+            | Self::WStep { iteration }
+            | Self::AfterIteration { iteration } => iteration + 1,
+        }
+    }
+}
+
+/// What [`fit`] asks between its steps: stop now? Any `Fn() -> bool` is one
+/// (it stops wherever it says so); [`StopToken`] stops only once a P'-step
+/// has run.
+pub trait StopCheck {
+    fn should_stop(&self, phase: FitPhase) -> bool;
+}
+
+impl<F: Fn() -> bool> StopCheck for F {
+    fn should_stop(&self, _phase: FitPhase) -> bool {
+        self()
+    }
+}
+
+/// A stop request that a fit honours only after its first P'-step, so that
+/// a fit stopped early still returns a face that meets its landmarks (the
+/// editor's solver: a continuous drag gets a mesh per solve). Whatever the
+/// order in which `fit` asks, it never stops in
+/// [`FitPhase::BeforeIteration`] of iteration 0.
+pub struct StopToken<'a> {
+    requested: &'a (dyn Fn() -> bool + 'a),
+}
+
+impl<'a> StopToken<'a> {
+    /// Stops once `requested` returns true and a P'-step has run.
+    pub fn after_first_p_step(requested: &'a (dyn Fn() -> bool + 'a)) -> Self {
+        Self { requested }
+    }
+}
+
+impl StopCheck for StopToken<'_> {
+    fn should_stop(&self, phase: FitPhase) -> bool {
+        phase.p_steps_done() >= 1 && (self.requested)()
+    }
+}
+
+/// Why a fit ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "reason", rename_all = "snake_case")]
+pub enum Termination {
+    /// `|Delta E_def| < epsilon`.
+    Converged,
+    /// All `iterations` ran.
+    MaxIterations,
+    /// The [`StopCheck`] said stop, first in this phase (the result is the
+    /// last completed step).
+    Stopped { phase: FitPhase },
+}
+
 /// Per-iteration figures.
 #[derive(Clone, Debug, Serialize)]
 pub struct IterationReport {
@@ -200,9 +276,16 @@ pub struct FitResult {
     pub rms_px: Rms,
     pub iterations: Vec<IterationReport>,
     pub timing_ms: Timing,
-    /// Stopped early by `should_stop`.
-    pub stopped: bool,
+    /// Why the fit ended.
+    pub termination: Termination,
     pub image_size: [u32; 2],
+}
+
+impl FitResult {
+    /// Whether the fit's [`StopCheck`] cut it short.
+    pub fn stopped(&self) -> bool {
+        matches!(self.termination, Termination::Stopped { .. })
+    }
 }
 
 /// Everything about the space that fitting reuses between fits.
@@ -262,7 +345,9 @@ pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Result<Rms,
 
 /// Runs Algorithm 1. `landmarks` are image pixels (y down) of an image of
 /// `image_size`; `warm_start` starts from given weights instead of `w = 0`;
-/// `should_stop` is polled between steps (the result then has `stopped`).
+/// `stop` is asked between steps, with the phase the fit is in (the result's
+/// `termination` says whether and where it stopped; a plain `&|| false`
+/// never stops).
 pub fn fit(
     space: &DeformationSpace,
     pre: &FitPrecomputation,
@@ -270,7 +355,7 @@ pub fn fit(
     image_size: [u32; 2],
     settings: &FitSettings,
     warm_start: Option<&Weights>,
-    should_stop: &dyn Fn() -> bool,
+    stop: &dyn StopCheck,
 ) -> Result<FitResult, FitError> {
     landmarks.validate(image_size[0], image_size[1])?;
     if !(settings.lambda.is_finite() && settings.lambda > 0.0) {
@@ -333,7 +418,16 @@ pub fn fit(
     let mut timing = Timing::default();
     let mut reports = Vec::new();
     let mut previous_e_def: Option<f64> = None;
-    let mut stopped = false;
+    // The first phase in which `stop` said stop (it may say so again later).
+    let stopped_in = std::cell::Cell::new(None::<FitPhase>);
+    let should_stop = |phase: FitPhase| {
+        let stop_now = stop.should_stop(phase);
+        if stop_now && stopped_in.get().is_none() {
+            stopped_in.set(Some(phase));
+        }
+        stop_now
+    };
+    let mut termination = Termination::MaxIterations;
     let mut camera = estimate_camera(
         &vertices
             .iter()
@@ -342,9 +436,13 @@ pub fn fit(
         &targets_up,
         image_height,
     );
-    for _iteration in 0..settings.iterations {
-        if should_stop() {
-            stopped = true;
+    for iteration in 0..settings.iterations {
+        if should_stop(FitPhase::BeforeIteration { iteration }) {
+            termination = Termination::Stopped {
+                phase: stopped_in
+                    .get()
+                    .unwrap_or(FitPhase::BeforeIteration { iteration }),
+            };
             break;
         }
         let t0 = Instant::now();
@@ -423,8 +521,9 @@ pub fn fit(
         // w-step.
         let t2 = Instant::now();
         let mut w_report = None;
-        if !converged && !last && !should_stop() {
+        if !converged && !last && !should_stop(FitPhase::BeforeWStep { iteration }) {
             let mut theta = weights.to_vec();
+            let w_step_stop = || should_stop(FitPhase::WStep { iteration });
             quasi_newton.forget_last_step();
             let mut problem = WeightProblem {
                 ridge: settings.weight_ridge * w_norm2,
@@ -433,7 +532,7 @@ pub fn fit(
                 method: settings.w_step,
                 quasi_newton: std::mem::take(&mut quasi_newton),
                 memo: std::mem::take(&mut blend_memo),
-                stop: Some(should_stop),
+                stop: Some(&w_step_stop as &dyn Fn() -> bool),
             };
             let lm = LmSettings {
                 max_iterations: settings.w_step_iterations,
@@ -469,8 +568,16 @@ pub fn fit(
             time_ms: t0.elapsed().as_secs_f64() * 1e3,
             w_step: w_report,
         });
-        if converged || should_stop() {
-            stopped = !converged && should_stop();
+        if converged {
+            termination = Termination::Converged;
+            break;
+        }
+        if !last && should_stop(FitPhase::AfterIteration { iteration }) {
+            termination = Termination::Stopped {
+                phase: stopped_in
+                    .get()
+                    .unwrap_or(FitPhase::AfterIteration { iteration }),
+            };
             break;
         }
     }
@@ -489,7 +596,7 @@ pub fn fit(
         rms_px,
         iterations: reports,
         timing_ms: timing,
-        stopped,
+        termination,
         image_size,
     })
 }
