@@ -536,7 +536,7 @@ fn files_in(dir: &Path) -> Vec<String> {
 
 #[test]
 fn a_killed_editor_leaves_whole_files_and_its_last_autosave_is_restored() {
-    if !(have("Xvfb")) {
+    if !have("Xvfb") {
         assert!(
             std::env::var_os("CI").is_none(),
             "CI must have Xvfb (see .ci/run)"
