@@ -85,7 +85,7 @@ impl FileChooser {
 
     /// Completes the typed path as far as every completion agrees (Tab).
     pub fn complete(&mut self) {
-        let names: Vec<String> = self.completions().iter().map(|c| display_path(c)).collect();
+        let names: Vec<String> = self.completions().iter().map(display_path).collect();
         if let Some(common) = common_prefix(&names)
             && common.len() > self.path_text.len()
         {
