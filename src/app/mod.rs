@@ -5,9 +5,12 @@
 //! One concern per file: [`image_panel`] (the image and the landmarks),
 //! [`viewport`] (the 3D view), [`solver_worker`] (the solver thread),
 //! [`landmark_edit`] and [`undo`] (editing), [`session`] (session files and
-//! autosave), [`files`] (dialogs and file kinds).
+//! autosave), [`files`] (dialogs and file kinds), [`expressions_panel`] and
+//! [`expression_pose`] (the fit's expressions posed on the preview).
 
 pub mod detection;
+pub mod expression_pose;
+pub mod expressions_panel;
 pub mod files;
 pub mod image_panel;
 pub mod landmark_edit;
@@ -28,6 +31,7 @@ use crate::fitting::template::{place_in_box, place_in_image_centre};
 use crate::io::image_file::load_image;
 use crate::io::landmarks::{Landmarks, landmark_name};
 use detection::DetectionJob;
+use expressions_panel::ExpressionsPanel;
 use files::{DialogPurpose, FileDialogs, FileKind, file_kind, with_default_extension};
 use image_panel::{ImagePanel, PanelAction};
 use landmark_edit::LandmarkEditor;
@@ -147,6 +151,7 @@ pub struct EditorApp {
     /// What to do once the "save session" dialog has saved.
     after_save: Option<Pending>,
     detection: Option<DetectionJob>,
+    expressions: ExpressionsPanel,
 }
 
 impl EditorApp {
@@ -184,6 +189,7 @@ impl EditorApp {
             pending_unprompted: None,
             after_save: None,
             detection: None,
+            expressions: ExpressionsPanel::default(),
         };
         if app.viewport.is_none() {
             app.errors
@@ -709,7 +715,7 @@ impl EditorApp {
                 WorkerEvent::Solved(mesh) => {
                     self.meshes_received += 1;
                     if let Some(viewport) = &mut self.viewport
-                        && let Err(e) = viewport.set_objects(&mesh.objects, &mesh.markers_in_world)
+                        && let Err(e) = self.expressions.show_on(viewport, &mesh)
                     {
                         self.error(e);
                     }
@@ -720,6 +726,10 @@ impl EditorApp {
                     self.status.latency_ms = mesh.changed_at.elapsed().as_secs_f64() * 1e3;
                     self.status.stopped = mesh.stopped;
                     self.last_mesh = Some(mesh);
+                }
+                WorkerEvent::Expressions(solved) => self.expressions.set_targets(&solved),
+                WorkerEvent::ExpressionsFailed { message, .. } => {
+                    self.error(format!("the expressions could not be computed: {message}"))
                 }
                 WorkerEvent::SolveFailed { message, .. } => {
                     self.error(format!("the fit failed: {message}"))
@@ -1168,6 +1178,10 @@ impl eframe::App for EditorApp {
             .show(ui, |ui| match &mut self.viewport {
                 Some(viewport) => {
                     viewport.toolbar_ui(ui);
+                    let mesh = self.last_mesh.as_deref();
+                    if let Err(e) = self.expressions.expressions_side_ui(ui, viewport, mesh) {
+                        self.errors.push(e);
+                    }
                     viewport.viewport_ui(ui);
                 }
                 None => {

@@ -20,6 +20,12 @@
 //! - Exports write the final fit of the landmarks and settings they name,
 //!   fitting them first if the last final fit was for others.
 //! - Results come back through a bounded channel with a repaint request.
+//! - After a final fit that ran to its end (and after a new k on it), the
+//!   worker computes the head's morph targets for the Expressions panel
+//!   ([`SolvedExpressions`]) while no command waits; any command stops
+//!   that and it starts again once the worker is idle ([`expression_job`]).
+
+mod expression_job;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -32,7 +38,9 @@ use glam::DVec3;
 
 use crate::deformation::cache::load_or_build;
 use crate::deformation::{BasisSpec, DeformationSpace, Weights};
-use crate::expressions::{ExpressionBasis, ExpressionNames, Transfer, expression_basis};
+use crate::expressions::{
+    ExpressionBasis, ExpressionNames, ExpressionTargets, Transfer, expression_basis,
+};
 use crate::face_model::FaceModel;
 use crate::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
 use crate::io::landmarks::Landmarks;
@@ -175,11 +183,27 @@ impl SolvedMesh {
     }
 }
 
+/// The morph targets of a shown mesh's head, for the Expressions panel.
+pub struct SolvedExpressions {
+    /// The mesh (its id) whose head they move.
+    pub id: u64,
+    pub fit: Arc<FitResult>,
+    pub exaggeration: f64,
+    pub targets: Arc<ExpressionTargets>,
+    /// Computing them on the solver thread.
+    pub compute_ms: f64,
+}
+
 pub enum WorkerEvent {
     Loading(String),
     Ready(Arc<SpaceInfo>),
     LoadFailed(String),
     Solved(Box<SolvedMesh>),
+    Expressions(Box<SolvedExpressions>),
+    ExpressionsFailed {
+        id: u64,
+        message: String,
+    },
     SolveFailed {
         id: u64,
         message: String,
@@ -434,6 +458,8 @@ struct State {
     /// The last final fit that ran to its end (for exports).
     last_final: Option<Kept>,
     warm_start: Option<Weights>,
+    /// The shown mesh (id, k) of `last` whose targets are still to compute.
+    targets_owed: Option<(u64, f64)>,
 }
 
 fn run(
@@ -478,11 +504,11 @@ fn run(
         last: None,
         last_final: None,
         warm_start: None,
+        targets_owed: None,
     };
     loop {
-        let first = match commands.recv() {
-            Ok(c) => c,
-            Err(_) => return,
+        let Some(first) = expression_job::next_command(&mut state, &commands, events) else {
+            return;
         };
         let mut drained = Drained {
             solve: None,
@@ -537,6 +563,9 @@ fn run(
                     message: "nothing is fitted yet".into(),
                 },
             };
+            if let WorkerEvent::Solved(mesh) = &event {
+                expression_job::owe_targets(&mut state, mesh.id, k);
+            }
             if !events.send(event) {
                 return;
             }
@@ -674,6 +703,10 @@ fn solve(state: &mut State, request: SolveRequest, newest_id: &AtomicU64) -> Opt
         state.last_final = Some(kept.clone());
     }
     state.last = Some(kept);
+    state.targets_owed = None;
+    if outcome.is_ok() {
+        expression_job::owe_targets(state, id, request.exaggeration);
+    }
     Some(match outcome {
         Ok((objects, markers_in_world)) => WorkerEvent::Solved(Box::new(SolvedMesh {
             id,

@@ -18,7 +18,7 @@ pub mod transfer;
 
 pub use arkit::{ARKIT_NAMES, ExpressionNames, TargetRecipe, target_recipes};
 pub use basis::{ExpressionBasis, ExpressionField, expression_basis};
-pub use targets::{ExpressionTargets, PartTargets, expression_targets};
+pub use targets::{ExpressionTargets, PartTargets, expression_targets, expression_targets_until};
 pub use transfer::{FittedFrame, Transfer};
 
 /// Errors of building expressions.

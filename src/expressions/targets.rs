@@ -74,6 +74,35 @@ pub fn expression_targets(
     transfer: Transfer,
     naming: ExpressionNames,
 ) -> Result<ExpressionTargets, ExpressionError> {
+    let targets = expression_targets_until(
+        space,
+        parts,
+        result,
+        head,
+        exaggeration,
+        basis,
+        transfer,
+        naming,
+        &|| false,
+    )?;
+    Ok(targets.expect("never stopped"))
+}
+
+/// [`expression_targets`], polling `should_stop` before each ICT
+/// expression (about 20 ms apart): None once it says stop (the editor's
+/// solver thread, when a newer request comes).
+#[allow(clippy::too_many_arguments)]
+pub fn expression_targets_until(
+    space: &DeformationSpace,
+    parts: Option<&PartsModel>,
+    result: &FitResult,
+    head: &[DVec3],
+    exaggeration: f64,
+    basis: &ExpressionBasis,
+    transfer: Transfer,
+    naming: ExpressionNames,
+    should_stop: &dyn Fn() -> bool,
+) -> Result<Option<ExpressionTargets>, ExpressionError> {
     let frame = FittedFrame::new(space, result, head, exaggeration)?;
     let neutral_parts = match parts {
         Some(p) => place_parts(p, head)?,
@@ -86,6 +115,9 @@ pub fn expression_targets(
         for &k in &r.ict {
             if per_ict[k].is_some() {
                 continue;
+            }
+            if should_stop() {
+                return Ok(None);
             }
             let e = frame.expression_head(space, basis, k, transfer)?;
             let d_head: Vec<DVec3> = e.iter().zip(head).map(|(a, b)| *a - *b).collect();
@@ -139,9 +171,9 @@ pub fn expression_targets(
         }
     }
     part_targets.retain(|p| !p.targets.is_empty());
-    Ok(ExpressionTargets {
+    Ok(Some(ExpressionTargets {
         names,
         head: head_deltas,
         parts: part_targets,
-    })
+    }))
 }
