@@ -477,3 +477,96 @@ fn the_solver_thread_sends_each_final_fits_targets_after_its_mesh_and_a_newer_re
             .all(|(p, q)| p.as_vec3().to_array() == *q)
     );
 }
+
+/// A plain CSV recording of two seconds: the jaw opens and closes, the left
+/// eye blinks, the smile grows.
+const TAKE: &str = "time,jawOpen,eyeBlinkLeft,mouthSmileLeft,UnknownColumn
+0.0,0.0,0.0,0.0,7
+0.5,0.8,0.0,0.2,7
+1.0,0.2,1.0,0.4,7
+1.5,0.6,0.0,0.6,7
+2.0,0.0,0.0,0.8,7
+";
+
+#[test]
+fn play_follows_a_loaded_recording_over_frames_and_a_bad_recording_is_one_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let take = dir.path().join("take.csv");
+    std::fs::write(&take, TAKE).unwrap();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "time,jawOpen\n0,0\n0.5,wide\n").unwrap();
+    let mut harness = harness();
+    wait_targets(&mut harness);
+    let request = harness.state().last_request_id();
+    let meshes = harness.state().meshes_received();
+
+    // A malformed recording: one error, nothing loaded.
+    harness.state_mut().open_recording(&bad);
+    harness.step();
+    let app = harness.state();
+    assert!(app.expressions().recording().is_none());
+    assert_eq!(app.errors().len(), 1, "{:?}", app.errors());
+    assert!(
+        app.errors()[0].contains("not a number"),
+        "{:?}",
+        app.errors()
+    );
+
+    // The recording: loaded paused at its first frame, the panel open.
+    harness.state_mut().open_recording(&take);
+    harness.step();
+    harness.step();
+    let app = harness.state();
+    let recording = app.expressions().recording().expect("loaded").clone();
+    assert_eq!(recording.frame_count(), 5);
+    assert!(app.expressions().open);
+    assert!(app.notice().unwrap().contains("1 unknown columns ignored"));
+    let names = app.expressions().names().to_vec();
+    assert_eq!(
+        app.expressions().weights(),
+        recording.weights_at(0.0, &names)
+    );
+    assert!(!app.expressions().is_playing());
+
+    // Play: each frame (kittest's 0.25 s steps) poses the recording's
+    // weights at the playback time, and the preview follows.
+    harness.get_by_label("Play").click();
+    harness.step();
+    let mut frames = Vec::new();
+    for _ in 0..4 {
+        harness.step();
+        let app = harness.state();
+        let t = app.expressions().playback_time_s().unwrap();
+        let weights = app.expressions().weights().to_vec();
+        assert_eq!(weights, recording.weights_at(t, &names), "at {t} s");
+        frames.push((t, weights, shown_positions(&harness)[0].1.clone()));
+    }
+    for pair in frames.windows(2) {
+        let ((t0, w0, face0), (t1, w1, face1)) = (&pair[0], &pair[1]);
+        assert!(
+            (t1 - t0 - 0.25).abs() < 1e-4,
+            "the playback went from {t0} to {t1} s in one 0.25 s frame"
+        );
+        assert_ne!(w0, w1, "the pose did not change from {t0} to {t1} s");
+        assert_ne!(
+            face0, face1,
+            "the preview did not change from {t0} to {t1} s"
+        );
+    }
+    let jaw = names.iter().position(|n| n == "jawOpen").unwrap();
+    assert!(
+        frames.iter().any(|(_, w, _)| w[jaw] > 0.3),
+        "the jaw never opened"
+    );
+    // Pause holds the frame; still no refit.
+    harness.get_by_label("Pause").click();
+    harness.step();
+    let held = harness.state().expressions().playback_time_s().unwrap();
+    harness.step();
+    harness.step();
+    let app = harness.state();
+    assert!(!app.expressions().is_playing());
+    assert_eq!(app.expressions().playback_time_s(), Some(held));
+    assert_eq!(app.last_request_id(), request, "a solve was requested");
+    assert_eq!(app.meshes_received(), meshes, "the solver sent a mesh");
+}

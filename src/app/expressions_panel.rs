@@ -1,7 +1,9 @@
 //! The Expressions panel (beside the 3D view): a slider per morph target
 //! (ARKit names), grouped as brows, eyes, cheeks, nose, mouth and jaw, a few
-//! presets, "Reset", and the playback of a loaded recording; all posed on the
-//! live preview of the current fit without refitting.
+//! presets, "Reset", and the playback of a loaded recording (File > Open
+//! recording…, a Live Link Face or plain CSV read by
+//! [`crate::expressions::read_recording`]); all posed on the live preview of
+//! the current fit without refitting.
 //!
 //! The targets come from the solver thread once per finished fit (and once
 //! per new exaggeration k; [`super::solver_worker::SolvedExpressions`]); a
@@ -10,6 +12,7 @@
 //! draws. [`ExpressionsPanel::expressions_panel_ui`] draws and returns what
 //! the user did; [`ExpressionsPanel::apply`] does it.
 
+use std::path::Path;
 use std::sync::Arc;
 
 use egui::RichText;
@@ -17,7 +20,12 @@ use egui::RichText;
 use super::expression_pose::PoseTargets;
 use super::solver_worker::{SolvedExpressions, SolvedMesh};
 use super::viewport::Viewport;
+use crate::expressions::{Recording, read_recording};
 use crate::fitting::FitResult;
+
+/// The frame rate of a Live Link Face recording's timecodes (the app's
+/// default; `fit --fps` sets it on the command line).
+pub const RECORDING_FPS: f32 = 30.0;
 
 /// The groups of the sliders: a target belongs to the first group one of
 /// whose prefixes its name starts with (ARKit's and ICT's names alike).
@@ -136,11 +144,38 @@ pub const PRESETS: [Preset; 8] = [
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExpressionAction {
     /// A slider moved.
-    SetWeight { name: String, weight: f32 },
+    SetWeight {
+        name: String,
+        weight: f32,
+    },
     /// A preset (index into [`PRESETS`]) replaces the pose.
     Preset(usize),
     /// All weights to 0: the fit as exported.
     Reset,
+    /// Play the loaded recording from where it is.
+    Play,
+    Pause,
+    /// Move the recording to this time (and pose its frame there).
+    Seek {
+        time_s: f32,
+    },
+    /// Start again at the end (otherwise stop there).
+    Looping(bool),
+    /// Ask for a recording file (the app opens the dialog).
+    OpenRecording,
+    /// Forget the recording (the pose stays).
+    CloseRecording,
+}
+
+/// A loaded recording and where its playback is.
+struct Playback {
+    recording: Arc<Recording>,
+    /// The file's name, for the panel.
+    name: String,
+    time_s: f32,
+    looping: bool,
+    /// While playing: the UI clock (s) and `time_s` when Play was pressed.
+    clock: Option<(f64, f32)>,
 }
 
 /// The targets in use and what they were computed for.
@@ -163,6 +198,7 @@ pub struct ExpressionsPanel {
     pose_dirty: bool,
     /// Poses uploaded to the viewport (neutral ones included).
     poses_shown: u64,
+    playback: Option<Playback>,
 }
 
 impl ExpressionsPanel {
@@ -209,6 +245,45 @@ impl ExpressionsPanel {
         self.poses_shown
     }
 
+    /// The loaded recording.
+    pub fn recording(&self) -> Option<&Arc<Recording>> {
+        self.playback.as_ref().map(|p| &p.recording)
+    }
+
+    /// Whether the recording is playing.
+    pub fn is_playing(&self) -> bool {
+        self.playback.as_ref().is_some_and(|p| p.clock.is_some())
+    }
+
+    /// Where the recording's playback is (s).
+    pub fn playback_time_s(&self) -> Option<f32> {
+        self.playback.as_ref().map(|p| p.time_s)
+    }
+
+    /// Loads `recording` (named `name`), paused at its first frame, which
+    /// is posed.
+    pub fn set_recording(&mut self, recording: Arc<Recording>, name: String) {
+        self.playback = Some(Playback {
+            recording,
+            name,
+            time_s: 0.0,
+            looping: true,
+            clock: None,
+        });
+        self.pose_recording();
+    }
+
+    /// The weights of the recording's frame at its playback time.
+    fn pose_recording(&mut self) {
+        let Some(p) = &self.playback else {
+            return;
+        };
+        if self.targets.is_some() {
+            self.weights = p.recording.weights_at(p.time_s, self.names());
+            self.pose_dirty = true;
+        }
+    }
+
     /// New targets from the solver thread: the weights stay, by name.
     pub fn set_targets(&mut self, solved: &SolvedExpressions) {
         let pose = PoseTargets::new(&solved.targets);
@@ -231,11 +306,66 @@ impl ExpressionsPanel {
             exaggeration: solved.exaggeration,
             compute_ms: solved.compute_ms,
         });
+        if old_names.is_empty() {
+            // A recording loaded before the first targets: its frame.
+            self.pose_recording();
+        }
         self.pose_dirty = true;
     }
 
-    /// Does what the user did.
-    pub fn apply(&mut self, action: ExpressionAction) {
+    /// Does what the user did; `now_s` is the UI clock (egui's input time).
+    pub fn apply(&mut self, action: ExpressionAction, now_s: f64) {
+        if matches!(
+            action,
+            ExpressionAction::SetWeight { .. }
+                | ExpressionAction::Preset(_)
+                | ExpressionAction::Reset
+        ) {
+            // The user takes the pose over.
+            self.apply(ExpressionAction::Pause, now_s);
+        }
+        match action {
+            ExpressionAction::Play => {
+                if let Some(p) = &mut self.playback {
+                    if p.time_s >= p.recording.duration_s() {
+                        p.time_s = 0.0;
+                    }
+                    p.clock = Some((now_s, p.time_s));
+                }
+                self.pose_recording();
+                return;
+            }
+            ExpressionAction::Pause => {
+                self.advance(now_s);
+                if let Some(p) = &mut self.playback {
+                    p.clock = None;
+                }
+                return;
+            }
+            ExpressionAction::Seek { time_s } => {
+                if let Some(p) = &mut self.playback {
+                    p.time_s = time_s.clamp(0.0, p.recording.duration_s());
+                    if p.clock.is_some() {
+                        p.clock = Some((now_s, p.time_s));
+                    }
+                }
+                self.pose_recording();
+                return;
+            }
+            ExpressionAction::Looping(looping) => {
+                if let Some(p) = &mut self.playback {
+                    p.looping = looping;
+                }
+                return;
+            }
+            ExpressionAction::CloseRecording => {
+                self.playback = None;
+                return;
+            }
+            // The app's to do.
+            ExpressionAction::OpenRecording => return,
+            _ => {}
+        }
         match action {
             ExpressionAction::SetWeight { name, weight } => {
                 if let Some(k) = self.names().iter().position(|n| *n == name) {
@@ -260,8 +390,33 @@ impl ExpressionsPanel {
                 self.weights = weights;
             }
             ExpressionAction::Reset => self.weights.iter_mut().for_each(|w| *w = 0.0),
+            _ => {}
         }
         self.pose_dirty = true;
+    }
+
+    /// While playing: the playback time from the UI clock `now_s` (looping
+    /// or stopping at the end) and its frame's weights.
+    fn advance(&mut self, now_s: f64) {
+        let Some(p) = &mut self.playback else {
+            return;
+        };
+        let Some((start_s, from_s)) = p.clock else {
+            return;
+        };
+        let duration_s = p.recording.duration_s();
+        let mut t = from_s + (now_s - start_s) as f32;
+        if t >= duration_s {
+            if p.looping && duration_s > 0.0 {
+                t %= duration_s;
+                p.clock = Some((now_s, t));
+            } else {
+                t = duration_s;
+                p.clock = None;
+            }
+        }
+        p.time_s = t;
+        self.pose_recording();
     }
 
     /// Shows `mesh` in `viewport` with the current pose: the mesh itself
@@ -281,12 +436,15 @@ impl ExpressionsPanel {
         }
     }
 
-    /// Uploads the pose if it changed (call before the viewport draws).
+    /// Advances a playing recording to `now_s` (the UI clock) and uploads
+    /// the pose if it changed (call before the viewport draws).
     pub fn update(
         &mut self,
+        now_s: f64,
         viewport: &mut Viewport,
         mesh: Option<&SolvedMesh>,
     ) -> Result<(), String> {
+        self.advance(now_s);
         match mesh {
             Some(mesh) if self.pose_dirty => self.show_on(viewport, mesh),
             _ => Ok(()),
@@ -296,14 +454,17 @@ impl ExpressionsPanel {
     /// In the viewport's column, before the 3D view draws: the
     /// "Expressions" switch, the panel on the right when it is open, what
     /// the user did there applied, and the pose uploaded if it changed (so a
-    /// slider change is drawn in the same frame).
+    /// slider change is drawn in the same frame). True when the user asked
+    /// to open a recording (the app's dialog).
     pub fn expressions_side_ui(
         &mut self,
         ui: &mut egui::Ui,
         viewport: &mut Viewport,
         mesh: Option<&SolvedMesh>,
-    ) -> Result<(), String> {
+    ) -> Result<bool, String> {
+        let now_s = ui.input(|i| i.time);
         self.toggle_ui(ui);
+        let mut open_recording = false;
         if self.open {
             let actions = egui::Panel::right("expressions")
                 .resizable(true)
@@ -312,10 +473,15 @@ impl ExpressionsPanel {
                 .show(ui, |ui| self.expressions_panel_ui(ui, mesh))
                 .inner;
             for action in actions {
-                self.apply(action);
+                open_recording |= action == ExpressionAction::OpenRecording;
+                self.apply(action, now_s);
             }
         }
-        self.update(viewport, mesh)
+        self.update(now_s, viewport, mesh)?;
+        if self.is_playing() {
+            ui.ctx().request_repaint();
+        }
+        Ok(open_recording)
     }
 
     /// The "Expressions" switch above the 3D view, with a word on the pose.
@@ -371,7 +537,10 @@ impl ExpressionsPanel {
             }
         });
         ui.separator();
+        self.playback_ui(ui, &mut actions);
+        ui.separator();
         let names = self.names();
+        let playing = self.is_playing();
         egui::ScrollArea::vertical()
             .id_salt("expression sliders")
             .show(ui, |ui| {
@@ -398,7 +567,7 @@ impl ExpressionsPanel {
                                 let slider = egui::Slider::new(&mut w, 0.0..=1.0)
                                     .fixed_decimals(2)
                                     .text(names[k].as_str());
-                                if ui.add(slider).changed() {
+                                if ui.add_enabled(!playing, slider).changed() {
                                     actions.push(ExpressionAction::SetWeight {
                                         name: names[k].clone(),
                                         weight: w,
@@ -412,7 +581,74 @@ impl ExpressionsPanel {
     }
 }
 
+impl ExpressionsPanel {
+    /// The recording's row: open, or play / pause, loop, the time, close.
+    fn playback_ui(&self, ui: &mut egui::Ui, actions: &mut Vec<ExpressionAction>) {
+        let Some(p) = &self.playback else {
+            if ui.button("Open recording…").clicked() {
+                actions.push(ExpressionAction::OpenRecording);
+            }
+            return;
+        };
+        let duration_s = p.recording.duration_s();
+        ui.label(format!(
+            "Recording {}: {} frames, {duration_s:.2} s",
+            p.name,
+            p.recording.frame_count()
+        ));
+        ui.horizontal_wrapped(|ui| {
+            if p.clock.is_some() {
+                if ui.button("Pause").clicked() {
+                    actions.push(ExpressionAction::Pause);
+                }
+            } else if ui.button("Play").clicked() {
+                actions.push(ExpressionAction::Play);
+            }
+            let mut looping = p.looping;
+            if ui.checkbox(&mut looping, "Loop").changed() {
+                actions.push(ExpressionAction::Looping(looping));
+            }
+            if ui.button("Close recording").clicked() {
+                actions.push(ExpressionAction::CloseRecording);
+            }
+        });
+        let mut t = p.time_s;
+        let slider = egui::Slider::new(&mut t, 0.0..=duration_s.max(1e-3))
+            .fixed_decimals(2)
+            .suffix(" s")
+            .text("time");
+        if ui.add(slider).changed() {
+            actions.push(ExpressionAction::Seek { time_s: t });
+        }
+    }
+}
+
 impl super::EditorApp {
+    /// Reads a recording (Live Link Face or plain CSV) for the Expressions
+    /// panel and the exports; a bad file is one error and the loaded one
+    /// stays.
+    pub fn open_recording(&mut self, path: &Path) {
+        match read_recording(path, RECORDING_FPS) {
+            Ok(recording) => {
+                let name = path.file_name().map_or_else(
+                    || path.display().to_string(),
+                    |n| n.to_string_lossy().into(),
+                );
+                self.notice = Some(match recording.warnings.len() {
+                    0 => format!("loaded the recording {}", path.display()),
+                    n => format!(
+                        "loaded the recording {} ({n} unknown columns ignored: {})",
+                        path.display(),
+                        recording.warnings.join("; ")
+                    ),
+                });
+                self.expressions.set_recording(Arc::new(recording), name);
+                self.expressions.open = true;
+            }
+            Err(e) => self.error(e.to_string()),
+        }
+    }
+
     /// The Expressions panel (its pose and targets).
     pub fn expressions(&self) -> &ExpressionsPanel {
         &self.expressions

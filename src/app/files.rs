@@ -16,6 +16,7 @@ pub enum DialogPurpose {
     ExportGlb,
     OpenSession,
     SaveSession,
+    OpenRecording,
 }
 
 /// The kinds of file the editor opens.
@@ -24,6 +25,8 @@ pub enum FileKind {
     Image,
     Landmarks,
     Session,
+    /// A face-capture recording (Live Link Face or plain CSV).
+    Recording,
 }
 
 pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "webp", "bmp", "gif"];
@@ -40,6 +43,8 @@ pub fn file_kind(path: &Path) -> Option<FileKind> {
         Some(FileKind::Image)
     } else if LANDMARK_EXTENSIONS.contains(&ext.as_str()) {
         Some(FileKind::Landmarks)
+    } else if ext == "csv" {
+        Some(FileKind::Recording)
     } else {
         None
     }
@@ -109,6 +114,10 @@ impl FileDialogs {
                         .set_title("Save the session")
                         .add_filter("session", &[session_ext, "json"])
                         .save_file(),
+                    DialogPurpose::OpenRecording => dialog
+                        .set_title("Open a recording (Live Link Face or plain CSV)")
+                        .add_filter("recording", &["csv"])
+                        .pick_file(),
                 };
                 let _ = sender.send(picked);
                 repaint();
@@ -161,6 +170,7 @@ mod tests {
             Some(FileKind::Session)
         );
         assert_eq!(file_kind(Path::new("b.obj")), None);
+        assert_eq!(file_kind(Path::new("take.CSV")), Some(FileKind::Recording));
         assert_eq!(
             with_default_extension("x".into(), "glb"),
             PathBuf::from("x.glb")

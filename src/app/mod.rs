@@ -309,8 +309,9 @@ impl EditorApp {
             Some(FileKind::Image) => self.open_image_with(ctx, path, None),
             Some(FileKind::Landmarks) => self.load_landmarks(path),
             Some(FileKind::Session) => self.load_session(path),
+            Some(FileKind::Recording) => self.open_recording(path),
             None => self.error(format!(
-                "{}: not an image (.png .jpg .webp .bmp .gif), landmarks (.txt .pts .json) or session (*.session.json)",
+                "{}: not an image (.png .jpg .webp .bmp .gif), landmarks (.txt .pts .json), session (*.session.json) or recording (.csv)",
                 path.display()
             )),
         }
@@ -854,6 +855,7 @@ impl EditorApp {
             DialogPurpose::ExportObj => self.export(&with_default_extension(path, "obj")),
             DialogPurpose::ExportGlb => self.export(&with_default_extension(path, "glb")),
             DialogPurpose::OpenSession => self.load_session(&path),
+            DialogPurpose::OpenRecording => self.open_recording(&path),
             DialogPurpose::SaveSession => {
                 let path = if session::is_session_path(&path) {
                     path
@@ -918,6 +920,10 @@ impl EditorApp {
                     .clicked()
                 {
                     self.open_dialog(&ctx, DialogPurpose::SaveSession);
+                }
+                ui.separator();
+                if ui.button("Open recording…").clicked() {
+                    self.open_dialog(&ctx, DialogPurpose::OpenRecording);
                 }
                 if let Some(path) = self.autosave_path.clone()
                     && path.is_file()
@@ -1172,6 +1178,7 @@ impl eframe::App for EditorApp {
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar_ui(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status_ui(ui));
         let half = ui.available_width() * 0.5;
+        let mut open_recording = false;
         egui::Panel::right("viewport")
             .resizable(true)
             .default_size(half)
@@ -1179,8 +1186,9 @@ impl eframe::App for EditorApp {
                 Some(viewport) => {
                     viewport.toolbar_ui(ui);
                     let mesh = self.last_mesh.as_deref();
-                    if let Err(e) = self.expressions.expressions_side_ui(ui, viewport, mesh) {
-                        self.errors.push(e);
+                    match self.expressions.expressions_side_ui(ui, viewport, mesh) {
+                        Ok(wants_file) => open_recording = wants_file,
+                        Err(e) => self.errors.push(e),
                     }
                     viewport.viewport_ui(ui);
                 }
@@ -1203,6 +1211,9 @@ impl eframe::App for EditorApp {
             };
             self.apply_panel_actions(actions);
         });
+        if open_recording {
+            self.open_dialog(&ctx, DialogPurpose::OpenRecording);
+        }
         self.prompt_ui(&ctx);
 
         self.send_solve();
