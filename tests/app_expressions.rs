@@ -569,4 +569,36 @@ fn play_follows_a_loaded_recording_over_frames_and_a_bad_recording_is_one_error(
     assert_eq!(app.expressions().playback_time_s(), Some(held));
     assert_eq!(app.last_request_id(), request, "a solve was requested");
     assert_eq!(app.meshes_received(), meshes, "the solver sent a mesh");
+
+    // The exports carry the recording: the GLB as one animation over its
+    // two seconds; an OBJ (no morph targets) is written without it.
+    let glb = dir.path().join("head.glb");
+    let obj = dir.path().join("head.obj");
+    for path in [&glb, &obj] {
+        harness.state_mut().export(path);
+        let start = Instant::now();
+        while !harness
+            .state()
+            .notice()
+            .is_some_and(|n| n.starts_with("exported"))
+        {
+            harness.step();
+            let app = harness.state();
+            // Only the bad recording's.
+            assert_eq!(app.errors().len(), 1, "{:?}", app.errors());
+            assert!(start.elapsed() < Duration::from_secs(120), "no export");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(path.is_file());
+    }
+    let bytes = std::fs::read(&glb).unwrap();
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let json: serde_json::Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let animations = json["animations"].as_array().expect("an animation");
+    assert_eq!(animations.len(), 1);
+    let input = animations[0]["samplers"][0]["input"].as_u64().unwrap() as usize;
+    let times = &json["accessors"][input];
+    assert_eq!(times["count"].as_u64(), Some(5), "one keyframe per row");
+    let end = times["max"][0].as_f64().unwrap();
+    assert!((end - 2.0).abs() < 1e-6, "the animation ends at {end} s");
 }

@@ -596,6 +596,7 @@ impl EditorApp {
             landmarks: editor.landmarks().clone(),
             settings: self.settings.fit_settings(),
             exaggeration: self.settings.exaggeration,
+            animation: self.expressions.recording().cloned(),
         };
         if !self.worker.request_export(request) {
             self.error("the solver is busy: try the export again".into());

@@ -118,6 +118,9 @@ pub struct ExportRequest {
     pub landmarks: Landmarks,
     pub settings: FitSettings,
     pub exaggeration: f64,
+    /// The recording loaded in the Expressions panel, written as the glTF
+    /// animation (.glb/.gltf; an OBJ gets none), as `fit --animation` does.
+    pub animation: Option<Arc<crate::expressions::Recording>>,
 }
 
 enum Command {
@@ -612,6 +615,12 @@ fn export_final(state: &mut State, export: &ExportRequest) -> Result<(), String>
                 basis,
                 transfer: Transfer::default(),
                 names: ExpressionNames::default(),
+                animation: export.animation.as_deref().filter(|_| {
+                    !matches!(
+                        crate::export::Format::from_path(&export.path),
+                        Ok(crate::export::Format::Obj)
+                    )
+                }),
             }),
     )
     .map_err(|e| e.to_string())
