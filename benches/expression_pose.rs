@@ -80,7 +80,7 @@ fn benches(c: &mut Criterion) {
     let start = Instant::now();
     let pose = PoseTargets::new(&solved.targets);
     println!(
-        "targets to single precision (once per fit, UI thread): {:.1} ms",
+        "targets to single precision (once per fit, solver thread): {:.1} ms",
         start.elapsed().as_secs_f64() * 1e3
     );
     let jaw = pose

@@ -180,7 +180,7 @@ struct Playback {
 
 /// The targets in use and what they were computed for.
 struct CurrentTargets {
-    pose: PoseTargets,
+    pose: Arc<PoseTargets>,
     fit: Arc<FitResult>,
     exaggeration: f64,
     compute_ms: f64,
@@ -286,7 +286,7 @@ impl ExpressionsPanel {
 
     /// New targets from the solver thread: the weights stay, by name.
     pub fn set_targets(&mut self, solved: &SolvedExpressions) {
-        let pose = PoseTargets::new(&solved.targets);
+        let pose = solved.pose.clone();
         let old_names = self.names().to_vec();
         let weights = pose
             .names

@@ -193,6 +193,8 @@ pub struct SolvedExpressions {
     pub fit: Arc<FitResult>,
     pub exaggeration: f64,
     pub targets: Arc<ExpressionTargets>,
+    /// The same in the form a pose sums (made on the solver thread too).
+    pub pose: Arc<super::expression_pose::PoseTargets>,
     /// Computing them on the solver thread.
     pub compute_ms: f64,
 }

@@ -13,6 +13,7 @@ use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::Instant;
 
 use super::{Command, Events, SolveKind, SolvedExpressions, State, WorkerEvent};
+use crate::app::expression_pose::PoseTargets;
 use crate::expressions::{ExpressionNames, ExpressionTargets, Transfer, expression_targets_until};
 use crate::pipeline::head_positions;
 
@@ -65,6 +66,7 @@ pub(super) fn next_command(
                     id,
                     fit,
                     exaggeration: k,
+                    pose: Arc::new(PoseTargets::new(&targets)),
                     targets: Arc::new(targets),
                     compute_ms: start.elapsed().as_secs_f64() * 1e3,
                 };
