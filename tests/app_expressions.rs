@@ -90,8 +90,8 @@ fn landmark_box(
     let clip = viewport.camera.clip_from_world(w / h);
     let markers = &app.last_mesh().unwrap().markers_in_world;
     let (mut x0, mut y0, mut x1, mut y1) = (f32::MAX, f32::MAX, f32::MIN, f32::MIN);
-    for k in range {
-        let p = clip.project_point3(glam::Vec3::from_array(markers[k]));
+    for m in &markers[range] {
+        let p = clip.project_point3(glam::Vec3::from_array(*m));
         let (x, y) = ((p.x + 1.0) * 0.5 * w, (1.0 - p.y) * 0.5 * h);
         x0 = x0.min(x);
         y0 = y0.min(y);

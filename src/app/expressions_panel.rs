@@ -196,8 +196,6 @@ pub struct ExpressionsPanel {
     weights: Vec<f32>,
     /// The pose changed since the viewport last got it.
     pose_dirty: bool,
-    /// Poses uploaded to the viewport (neutral ones included).
-    poses_shown: u64,
     playback: Option<Playback>,
 }
 
@@ -238,11 +236,6 @@ impl ExpressionsPanel {
     /// How long the solver thread took to compute the targets in use.
     pub fn targets_compute_ms(&self) -> Option<f64> {
         self.targets.as_ref().map(|t| t.compute_ms)
-    }
-
-    /// How many poses were uploaded to the viewport.
-    pub fn poses_shown(&self) -> u64 {
-        self.poses_shown
     }
 
     /// The loaded recording.
@@ -424,7 +417,6 @@ impl ExpressionsPanel {
     /// its objects moved by the weighted sum of the targets' deltas.
     pub fn show_on(&mut self, viewport: &mut Viewport, mesh: &SolvedMesh) -> Result<(), String> {
         self.pose_dirty = false;
-        self.poses_shown += 1;
         match &self.targets {
             Some(t) if !self.is_neutral() => {
                 let (objects, markers) =
@@ -519,9 +511,17 @@ impl ExpressionsPanel {
             }
             (Some(_), _) => {}
         }
-        if self.targets.is_none() {
+        let Some(targets) = &self.targets else {
             return actions;
-        }
+        };
+        ui.label(
+            RichText::new(format!(
+                "{} targets, computed in {:.1} s on the solver thread",
+                targets.pose.names.len(),
+                targets.compute_ms / 1e3
+            ))
+            .weak(),
+        );
         ui.horizontal_wrapped(|ui| {
             ui.label("Presets:");
             for (p, preset) in PRESETS.iter().enumerate() {
