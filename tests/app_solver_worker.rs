@@ -203,6 +203,7 @@ fn final_fits_and_exports_are_what_caricature3d_fit_writes_after_previews() {
         landmarks: moved.clone(),
         settings: FitSettings::default(),
         exaggeration: 1.0,
+        animation: None,
     }));
     wait_for_export(&mut worker, Duration::from_secs(60));
     let cli = dir.path().join("cli.obj");
@@ -262,6 +263,7 @@ fn the_editors_glb_export_carries_parts_and_expressions_as_fit_writes_them() {
         landmarks: landmarks.clone(),
         settings: FitSettings::default(),
         exaggeration: 1.0,
+        animation: None,
     }));
     wait_for_export(&mut worker, Duration::from_secs(120));
     let space = common::space();

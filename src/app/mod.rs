@@ -6,11 +6,14 @@
 //! [`viewport`] (the 3D view), [`solver_worker`] (the solver thread),
 //! [`landmark_edit`] and [`undo`] (editing), [`session`] (session files and
 //! autosave), [`document`] (crash-safe autosaves and their restore),
-//! [`files`] (dialogs and file kinds) and [`file_chooser`] (the in-window
-//! chooser where no system dialog can open).
+//! [`files`] (dialogs and file kinds), [`file_chooser`] (the in-window
+//! chooser where no system dialog can open), [`expressions_panel`] and
+//! [`expression_pose`] (the fit's expressions posed on the preview).
 
 pub mod detection;
 pub mod document;
+pub mod expression_pose;
+pub mod expressions_panel;
 pub mod file_chooser;
 pub mod files;
 pub mod image_panel;
@@ -32,6 +35,7 @@ use crate::fitting::template::{place_in_box, place_in_image_centre};
 use crate::io::image_file::load_image;
 use crate::io::landmarks::{Landmarks, landmark_name};
 use detection::DetectionJob;
+use expressions_panel::ExpressionsPanel;
 use files::{DialogPurpose, FileDialogs, FileKind, file_kind, with_default_extension};
 use image_panel::{ImagePanel, PanelAction};
 use landmark_edit::LandmarkEditor;
@@ -170,6 +174,7 @@ pub struct EditorApp {
     /// The autosave the status line offers to restore.
     autosave_offer: Option<document::AutosaveOffer>,
     test_edits: Option<document::TestEdits>,
+    expressions: ExpressionsPanel,
 }
 
 impl EditorApp {
@@ -211,6 +216,7 @@ impl EditorApp {
             autosave_interval: AUTOSAVE_INTERVAL,
             autosave_offer: None,
             test_edits: document::TestEdits::from_env(),
+            expressions: ExpressionsPanel::default(),
         };
         if let Some(path) = app.autosave_path.clone() {
             // What a killed editor left half-written goes; the newest whole
@@ -394,8 +400,9 @@ impl EditorApp {
             Some(FileKind::Image) => self.open_image_with(ctx, path, None),
             Some(FileKind::Landmarks) => self.load_landmarks(path),
             Some(FileKind::Session) => self.load_session(path),
+            Some(FileKind::Recording) => self.open_recording(path),
             None => self.error(format!(
-                "{}: not an image (.png .jpg .webp .bmp .gif), landmarks (.txt .pts .json) or session (*.session.json)",
+                "{}: not an image (.png .jpg .webp .bmp .gif), landmarks (.txt .pts .json), session (*.session.json) or recording (.csv)",
                 path.display()
             )),
         }
@@ -699,6 +706,7 @@ impl EditorApp {
             landmarks: editor.landmarks().clone(),
             settings: self.settings.fit_settings(),
             exaggeration: self.settings.exaggeration,
+            animation: self.expressions.recording().cloned(),
         };
         if !self.worker.request_export(request) {
             self.error("the solver is busy: try the export again".into());
@@ -823,7 +831,7 @@ impl EditorApp {
                 WorkerEvent::Solved(mesh) => {
                     self.meshes_received += 1;
                     if let Some(viewport) = &mut self.viewport
-                        && let Err(e) = viewport.set_objects(&mesh.objects, &mesh.markers_in_world)
+                        && let Err(e) = self.expressions.show_on(viewport, &mesh)
                     {
                         self.error(e);
                     }
@@ -834,6 +842,10 @@ impl EditorApp {
                     self.status.latency_ms = mesh.changed_at.elapsed().as_secs_f64() * 1e3;
                     self.status.stopped = mesh.stopped;
                     self.last_mesh = Some(mesh);
+                }
+                WorkerEvent::Expressions(solved) => self.expressions.set_targets(&solved),
+                WorkerEvent::ExpressionsFailed { message, .. } => {
+                    self.error(format!("the expressions could not be computed: {message}"))
                 }
                 WorkerEvent::SolveFailed { message, .. } => {
                     self.error(format!("the fit failed: {message}"))
@@ -960,6 +972,7 @@ impl EditorApp {
             DialogPurpose::ExportObj => self.export(&with_default_extension(path, "obj")),
             DialogPurpose::ExportGlb => self.export(&with_default_extension(path, "glb")),
             DialogPurpose::OpenSession => self.load_session(&path),
+            DialogPurpose::OpenRecording => self.open_recording(&path),
             DialogPurpose::SaveSession => {
                 let path = if session::is_session_path(&path) {
                     path
@@ -1024,6 +1037,10 @@ impl EditorApp {
                     .clicked()
                 {
                     self.open_dialog(&ctx, DialogPurpose::SaveSession);
+                }
+                ui.separator();
+                if ui.button("Open recording…").clicked() {
+                    self.open_dialog(&ctx, DialogPurpose::OpenRecording);
                 }
                 if let Some(path) = self.autosave_path.clone()
                     && (path.is_file() || document::previous_autosave_path(&path).is_file())
@@ -1293,12 +1310,18 @@ impl eframe::App for EditorApp {
         egui::Panel::top("toolbar").show(ui, |ui| self.toolbar_ui(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status_ui(ui));
         let half = ui.available_width() * 0.5;
+        let mut open_recording = false;
         egui::Panel::right("viewport")
             .resizable(true)
             .default_size(half)
             .show(ui, |ui| match &mut self.viewport {
                 Some(viewport) => {
                     viewport.toolbar_ui(ui);
+                    let mesh = self.last_mesh.as_deref();
+                    match self.expressions.expressions_side_ui(ui, viewport, mesh) {
+                        Ok(wants_file) => open_recording = wants_file,
+                        Err(e) => self.errors.push(e),
+                    }
                     viewport.viewport_ui(ui);
                 }
                 None => {
@@ -1320,6 +1343,9 @@ impl eframe::App for EditorApp {
             };
             self.apply_panel_actions(actions);
         });
+        if open_recording {
+            self.open_dialog(&ctx, DialogPurpose::OpenRecording);
+        }
         self.prompt_ui(&ctx);
 
         self.send_solve();

@@ -28,6 +28,12 @@
 //! - Exports write the final fit of the landmarks and settings they name,
 //!   fitting them first if the last final fit was for others.
 //! - Results come back through a bounded channel with a repaint request.
+//! - After a final fit that ran to its end (and after a new k on it), the
+//!   worker computes the head's morph targets for the Expressions panel
+//!   ([`SolvedExpressions`]) while no command waits; any command stops
+//!   that and it starts again once the worker is idle ([`expression_job`]).
+
+mod expression_job;
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
@@ -41,7 +47,9 @@ use glam::DVec3;
 
 use crate::deformation::cache::load_or_build;
 use crate::deformation::{BasisSpec, DeformationSpace, Weights};
-use crate::expressions::{ExpressionBasis, ExpressionNames, Transfer, expression_basis};
+use crate::expressions::{
+    ExpressionBasis, ExpressionNames, ExpressionTargets, Transfer, expression_basis,
+};
 use crate::face_model::FaceModel;
 use crate::fitting::{
     FitPhase, FitPrecomputation, FitResult, FitSettings, StopCheck, StopToken, fit,
@@ -133,6 +141,9 @@ pub struct ExportRequest {
     pub landmarks: Landmarks,
     pub settings: FitSettings,
     pub exaggeration: f64,
+    /// The recording loaded in the Expressions panel, written as the glTF
+    /// animation (.glb/.gltf; an OBJ gets none), as `fit --animation` does.
+    pub animation: Option<Arc<crate::expressions::Recording>>,
 }
 
 /// Rebuild the last fit's mesh with another k.
@@ -203,11 +214,29 @@ impl SolvedMesh {
     }
 }
 
+/// The morph targets of a shown mesh's head, for the Expressions panel.
+pub struct SolvedExpressions {
+    /// The mesh (its id) whose head they move.
+    pub id: u64,
+    pub fit: Arc<FitResult>,
+    pub exaggeration: f64,
+    pub targets: Arc<ExpressionTargets>,
+    /// The same in the form a pose sums (made on the solver thread too).
+    pub pose: Arc<super::expression_pose::PoseTargets>,
+    /// Computing them on the solver thread.
+    pub compute_ms: f64,
+}
+
 pub enum WorkerEvent {
     Loading(String),
     Ready(Arc<SpaceInfo>),
     LoadFailed(String),
     Solved(Box<SolvedMesh>),
+    Expressions(Box<SolvedExpressions>),
+    ExpressionsFailed {
+        id: u64,
+        message: String,
+    },
     SolveFailed {
         id: u64,
         message: String,
@@ -506,6 +535,8 @@ struct State {
     /// The last final fit that ran to its end (for exports).
     last_final: Option<Kept>,
     warm_start: Option<Weights>,
+    /// The shown mesh (id, k) of `last` whose targets are still to compute.
+    targets_owed: Option<(u64, f64)>,
 }
 
 fn run(source: SpaceSource, commands: Receiver<Command>, events: &Events, shared: &Shared<'_>) {
@@ -546,11 +577,11 @@ fn run(source: SpaceSource, commands: Receiver<Command>, events: &Events, shared
         last: None,
         last_final: None,
         warm_start: None,
+        targets_owed: None,
     };
     loop {
-        let first = match commands.recv() {
-            Ok(c) => c,
-            Err(_) => return,
+        let Some(first) = expression_job::next_command(&mut state, &commands, events) else {
+            return;
         };
         let mut drained = Drained {
             solve: None,
@@ -591,6 +622,9 @@ fn run(source: SpaceSource, commands: Receiver<Command>, events: &Events, shared
                         message,
                     }
                 });
+            if let WorkerEvent::Solved(mesh) = &event {
+                expression_job::owe_targets(&mut state, mesh.id, request.exaggeration);
+            }
             if !events.send(event) {
                 return;
             }
@@ -698,7 +732,12 @@ fn export_final(state: &mut State, export: &ExportRequest) -> Result<(), String>
                 basis,
                 transfer: Transfer::default(),
                 names: ExpressionNames::default(),
-                animation: None,
+                animation: export.animation.as_deref().filter(|_| {
+                    !matches!(
+                        crate::export::Format::from_path(&export.path),
+                        Ok(crate::export::Format::Obj)
+                    )
+                }),
             }),
     )
     .map_err(|e| e.to_string())
@@ -802,6 +841,10 @@ fn solve(state: &mut State, request: SolveRequest, shared: &Shared<'_>) -> Worke
         state.last_final = Some(kept.clone());
     }
     state.last = Some(kept);
+    state.targets_owed = None;
+    if outcome.is_ok() {
+        expression_job::owe_targets(state, id, request.exaggeration);
+    }
     match outcome {
         Ok((objects, markers_in_world)) => WorkerEvent::Solved(Box::new(SolvedMesh {
             id,

@@ -29,7 +29,7 @@ pub use recording::{
 };
 pub use targets::{
     EYE_LOOK_HORIZONTAL_DEG, EYE_LOOK_VERTICAL_DEG, ExpressionTargets, PartTargets,
-    expression_targets, eye_look_rotation,
+    expression_targets, expression_targets_until, eye_look_rotation,
 };
 pub use transfer::{FittedFrame, Transfer};
 
