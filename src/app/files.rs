@@ -34,6 +34,7 @@ impl DialogPurpose {
             Self::ExportGlb => "Export GLB",
             Self::OpenSession => "Open a session",
             Self::SaveSession => "Save the session",
+            Self::OpenRecording => "Open a recording (Live Link Face or plain CSV)",
         }
     }
 
@@ -46,6 +47,7 @@ impl DialogPurpose {
             Self::ExportObj => &["obj"],
             Self::ExportGlb => &["glb"],
             Self::OpenSession | Self::SaveSession => &SESSION,
+            Self::OpenRecording => &["csv"],
         }
     }
 
