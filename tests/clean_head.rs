@@ -141,6 +141,39 @@ fn dev_caricatures_fit_clean_heads() {
     );
 }
 
+/// Fits dev caricature `n` with landmark `k` moved by `(dx, dy) x step`
+/// pixels and asserts the drag keeps the head clean: no crossing pairs away
+/// from the lips, no edge stretched over twice `undragged`'s largest
+/// stretch, landmarks met.
+fn assert_drag_clean(
+    n: u32,
+    landmarks: &Landmarks,
+    undragged: &Quality,
+    k: usize,
+    (dx, dy): (f64, f64),
+    step: f64,
+) {
+    let mut moved = landmarks.clone();
+    moved.points[k][0] += dx * step;
+    moved.points[k][1] += dy * step;
+    let r = fit_dev(n, &moved);
+    let q = quality(&r);
+    let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
+    assert_eq!(q.crossing, 0, "{what}: crossing pairs");
+    assert!(
+        q.stretch <= 2.0 * undragged.stretch,
+        "{what}: stretch {} against {}",
+        q.stretch,
+        undragged.stretch
+    );
+    assert!(
+        r.rms_px.inner <= 0.05,
+        "{what}: inner RMS {}",
+        r.rms_px.inner
+    );
+    assert!(r.rms_px.all <= 0.5, "{what}: RMS {}", r.rms_px.all);
+}
+
 /// Jaw and chin dragged by 10% of the face width
 /// (the landmarks' bounding-box width) in five directions: no crossing
 /// triangles away from the lips, landmarks met, and no spike (no edge
@@ -156,21 +189,8 @@ fn dragged_landmarks_keep_the_head_clean() {
         let [x0, _, x1, _] = landmarks.bounding_box();
         let step = 0.1 * (x1 - x0);
         for k in [2usize, 5, 8, 11, 14] {
-            for (dx, dy) in [(0.0, 1.0), (0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (0.7, 0.7)] {
-                let mut moved = landmarks.clone();
-                moved.points[k][0] += dx * step;
-                moved.points[k][1] += dy * step;
-                let r = fit_dev(n, &moved);
-                let q = quality(&r);
-                let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
-                assert_eq!(q.crossing, 0, "{what}: crossing pairs");
-                assert!(
-                    q.stretch <= 2.0 * undragged.stretch,
-                    "{what}: stretch {} against {}",
-                    q.stretch,
-                    undragged.stretch
-                );
-                assert!(r.rms_px.all <= 0.5, "{what}: RMS {}", r.rms_px.all);
+            for direction in [(0.0, 1.0), (0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (0.7, 0.7)] {
+                assert_drag_clean(n, &landmarks, &undragged, k, direction, step);
             }
         }
     }
@@ -199,26 +219,8 @@ fn far_drags_that_fold_space_are_carried_by_the_flow() {
         let undragged = quality(&fit_dev(n, &landmarks));
         let [x0, _, x1, _] = landmarks.bounding_box();
         let step = 0.1 * (x1 - x0);
-        for &(_, k, (dx, dy)) in cases.iter().filter(|c| c.0 == n) {
-            let mut moved = landmarks.clone();
-            moved.points[k][0] += dx * step;
-            moved.points[k][1] += dy * step;
-            let r = fit_dev(n, &moved);
-            let q = quality(&r);
-            let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
-            assert_eq!(q.crossing, 0, "{what}: crossing pairs");
-            assert!(
-                q.stretch <= 2.0 * undragged.stretch,
-                "{what}: stretch {} against {}",
-                q.stretch,
-                undragged.stretch
-            );
-            assert!(
-                r.rms_px.inner <= 0.05,
-                "{what}: inner RMS {}",
-                r.rms_px.inner
-            );
-            assert!(r.rms_px.all <= 0.5, "{what}: RMS {}", r.rms_px.all);
+        for &(_, k, direction) in cases.iter().filter(|c| c.0 == n) {
+            assert_drag_clean(n, &landmarks, &undragged, k, direction, step);
         }
     }
 }
