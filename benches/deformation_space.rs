@@ -58,5 +58,10 @@ fn benches(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(all, benches);
+criterion_group! {
+    name = all;
+    // No plots: criterion's plotters backend panics where no font is installed.
+    config = Criterion::default().without_plots();
+    targets = benches
+}
 criterion_main!(all);

@@ -67,7 +67,8 @@ fn bench(c: &mut Criterion) {
 
 criterion_group! {
     name = benches;
-    config = Criterion::default().sample_size(20);
+    // No plots: criterion's plotters backend panics where no font is installed.
+    config = Criterion::default().sample_size(20).without_plots();
     targets = bench
 }
 criterion_main!(benches);

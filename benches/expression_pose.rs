@@ -143,5 +143,10 @@ fn benches(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(expression_pose, benches);
+criterion_group! {
+    name = expression_pose;
+    // No plots: criterion's plotters backend panics where no font is installed.
+    config = Criterion::default().without_plots();
+    targets = benches
+}
 criterion_main!(expression_pose);
