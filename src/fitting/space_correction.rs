@@ -261,21 +261,19 @@ fn field_jacobians(
             Column::Kernel(v) => kernels.push((basis.scaled[v as usize], w)),
         }
     }
-    basis
-        .scaled
-        .iter()
-        .map(|&x| {
-            let mut j = affine;
-            for &(c, w) in &kernels {
-                let d = x - c;
-                let r = d.length();
-                if r > 1e-12 {
-                    j += outer(w, d / r);
-                }
+    let mut jacobians = vec![glam::DMat3::ZERO; basis.scaled.len()];
+    for_each_in_halves(&basis.scaled, &mut jacobians, |&x| {
+        let mut j = affine;
+        for &(c, w) in &kernels {
+            let d = x - c;
+            let r = d.length();
+            if r > 1e-12 {
+                j += outer(w, d / r);
             }
-            j
-        })
-        .collect()
+        }
+        j
+    });
+    jacobians
 }
 
 /// How far from the lip landmark vertices the field is checked for folds
@@ -290,6 +288,24 @@ fn min_determinant(basis: &SpaceCorrectionBasis, jacobians: &[glam::DMat3], t: f
         .filter(|(_, away)| **away)
         .map(|(j, _)| (glam::DMat3::IDENTITY + *j * t).determinant())
         .fold(f64::INFINITY, f64::min)
+}
+
+/// `output[i] = f(&input[i])`, the two halves on two threads (each entry
+/// depends on its input alone, so the result does not depend on the
+/// scheduling).
+fn for_each_in_halves<A: Sync, B: Send>(input: &[A], output: &mut [B], f: impl Fn(&A) -> B + Sync) {
+    let half = input.len() / 2;
+    let (in_a, in_b) = input.split_at(half);
+    let (out_a, out_b) = output.split_at_mut(half);
+    let fill = |i: &[A], o: &mut [B]| {
+        for (x, y) in i.iter().zip(o.iter_mut()) {
+            *y = f(x);
+        }
+    };
+    std::thread::scope(|scope| {
+        scope.spawn(|| fill(in_b, out_b));
+        fill(in_a, out_a);
+    });
 }
 
 fn outer(a: DVec3, b: DVec3) -> glam::DMat3 {
@@ -352,13 +368,14 @@ fn flow_to_targets(
         let b: Vec<DVec3> = (0..n)
             .map(|j| DVec3::new(rhs[(j, 0)], rhs[(j, 1)], rhs[(j, 2)]))
             .collect();
-        for (xi, v) in x.iter().zip(velocity.iter_mut()) {
+        let spline = |xi: &DVec3| {
             let mut u = b[k] + b[k + 1] * xi.x + b[k + 2] * xi.y + b[k + 3] * xi.z;
             for (cj, bj) in c.iter().zip(&b[..k]) {
                 u += *bj * xi.distance(*cj);
             }
-            *v = u;
-        }
+            u
+        };
+        for_each_in_halves(&x, &mut velocity, spline);
         for (xi, v) in x.iter_mut().zip(&velocity) {
             *xi += *v;
         }
