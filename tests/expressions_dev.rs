@@ -51,6 +51,26 @@ fn targets(r: &FitResult, transfer: Transfer) -> ExpressionTargets {
     .expect("targets")
 }
 
+/// The default (composed) targets of `r` with the parts, named by `naming`,
+/// and the parts model they were placed with.
+fn targets_with_parts(r: &FitResult, naming: ExpressionNames) -> (ExpressionTargets, PartsModel) {
+    let space = common::space();
+    let basis = expression_basis(space, common::face_model(), false).expect("basis");
+    let parts = PartsModel::new(common::face_model()).expect("parts");
+    let t = expression_targets(
+        space,
+        Some(&parts),
+        r,
+        &r.positions,
+        1.0,
+        &basis,
+        Transfer::Composed,
+        naming,
+    )
+    .expect("targets");
+    (t, parts)
+}
+
 fn lm(k: usize) -> usize {
     common::space().landmark_sets.landmarks[k] as usize
 }
@@ -191,20 +211,7 @@ fn expressions_move_the_dev_caricatures_as_named() {
 #[test]
 fn weight_zero_is_the_exported_head_and_parts_follow() {
     let r = fit_dev(3);
-    let space = common::space();
-    let basis = expression_basis(space, common::face_model(), false).expect("basis");
-    let parts = PartsModel::new(common::face_model()).expect("parts");
-    let t = expression_targets(
-        space,
-        Some(&parts),
-        &r,
-        &r.positions,
-        1.0,
-        &basis,
-        Transfer::Composed,
-        ExpressionNames::Ict,
-    )
-    .expect("targets");
+    let (t, _) = targets_with_parts(&r, ExpressionNames::Ict);
     assert_eq!(t.names, common::face_model().expression_names);
     // At weight 0 the target is the head: the deltas are what moves.
     let neutral = t.head_at(&r.positions, "jawOpen", 0.0).unwrap();
@@ -233,19 +240,7 @@ fn eye_look_targets_turn_the_eyeballs() {
     use caricature3d::parts::{PartKind, SCLERA_LEFT, eyeball_centre, place_parts};
     let r = fit_dev(3);
     let space = common::space();
-    let basis = expression_basis(space, common::face_model(), false).expect("basis");
-    let parts = PartsModel::new(common::face_model()).expect("parts");
-    let t = expression_targets(
-        space,
-        Some(&parts),
-        &r,
-        &r.positions,
-        1.0,
-        &basis,
-        Transfer::Composed,
-        ExpressionNames::Arkit,
-    )
-    .expect("targets");
+    let (t, parts) = targets_with_parts(&r, ExpressionNames::Arkit);
     let placed = place_parts(&parts, &r.positions).expect("placed");
     let eyeball = |kind: PartKind| placed.iter().find(|p| p.kind == kind).unwrap();
     let gaze = |p: &[DVec3]| {
