@@ -284,39 +284,32 @@ impl FileDialogs {
                     dialog = dialog.set_file_name(name);
                 }
                 let session_ext = SESSION_SUFFIX.trim_start_matches('.');
+                let dialog = dialog.set_title(purpose.title());
                 let picked = match purpose {
-                    DialogPurpose::OpenImage => dialog
-                        .set_title("Open a caricature image")
-                        .add_filter("images", &IMAGE_EXTENSIONS)
-                        .pick_file(),
+                    DialogPurpose::OpenImage => {
+                        dialog.add_filter("images", &IMAGE_EXTENSIONS).pick_file()
+                    }
                     DialogPurpose::OpenLandmarks => dialog
-                        .set_title("Open landmarks")
                         .add_filter("landmarks", &LANDMARK_EXTENSIONS)
                         .pick_file(),
                     DialogPurpose::SaveLandmarks => dialog
-                        .set_title("Save landmarks (.txt, .pts or .json)")
                         .add_filter("landmarks", &LANDMARK_EXTENSIONS)
                         .save_file(),
-                    DialogPurpose::ExportObj => dialog
-                        .set_title("Export OBJ")
-                        .add_filter("Wavefront OBJ", &["obj"])
-                        .save_file(),
-                    DialogPurpose::ExportGlb => dialog
-                        .set_title("Export GLB")
-                        .add_filter("glTF binary", &["glb"])
-                        .save_file(),
+                    DialogPurpose::ExportObj => {
+                        dialog.add_filter("Wavefront OBJ", &["obj"]).save_file()
+                    }
+                    DialogPurpose::ExportGlb => {
+                        dialog.add_filter("glTF binary", &["glb"]).save_file()
+                    }
                     DialogPurpose::OpenSession => dialog
-                        .set_title("Open a session")
                         .add_filter("session", &[session_ext, "json"])
                         .pick_file(),
                     DialogPurpose::SaveSession => dialog
-                        .set_title("Save the session")
                         .add_filter("session", &[session_ext, "json"])
                         .save_file(),
-                    DialogPurpose::OpenRecording => dialog
-                        .set_title("Open a recording (Live Link Face or plain CSV)")
-                        .add_filter("recording", &["csv"])
-                        .pick_file(),
+                    DialogPurpose::OpenRecording => {
+                        dialog.add_filter("recording", &["csv"]).pick_file()
+                    }
                 };
                 let _ = sender.send(picked);
                 repaint();
