@@ -40,15 +40,15 @@ fn benches(c: &mut Criterion) {
     w.scale[3] = 1.0;
     let t = space.blend(&w).unwrap().gradients();
     group.bench_function("solve_only", |b| {
-        let mut rhs = deformation_rhs(&space.reference.positions, &space.edge_weights, &t);
+        let mut rhs = deformation_rhs(&space.reference().positions, &space.edge_weights(), &t);
         add_anchor(
-            &space.precomputation,
+            &space.precomputation(),
             &mut rhs,
-            space.reference.positions[space.anchor],
+            space.reference().positions[space.anchor()],
         );
         b.iter(|| {
             let mut x = rhs.clone();
-            space.precomputation.solve_in_place(x.as_mut());
+            space.precomputation().solve_in_place(x.as_mut());
             x
         })
     });

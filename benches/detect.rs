@@ -6,7 +6,7 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use caricature3d::detect::template::refine;
+use caricature3d::detect::refine::refine;
 use caricature3d::detect::{
     DetectOptions, DetectorSettings, FaceBox, FaceDetector, LandmarkDetector, ShapePredictor,
     locate_model, to_dlib_gray,

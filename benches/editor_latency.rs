@@ -26,7 +26,7 @@ use caricature3d::deformation::BasisSpec;
 use caricature3d::deformation::cache::load_or_build;
 use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{FitPrecomputation, FitSettings, fit};
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {

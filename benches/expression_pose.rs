@@ -16,7 +16,7 @@ use caricature3d::app::solver_worker::{
     SolveKind, SolveRequest, SolvedExpressions, SolvedMesh, SolverWorker, SpaceSource, WorkerEvent,
 };
 use caricature3d::fitting::FitSettings;
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::render::{GpuContext, MeshRenderer};
 use criterion::{Criterion, criterion_group, criterion_main};
 

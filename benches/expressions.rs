@@ -14,7 +14,7 @@ use caricature3d::expressions::{
 };
 use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{FitPrecomputation, FitSettings};
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::parts::PartsModel;
 use caricature3d::pipeline::{ExpressionOptions, fit_for_export, write_result_with_expressions};
 use criterion::{Criterion, criterion_group, criterion_main};

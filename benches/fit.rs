@@ -12,7 +12,7 @@ use caricature3d::deformation::{BasisSpec, Weights};
 use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::p_step::{LandmarkTerm, p_step_refactor, p_step_woodbury};
 use caricature3d::fitting::{FitPrecomputation, FitSettings, estimate_camera, fit};
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec2;
 
@@ -97,10 +97,10 @@ fn benches(c: &mut Criterion) {
         .map(|p| DVec2::new(p[0], -p[1]))
         .collect();
     let points: Vec<_> = space
-        .landmark_sets
+        .landmark_sets()
         .landmarks
         .iter()
-        .map(|&v| space.reference.positions[v as usize])
+        .map(|&v| space.reference().positions[v as usize])
         .collect();
     group.bench_function("camera", |b| {
         b.iter(|| estimate_camera(&points, &targets, h as f64))
@@ -112,20 +112,20 @@ fn benches(c: &mut Criterion) {
         .gradients();
     let term = LandmarkTerm {
         camera: &camera,
-        vertices: &space.landmark_sets.landmarks,
+        vertices: &space.landmark_sets().landmarks,
         targets_up: &targets,
         weight: 100.0,
     };
-    let anchor = space.reference.positions[space.anchor];
+    let anchor = space.reference().positions[space.anchor()];
     group.bench_function("p_step_woodbury", |b| {
         b.iter(|| {
-            let rhs = deformation_rhs(&space.reference.positions, &space.edge_weights, &t);
+            let rhs = deformation_rhs(&space.reference().positions, &space.edge_weights(), &t);
             p_step_woodbury(&space, &pre.green, rhs, anchor, &term)
         })
     });
     group.bench_function("p_step_refactor", |b| {
         b.iter(|| {
-            let rhs = deformation_rhs(&space.reference.positions, &space.edge_weights, &t);
+            let rhs = deformation_rhs(&space.reference().positions, &space.edge_weights(), &t);
             p_step_refactor(&space, &rhs, anchor, &term).expect("solve")
         })
     });

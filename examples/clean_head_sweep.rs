@@ -21,7 +21,7 @@ use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{
     DEFAULT_WEIGHT_RIDGE, FitPrecomputation, FitResult, FitSettings, PStepMethod, fit,
 };
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::mesh::{
     align_similarity, count_folds, crossing_triangle_pairs, lip_triangles, max_edge_stretch,
     triangle_normal,
@@ -60,8 +60,8 @@ struct Measure<'a> {
 
 impl Measure<'_> {
     fn quality(&self, positions: &[DVec3]) -> Quality {
-        let tris = &self.space.reference.triangles;
-        let lm = self.space.landmark_sets.landmarks;
+        let tris = &self.space.reference().triangles;
+        let lm = self.space.landmark_sets().landmarks;
         let near = lip_triangles(positions, tris, &self.lips, [lm[48], lm[54]], 0.25);
         let skip = |t: usize| near[t] || self.near_ref[t];
         let away: Vec<[u32; 3]> = (0..tris.len())
@@ -72,7 +72,7 @@ impl Measure<'_> {
             crossing: crossing_triangle_pairs(positions, tris, &skip),
             folds: count_folds(positions, tris, 120.0),
             folds_away: count_folds(positions, &away, 120.0),
-            stretch: max_edge_stretch(&self.space.reference.positions, positions, tris),
+            stretch: max_edge_stretch(&self.space.reference().positions, positions, tris),
         }
     }
 
@@ -81,8 +81,8 @@ impl Measure<'_> {
     /// few pairs' distance and normals on the reference.
     fn diagnose(&self, r: &FitResult) -> anyhow::Result<()> {
         let space = self.space;
-        let (tris, rp) = (&space.reference.triangles, &space.reference.positions);
-        let lm = space.landmark_sets.landmarks;
+        let (tris, rp) = (&space.reference().triangles, &space.reference().positions);
+        let lm = space.landmark_sets().landmarks;
         let centroid = |t: usize| tris[t].iter().map(|&v| rp[v as usize]).sum::<DVec3>() / 3.0;
         let nearest = |t: usize| {
             let c = centroid(t);
@@ -137,10 +137,13 @@ fn main() -> anyhow::Result<()> {
         &root.join("target/test-cache"),
         &mut |_, _, _| {},
     )?;
-    let (tris, lm) = (&space.reference.triangles, space.landmark_sets.landmarks);
+    let (tris, lm) = (
+        &space.reference().triangles,
+        space.landmark_sets().landmarks,
+    );
     let lips: Vec<u32> = lm[48..68].to_vec();
     let near_ref = lip_triangles(
-        &space.reference.positions,
+        &space.reference().positions,
         tris,
         &lips,
         [lm[48], lm[54]],
@@ -151,7 +154,7 @@ fn main() -> anyhow::Result<()> {
         lips,
         near_ref,
     };
-    let reference = measure.quality(&space.reference.positions);
+    let reference = measure.quality(&space.reference().positions);
     println!(
         "reference: folds {} ({} away from the lips), crossing away from lips {}",
         reference.folds,

@@ -15,7 +15,7 @@ use caricature3d::deformation::cache::{default_cache_dir, load_or_build};
 use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{FitPrecomputation, FitSettings, PStepMethod, fit};
 use caricature3d::io::image_file::load_image;
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::parts::PartsModel;
 use caricature3d::pipeline::assemble_head;
 use caricature3d::render::{

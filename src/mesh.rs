@@ -104,7 +104,7 @@ pub fn similarity_transform(
         cov += outer(b, a);
         var_a += a.length_squared();
     }
-    let polar = crate::deformation::polar::polar_decomposition(cov);
+    let polar = crate::geometry::polar::polar_decomposition(cov);
     let r = polar.rotation;
     let s = if allow_scale && var_a > 0.0 {
         // trace(R^T cov) / var_a

@@ -23,7 +23,7 @@ use crate::fitting::{
     CameraReport, FitError, FitPrecomputation, FitResult, FitSettings, IterationReport, Rms,
     Timing, fit,
 };
-use crate::io::landmarks::Landmarks;
+use crate::landmarks::Landmarks;
 use crate::parts::{
     EYE_LANDMARKS, PartKind, PartsError, PartsModel, bake_eye_texture, eye_texture, place_parts,
     sclera_colour,
@@ -68,7 +68,7 @@ pub fn fit_report<'a>(
         rms_px: result.rms_px,
         iterations: &result.iterations,
         weights: WeightsReport {
-            names: &space.basis_names,
+            names: space.basis_names(),
             rotation: &result.weights.rotation,
             scale: &result.weights.scale,
         },
@@ -238,8 +238,8 @@ pub fn assemble_head(
     let mut timing = AssemblyTiming::default();
     let t0 = Instant::now();
     let (uv, texture) = bake_texture(
-        &space.reference.positions,
-        &space.reference.triangles,
+        &space.reference().positions,
+        &space.reference().triangles,
         result,
         image,
     );
@@ -248,7 +248,7 @@ pub fn assemble_head(
     let mut objects = vec![NamedObject {
         name: FACE_OBJECT.into(),
         positions,
-        triangles: space.reference.triangles.clone(),
+        triangles: space.reference().triangles.clone(),
         uv: Some(uv),
         material: ObjectMaterial {
             name: FACE_OBJECT.into(),
@@ -641,7 +641,7 @@ pub fn write_expression_objs(
         let mut objects = vec![PlainObject {
             name: FACE_OBJECT.to_string(),
             positions: moved(&head, Some(&targets.head[k])),
-            triangles: &space.reference.triangles,
+            triangles: &space.reference().triangles,
             colour: [230, 200, 180],
         }];
         if let Some(model) = parts {
@@ -866,7 +866,7 @@ pub fn head_objects(
         HeadObject {
             name: FACE_OBJECT.to_string(),
             positions: head,
-            triangles: Arc::new(space.reference.triangles.clone()),
+            triangles: Arc::new(space.reference().triangles.clone()),
             uv: face.uv,
             texture: face.image,
         },

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use caricature3d::app::solver_worker::SpaceSource;
 use caricature3d::app::{EditorApp, EditorOptions};
-use caricature3d::io::landmarks::{Landmarks, mirror_partner};
+use caricature3d::landmarks::{Landmarks, mirror_partner};
 use egui::{Key, Modifiers, Pos2, Vec2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;

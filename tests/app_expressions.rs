@@ -379,7 +379,7 @@ fn presets_pose_the_preview_and_a_new_exaggeration_gets_its_own_targets() {
 fn the_solver_thread_sends_each_final_fits_targets_after_its_mesh_and_a_newer_request_stops_them() {
     use caricature3d::app::solver_worker::{SolveKind, SolveRequest, SolverWorker, WorkerEvent};
     use caricature3d::fitting::FitSettings;
-    use caricature3d::io::landmarks::Landmarks;
+    use caricature3d::landmarks::Landmarks;
     use std::sync::Arc;
 
     let (image_path, landmark_file) = common::dev_caricature(1);

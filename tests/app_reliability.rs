@@ -21,7 +21,7 @@ use caricature3d::app::{EditorApp, EditorOptions};
 use caricature3d::fitting::{
     FitPhase, FitPrecomputation, FitSettings, StopToken, Termination, fit,
 };
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use egui::Vec2;
 use egui::accesskit::Role;
 use egui_kittest::Harness;

@@ -12,7 +12,7 @@ use caricature3d::app::solver_worker::{
     SolveKind, SolveRequest, SolvedMesh, SolverWorker, SpaceSource, WorkerEvent,
 };
 use caricature3d::fitting::FitSettings;
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 
 fn request(
     worker: &mut SolverWorker,

@@ -8,8 +8,8 @@ use glam::DVec3;
 #[test]
 fn a_rigid_motion_of_the_handles_moves_the_mesh_rigidly() {
     let space = common::space();
-    let rest = &space.reference.positions;
-    let size = space.face_width;
+    let rest = &space.reference().positions;
+    let size = space.face_width();
     let r = rotation_from_euler(0.3, -0.5, 0.2);
     let t = DVec3::new(3.0, -1.0, 2.0);
     let moved: Vec<DVec3> = rest.iter().map(|p| r * *p + t).collect();
@@ -25,7 +25,7 @@ fn a_rigid_motion_of_the_handles_moves_the_mesh_rigidly() {
         handle_weight: 1e10,
         landmark_weight: 0.0,
     };
-    let pre = ArapPrecomputation::new(rest, &space.reference.triangles, &c).unwrap();
+    let pre = ArapPrecomputation::new(rest, &space.reference().triangles, &c).unwrap();
     // From the handles' best rigid fit, the rigid pose is kept exactly.
     let out = pre.solve(&pre.initial_guess(&handles), 5);
     let worst = out
@@ -54,9 +54,9 @@ fn a_rigid_motion_of_the_handles_moves_the_mesh_rigidly() {
 fn handles_pull_the_mesh_smoothly() {
     // A non-rigid pull: one handle moves; the mesh follows without flipping.
     let space = common::space();
-    let rest = &space.reference.positions;
-    let nose = space.landmark_sets.landmarks[30];
-    let back = space.anchor as u32;
+    let rest = &space.reference().positions;
+    let nose = space.landmark_sets().landmarks[30];
+    let back = space.anchor() as u32;
     let handles = [
         (nose, rest[nose as usize] + DVec3::new(0.0, 0.0, 2.0)),
         (back, rest[back as usize]),
@@ -68,10 +68,10 @@ fn handles_pull_the_mesh_smoothly() {
         handle_weight: 1e6,
         landmark_weight: 0.0,
     };
-    let pre = ArapPrecomputation::new(rest, &space.reference.triangles, &c).unwrap();
+    let pre = ArapPrecomputation::new(rest, &space.reference().triangles, &c).unwrap();
     let out = pre.solve(rest, 10);
     assert!((out[nose as usize] - rest[nose as usize] - DVec3::new(0.0, 0.0, 2.0)).length() < 0.01);
     let inverted =
-        caricature3d::mesh::count_inverted_triangles(rest, &out, &space.reference.triangles);
+        caricature3d::mesh::count_inverted_triangles(rest, &out, &space.reference().triangles);
     assert_eq!(inverted, 0);
 }

@@ -5,7 +5,7 @@ mod common;
 use caricature3d::baselines::arap::{ArapConstraints, ArapPrecomputation};
 use caricature3d::baselines::linear_model::{LinearFitSettings, LinearModel, fit_linear};
 use caricature3d::fitting::{CameraLandmarks, FitPrecomputation, FitSettings, fit, landmark_rms};
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use glam::DVec2;
 
 #[test]
@@ -42,7 +42,7 @@ fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
             let base = fit_linear(
                 &linear,
                 &pre,
-                &space.landmark_sets.landmarks,
+                &space.landmark_sets().landmarks,
                 &landmarks,
                 [w, h],
                 &s,
@@ -74,8 +74,9 @@ fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
                     handle_weight: 0.0,
                     landmark_weight: 1e4,
                 };
-                let arap = ArapPrecomputation::new(&base.positions, &space.reference.triangles, &c)
-                    .unwrap();
+                let arap =
+                    ArapPrecomputation::new(&base.positions, &space.reference().triangles, &c)
+                        .unwrap();
                 let moved = arap.solve(&base.positions, 10);
                 let projected: Vec<[f64; 2]> = base
                     .landmark_vertices

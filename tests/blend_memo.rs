@@ -13,18 +13,18 @@ use caricature3d::deformation::{BasisSpec, DeformationSpace};
 use caricature3d::lm::LeastSquaresProblem;
 
 fn energy_through_problem(space: &DeformationSpace, theta: &[f64]) -> (f64, f64) {
-    let target = DeformationTarget::new(space, &space.reference.positions);
+    let target = DeformationTarget::new(space, &space.reference().positions);
     let mut problem = WeightProblem {
         space,
         target: &target,
         method: WStepMethod::FixedHessian,
-        quasi_newton: QuasiNewton::new(&space.weight_hessian),
+        quasi_newton: QuasiNewton::new(&space.weight_hessian()),
         stop: None,
         memo: BlendMemo::default(),
         ridge: 0.0,
     };
     let through = problem.energy(theta);
-    let direct = deformation_energy(space, &space.compact.blend(theta).gradients(), &target);
+    let direct = deformation_energy(space, &space.compact().blend(theta).gradients(), &target);
     (through, direct)
 }
 

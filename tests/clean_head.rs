@@ -7,7 +7,7 @@
 mod common;
 
 use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::mesh::{
     count_crossing_triangle_pairs, count_folds, lip_triangles, max_edge_stretch,
 };
@@ -28,12 +28,12 @@ struct Quality {
 /// away from the lips, the largest edge stretch.
 fn quality(r: &FitResult) -> Quality {
     let space = common::space();
-    let tris = &space.reference.triangles;
-    let lm = space.landmark_sets.landmarks;
+    let tris = &space.reference().triangles;
+    let lm = space.landmark_sets().landmarks;
     let lips: Vec<u32> = lm[48..68].to_vec();
     let near_fit = lip_triangles(&r.positions, tris, &lips, [lm[48], lm[54]], 0.25);
     let near_ref = lip_triangles(
-        &space.reference.positions,
+        &space.reference().positions,
         tris,
         &lips,
         [lm[48], lm[54]],
@@ -49,7 +49,7 @@ fn quality(r: &FitResult) -> Quality {
         }),
         folds: count_folds(&r.positions, tris, 120.0),
         folds_away: count_folds(&r.positions, &away, 120.0),
-        stretch: max_edge_stretch(&space.reference.positions, &r.positions, tris),
+        stretch: max_edge_stretch(&space.reference().positions, &r.positions, tris),
     }
 }
 
@@ -74,29 +74,29 @@ fn fit_dev(n: u32, landmarks: &Landmarks) -> FitResult {
 #[test]
 fn reference_head_has_eight_folds_and_no_crossings() {
     let space = common::space();
-    let tris = &space.reference.triangles;
-    let lm = space.landmark_sets.landmarks;
+    let tris = &space.reference().triangles;
+    let lm = space.landmark_sets().landmarks;
     let lips: Vec<u32> = lm[48..68].to_vec();
     let near = lip_triangles(
-        &space.reference.positions,
+        &space.reference().positions,
         tris,
         &lips,
         [lm[48], lm[54]],
         0.25,
     );
-    assert_eq!(count_folds(&space.reference.positions, tris, 120.0), 8);
+    assert_eq!(count_folds(&space.reference().positions, tris, 120.0), 8);
     // All eight at the lips.
     let away: Vec<[u32; 3]> = (0..tris.len())
         .filter(|&t| !near[t])
         .map(|t| tris[t])
         .collect();
-    assert_eq!(count_folds(&space.reference.positions, &away, 120.0), 0);
+    assert_eq!(count_folds(&space.reference().positions, &away, 120.0), 0);
     assert_eq!(
-        count_crossing_triangle_pairs(&space.reference.positions, tris, &|t| near[t]),
+        count_crossing_triangle_pairs(&space.reference().positions, tris, &|t| near[t]),
         0
     );
     // Without the lip mask the closed lips cross (the measure sees them).
-    assert!(count_crossing_triangle_pairs(&space.reference.positions, tris, &|_| false) > 50);
+    assert!(count_crossing_triangle_pairs(&space.reference().positions, tris, &|_| false) > 50);
 }
 
 #[test]

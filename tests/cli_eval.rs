@@ -8,8 +8,13 @@ use std::process::Command;
 fn eval_writes_a_table_where_ours_beats_the_baselines() {
     common::space();
     let out = tempfile::tempdir().unwrap();
-    let res = Command::new(env!("CARGO_BIN_EXE_caricature3d"))
-        .args(["eval", "--limit", "3", "--dir"])
+    let mut eval = Command::new(env!("CARGO_BIN_EXE_caricature3d"));
+    eval.args(["eval", "--limit", "3", "--dir"]);
+    // A build without the renderer (`--no-default-features`) makes the
+    // tables only.
+    #[cfg(not(feature = "render"))]
+    eval.arg("--no-pictures");
+    let res = eval
         .arg(common::shared_dir().join("caricature-data/dev"))
         .arg("--out")
         .arg(out.path())
@@ -40,6 +45,7 @@ fn eval_writes_a_table_where_ours_beats_the_baselines() {
     }
     // The sheets: 9 tiles (image, then 4 methods x front and side), and the
     // mesh tiles are not blank in the face area.
+    #[cfg(feature = "render")]
     for image in ["1", "3", "6"] {
         let sheet = image::open(out.path().join(format!("sheet_{image}.png")))
             .unwrap()
@@ -59,13 +65,19 @@ fn eval_writes_a_table_where_ours_beats_the_baselines() {
             );
         }
     }
-    let chart = image::open(out.path().join("error_per_method.png"))
-        .unwrap()
-        .to_rgb8();
-    let colours: std::collections::HashSet<[u8; 3]> = chart.pixels().map(|p| p.0).collect();
-    assert!(colours.len() > 10, "the bar chart is blank");
-    let gallery = image::open(out.path().join("gallery.png")).unwrap();
-    assert_eq!(gallery.width(), 6 * 256);
+    #[cfg(feature = "charts")]
+    {
+        let chart = image::open(out.path().join("error_per_method.png"))
+            .unwrap()
+            .to_rgb8();
+        let colours: std::collections::HashSet<[u8; 3]> = chart.pixels().map(|p| p.0).collect();
+        assert!(colours.len() > 10, "the bar chart is blank");
+    }
+    #[cfg(feature = "render")]
+    {
+        let gallery = image::open(out.path().join("gallery.png")).unwrap();
+        assert_eq!(gallery.width(), 6 * 256);
+    }
     for image in ["1", "3", "6"] {
         let rms = |m: &str| -> f64 {
             rows.iter()
@@ -83,4 +95,27 @@ fn eval_writes_a_table_where_ours_beats_the_baselines() {
             );
         }
     }
+}
+
+/// A build without the renderer says so in one line when asked for the
+/// pictures, and writes nothing.
+#[cfg(not(feature = "render"))]
+#[test]
+fn eval_without_the_renderer_asks_for_no_pictures() {
+    let out = tempfile::tempdir().unwrap();
+    let target = out.path().join("eval");
+    let res = Command::new(env!("CARGO_BIN_EXE_caricature3d"))
+        .args(["eval", "--limit", "1", "--dir"])
+        .arg(common::shared_dir().join("caricature-data/dev"))
+        .arg("--out")
+        .arg(&target)
+        .output()
+        .unwrap();
+    assert!(!res.status.success());
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert!(
+        stderr.contains("--no-pictures") && stderr.trim().lines().count() == 1,
+        "{stderr}"
+    );
+    assert!(!target.exists(), "nothing is written");
 }

@@ -28,11 +28,11 @@ fn zero_weights_reconstruct_the_reference() {
         .unwrap();
     let worst = p
         .iter()
-        .zip(&space.reference.positions)
+        .zip(&space.reference().positions)
         .map(|(a, b)| a.distance(*b))
         .fold(0.0, f64::max);
     assert!(
-        worst < 1e-6 * space.face_width,
+        worst < 1e-6 * space.face_width(),
         "worst vertex error {worst}"
     );
 }
@@ -45,14 +45,14 @@ fn unit_weights_reconstruct_every_basis_model() {
     let model = common::face_model();
     let m = space.basis_len();
     assert_eq!(m, 98);
-    for (l, name) in space.basis_names.iter().enumerate() {
-        let truth = basis_shape(model, &space.spec, name).unwrap();
+    for (l, name) in space.basis_names().iter().enumerate() {
+        let truth = basis_shape(model, &space.spec(), name).unwrap();
         let p = space.reconstruct(&unit(m, l, 1.0)).unwrap();
         let rms = rms_distance(&centred(&p), &centred(&truth));
         assert!(
-            rms < 0.005 * space.face_width,
+            rms < 0.005 * space.face_width(),
             "{name}: RMS {:.3}% of the face width",
-            100.0 * rms / space.face_width
+            100.0 * rms / space.face_width()
         );
     }
 }
@@ -63,9 +63,10 @@ fn extraction_recovers_unit_weights_of_each_model() {
     let model = common::face_model();
     let m = space.basis_len();
     let settings = LmSettings::default();
-    for (l, name) in space.basis_names.iter().enumerate() {
-        let truth = basis_shape(model, &space.spec, name).unwrap();
-        let (w, report) = extract_weights(space, &truth, &space.weight_hessian, &settings).unwrap();
+    for (l, name) in space.basis_names().iter().enumerate() {
+        let truth = basis_shape(model, &space.spec(), name).unwrap();
+        let (w, report) =
+            extract_weights(space, &truth, &space.weight_hessian(), &settings).unwrap();
         let expected = unit(m, l, 1.0);
         let err = w
             .to_vec()
@@ -98,7 +99,7 @@ fn extraction_recovers_a_random_blend() {
     }
     let p = space.reconstruct(&w_true).unwrap();
     let (w, report) =
-        extract_weights(space, &p, &space.weight_hessian, &LmSettings::default()).unwrap();
+        extract_weights(space, &p, &space.weight_hessian(), &LmSettings::default()).unwrap();
     let err = w
         .to_vec()
         .iter()
@@ -128,25 +129,25 @@ fn extraction_recovers_a_random_blend() {
     let q = space.reconstruct(&w).unwrap();
     let rms = rms_distance(&p, &q);
     assert!(
-        rms < 0.005 * space.face_width,
+        rms < 0.005 * space.face_width(),
         "rebuilt face off by {:.3}% of the face width",
-        100.0 * rms / space.face_width
+        100.0 * rms / space.face_width()
     );
 }
 
 /// Reference triangles that have an orientation: ICT's neutral mesh has a few
 /// zero-area triangles at the lip corners, whose normal is undefined.
 fn oriented_triangles(space: &caricature3d::deformation::DeformationSpace) -> Vec<[u32; 3]> {
-    let r = &space.reference.positions;
+    let r = &space.reference().positions;
     let mean = space
-        .reference
+        .reference()
         .triangles
         .iter()
         .map(|t| triangle_normal(r, t).length())
         .sum::<f64>()
-        / space.reference.triangles.len() as f64;
+        / space.reference().triangles.len() as f64;
     space
-        .reference
+        .reference()
         .triangles
         .iter()
         .copied()
@@ -158,10 +159,10 @@ fn oriented_triangles(space: &caricature3d::deformation::DeformationSpace) -> Ve
 fn doubled_identity_weights_invert_no_triangle() {
     let space = common::space();
     let m = space.basis_len();
-    let r = &space.reference.positions;
+    let r = &space.reference().positions;
     let tris = oriented_triangles(space);
-    assert!(tris.len() + 10 > space.reference.triangles.len());
-    for (l, name) in space.basis_names.iter().enumerate() {
+    assert!(tris.len() + 10 > space.reference().triangles.len());
+    for (l, name) in space.basis_names().iter().enumerate() {
         if !name.starts_with("identity") {
             continue;
         }
@@ -186,8 +187,8 @@ fn doubled_identity_weights_invert_no_triangle() {
 fn doubled_expression_weights_invert_no_triangle_with_proper_gradients() {
     let space = common::space();
     let m = space.basis_len();
-    let r = &space.reference.positions;
-    let lm = space.landmark_sets.landmarks;
+    let r = &space.reference().positions;
+    let lm = space.landmark_sets().landmarks;
     let centre = (48..68).map(|k| r[lm[k] as usize]).sum::<DVec3>() / 20.0;
     let width = r[lm[48] as usize].distance(r[lm[54] as usize]);
     let away_from_lips: Vec<[u32; 3]> = oriented_triangles(space)
@@ -198,7 +199,7 @@ fn doubled_expression_weights_invert_no_triangle_with_proper_gradients() {
         })
         .collect();
     let mut failures = Vec::new();
-    for (l, name) in space.basis_names.iter().enumerate() {
+    for (l, name) in space.basis_names().iter().enumerate() {
         if name.starts_with("identity") {
             continue;
         }
@@ -207,7 +208,7 @@ fn doubled_expression_weights_invert_no_triangle_with_proper_gradients() {
         // Vertices with improper gradients, grown by one ring.
         let mut improper: Vec<bool> = t.iter().map(|ti| ti.determinant() <= 0.0).collect();
         let seeds = improper.clone();
-        for tri in &space.reference.triangles {
+        for tri in &space.reference().triangles {
             if tri.iter().any(|&v| seeds[v as usize]) {
                 for &v in tri {
                     improper[v as usize] = true;

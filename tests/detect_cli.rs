@@ -7,9 +7,9 @@ mod detect_support;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use caricature3d::detect::template::eye_centres;
 use caricature3d::io::image_file::load_image;
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
+use caricature3d::landmarks::template::eye_centres;
 use image::RgbaImage;
 
 fn detect(args: &[&str], cwd: &Path) -> Output {

@@ -11,10 +11,11 @@
 
 mod detect_support;
 
-use caricature3d::detect::template::{eye_centres, place_from_eyes, refine};
+use caricature3d::detect::refine::refine;
 use caricature3d::detect::{DetectError, DetectOptions, LandmarkDetector, to_dlib_gray};
 use caricature3d::io::image_file::load_image;
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
+use caricature3d::landmarks::template::{eye_centres, place_from_eyes};
 use image::GrayImage;
 
 use detect_support::{dev_dir, dev_images, normalised_error, predictor};

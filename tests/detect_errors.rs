@@ -5,11 +5,12 @@ mod detect_support;
 
 use std::path::PathBuf;
 
-use caricature3d::detect::template::{eye_centres, place_from_eyes, place_in_box, refine};
+use caricature3d::detect::refine::refine;
 use caricature3d::detect::{
     DetectError, DetectOptions, LandmarkDetector, ShapePredictor, detect_landmarks, to_dlib_gray,
 };
 use caricature3d::io::image_file::load_image;
+use caricature3d::landmarks::template::{eye_centres, place_from_eyes, place_in_box};
 use image::{GrayImage, RgbaImage};
 
 fn options(model: PathBuf) -> DetectOptions {

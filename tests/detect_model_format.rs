@@ -4,10 +4,10 @@
 
 use std::path::Path;
 
+use caricature3d::detect::refine::refine;
 use caricature3d::detect::shape_predictor::{ModelError, ShapePredictor};
-use caricature3d::detect::template::refine;
 use caricature3d::detect::{DetectError, FaceBox};
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use image::GrayImage;
 
 /// dlib's integer: a control byte (byte count, 0x80 if negative), then the

@@ -10,7 +10,7 @@ use caricature3d::expressions::{
     ExpressionNames, ExpressionTargets, Transfer, expression_basis, expression_targets,
 };
 use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings, fit};
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::mesh::{count_crossing_triangle_pairs, lip_triangles};
 use caricature3d::parts::PartsModel;
 use glam::DVec3;
@@ -72,7 +72,7 @@ fn targets_with_parts(r: &FitResult, naming: ExpressionNames) -> (ExpressionTarg
 }
 
 fn lm(k: usize) -> usize {
-    common::space().landmark_sets.landmarks[k] as usize
+    common::space().landmark_sets().landmarks[k] as usize
 }
 
 fn gap(p: &[DVec3], a: usize, b: usize) -> f64 {
@@ -87,12 +87,12 @@ fn lid_gap(p: &[DVec3], first: usize) -> f64 {
 /// Crossing pairs away from the lips (of the head and the reference).
 fn crossings(p: &[DVec3]) -> usize {
     let space = common::space();
-    let tris = &space.reference.triangles;
-    let l = space.landmark_sets.landmarks;
+    let tris = &space.reference().triangles;
+    let l = space.landmark_sets().landmarks;
     let lips: Vec<u32> = l[48..68].to_vec();
     let near = lip_triangles(p, tris, &lips, [l[48], l[54]], 0.25);
     let near_ref = lip_triangles(
-        &space.reference.positions,
+        &space.reference().positions,
         tris,
         &lips,
         [l[48], l[54]],
@@ -265,11 +265,11 @@ fn eye_look_targets_turn_the_eyeballs() {
             let count = caricature3d::mesh::count_crossing_triangle_pairs;
             let mut p = head.to_vec();
             p.extend_from_slice(eye);
-            let mut tris = space.reference.triangles.clone();
+            let mut tris = space.reference().triangles.clone();
             let n = head.len() as u32;
             tris.extend(eye_tris.iter().map(|t| t.map(|v| v + n)));
             count(&p, &tris, &|_| false)
-                - count(head, &space.reference.triangles, &|_| false)
+                - count(head, &space.reference().triangles, &|_| false)
                 - count(eye, &eye_tris, &|_| false)
         };
         let crossings_neutral = between(&r.positions, neutral);

@@ -78,10 +78,10 @@ fn an_unpacked_folder_imports_the_same_and_its_cache_follows_file_changes() {
     };
     let (loaded, outcome) = load_or_build(&model, &spec, cache.path(), &mut |_, _, _| {}).unwrap();
     assert_eq!(outcome, CacheOutcome::Loaded(path.clone()));
-    assert_eq!(built.log_rotations, loaded.log_rotations);
-    assert_eq!(built.stretches, loaded.stretches);
-    assert_eq!(built.weight_hessian, loaded.weight_hessian);
-    assert_eq!(built.basis_names, loaded.basis_names);
+    assert_eq!(built.log_rotations(), loaded.log_rotations());
+    assert_eq!(built.stretches(), loaded.stretches());
+    assert_eq!(built.weight_hessian(), loaded.weight_hessian());
+    assert_eq!(built.basis_names(), loaded.basis_names());
 
     // A truncated cache is detected and rebuilt.
     let bytes = std::fs::read(&path).unwrap();
@@ -101,7 +101,7 @@ fn an_unpacked_folder_imports_the_same_and_its_cache_follows_file_changes() {
         matches!(&outcome, CacheOutcome::Rebuilt(_, why) if why.contains("checksum")),
         "{outcome:?}"
     );
-    assert_eq!(again.log_rotations, built.log_rotations);
+    assert_eq!(again.log_rotations(), built.log_rotations());
 
     // Changing a model file changes the key: the old cache is not used.
     let f = dir.path().join("FaceXModel/identity001.obj");

@@ -4,7 +4,7 @@ mod common;
 use caricature3d::deformation::Weights;
 use caricature3d::fitting::camera::{Camera, rotation_from_euler};
 use caricature3d::fitting::{FitPrecomputation, FitSettings, fit};
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::mesh::{align_similarity, count_inverted_triangles, rms_distance};
 use glam::{DMat3, DVec2, DVec3};
 
@@ -25,7 +25,7 @@ fn synthetic(
     let space = common::space();
     let mesh = space.reconstruct(weights).unwrap();
     let rotation = rotation_from_euler(pitch.to_radians(), yaw.to_radians(), roll.to_radians());
-    let scale = 0.6 * 512.0 / space.face_width;
+    let scale = 0.6 * 512.0 / space.face_width();
     let mut camera = Camera {
         scale,
         rotation,
@@ -33,7 +33,7 @@ fn synthetic(
         image_height: 512.0,
     };
     // Centre the landmarks in the image.
-    let lm = &space.landmark_sets.landmarks;
+    let lm = &space.landmark_sets().landmarks;
     let centre = lm
         .iter()
         .map(|&v| camera.project_up(mesh[v as usize]))
@@ -92,7 +92,7 @@ fn synthetic_faces_are_recovered_from_their_landmarks() {
         )
         .unwrap();
         let aligned = align_similarity(&result.positions, &truth, true);
-        let vertex_rms = rms_distance(&aligned, &truth) / space.face_width;
+        let vertex_rms = rms_distance(&aligned, &truth) / space.face_width();
         let angle = angle_between(result.camera.rotation, camera.rotation);
         eprintln!(
             "pitch {pitch} yaw {yaw} roll {roll}: landmark RMS {:.4} px (inner {:.4}), vertex RMS {:.2}%, rotation off {angle:.2} deg, {:.0} ms",
@@ -138,8 +138,8 @@ fn dev_set() -> Vec<(String, Landmarks, [u32; 2])> {
 /// Anywhere else an inverted triangle fails the test.
 fn unexplained_inversions(result: &caricature3d::fitting::FitResult) -> Vec<usize> {
     let space = common::space();
-    let r = &space.reference.positions;
-    let lm = space.landmark_sets.landmarks;
+    let r = &space.reference().positions;
+    let lm = space.landmark_sets().landmarks;
     let centre =
         |a: usize, b: usize| (a..b).map(|k| r[lm[k] as usize]).sum::<DVec3>() / (b - a) as f64;
     let (mouth, right_eye, left_eye) = (centre(48, 68), centre(36, 42), centre(42, 48));
@@ -152,7 +152,7 @@ fn unexplained_inversions(result: &caricature3d::fitting::FitResult) -> Vec<usiz
         .collect();
     let lip_points: Vec<DVec3> = (48..68).map(|k| r[lm[k] as usize]).collect();
     space
-        .reference
+        .reference()
         .triangles
         .iter()
         .enumerate()
@@ -166,7 +166,9 @@ fn unexplained_inversions(result: &caricature3d::fitting::FitResult) -> Vec<usiz
                 && lip_points.iter().all(|p| p.distance(c) > 0.3 * mouth_width)
                 && c.distance(right_eye) > 0.9 * eye_width
                 && c.distance(left_eye) > 0.9 * eye_width
-                && pins.iter().all(|p| p.distance(c) > 0.05 * space.face_width)
+                && pins
+                    .iter()
+                    .all(|p| p.distance(c) > 0.05 * space.face_width())
         })
         .map(|(i, _)| i)
         .collect()
@@ -187,9 +189,9 @@ fn the_dev_caricatures_fit_their_landmarks_with_sound_meshes() {
         )
         .unwrap();
         let inverted = count_inverted_triangles(
-            &space.reference.positions,
+            &space.reference().positions,
             &result.positions,
-            &space.reference.triangles,
+            &space.reference().triangles,
         );
         let unexplained = unexplained_inversions(&result);
         eprintln!(

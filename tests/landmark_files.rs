@@ -1,7 +1,8 @@
 //! Landmark files: plain, iBUG .pts and JSON, and their validation.
 mod common;
 
-use caricature3d::io::landmarks::{LandmarkFormat, Landmarks, mirror_partner};
+use caricature3d::io::landmarks::LandmarkFormat;
+use caricature3d::landmarks::{Landmarks, mirror_partner};
 use std::path::Path;
 
 fn sample() -> Landmarks {
@@ -142,9 +143,9 @@ fn mirror_partners_are_an_involution_that_swaps_sides() {
     // On the reference face, partners sit at mirrored x.
     let space = common::space();
     for k in 0..68 {
-        let a = space.reference.positions[space.landmark_sets.landmarks[k] as usize];
-        let b = space.reference.positions
-            [space.landmark_sets.landmarks[mirror_partner(k).unwrap()] as usize];
+        let a = space.reference().positions[space.landmark_sets().landmarks[k] as usize];
+        let b = space.reference().positions
+            [space.landmark_sets().landmarks[mirror_partner(k).unwrap()] as usize];
         assert!(
             (a.x + b.x).abs() < 0.05 && (a.y - b.y).abs() < 0.05,
             "landmark {k}"

@@ -2,10 +2,10 @@
 //! cotangent weights, topology checks, LM.
 
 use caricature3d::deformation::cotangent_weights::cotangent_weights;
-use caricature3d::deformation::polar::polar_decomposition;
-use caricature3d::deformation::rotation_log::{exp_rotation, log_rotation, right_jacobian, skew};
 use caricature3d::face_model::topology::{TopologyError, check_manifold_with_boundary};
 use caricature3d::face_model::{parse_obj, triangulate};
+use caricature3d::geometry::polar::polar_decomposition;
+use caricature3d::geometry::rotation::{exp_rotation, log_rotation, right_jacobian, skew};
 use glam::{DMat3, DVec3};
 
 fn pseudo_random(seed: u64) -> impl FnMut() -> f64 {

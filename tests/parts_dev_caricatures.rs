@@ -10,7 +10,7 @@ use std::time::Instant;
 use caricature3d::face_model::FACE_AREA_VERTICES;
 use caricature3d::fitting::{FitPrecomputation, FitSettings, fit};
 use caricature3d::io::image_file::load_image;
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::parts::{
     CameraRays, EYE_LANDMARKS, INNER_LIP_LANDMARKS, OUTER_LIP_LANDMARKS, PartKind, PartsModel,
 };
@@ -261,7 +261,7 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
                     // rolls into the opening (ICT's face area, 0-9408).
                     Some(h)
                         if names[h.object] == "head"
-                            && common::space().reference.triangles[h.triangle]
+                            && common::space().reference().triangles[h.triangle]
                                 .iter()
                                 .all(|&v| (v as usize) < FACE_AREA_VERTICES) =>
                     {

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use caricature3d::fitting::{FitPrecomputation, FitSettings, fit};
 use caricature3d::io::image_file::load_image;
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::parts::PartsModel;
 use caricature3d::pipeline::assemble_head;
 use caricature3d::render::{

@@ -1,11 +1,12 @@
-//! One pixel origin (io::landmarks: the top-left pixel's centre at (0, 0)):
+//! One pixel origin (caricature3d::landmarks: the top-left pixel's centre at (0, 0)):
 //! a landmark at a pixel's centre samples that pixel in the texture bake's
 //! sampler and lands in the middle of that pixel's square in the editor's
 //! preview.
 
+#[cfg(feature = "editor")]
 use caricature3d::app::image_panel::screen_from_image_at;
 use caricature3d::io::image_file::sample_bilinear;
-use caricature3d::io::landmarks::{pixel_centre, pixel_containing};
+use caricature3d::landmarks::{pixel_centre, pixel_containing};
 
 /// A 7x5 image whose every pixel has its own colour.
 fn distinct_pixels() -> image::RgbaImage {
@@ -35,6 +36,7 @@ fn a_landmark_at_a_pixel_centre_samples_that_pixel_in_the_bake() {
     assert_eq!(pixel_containing([0.5, 0.5]), [1, 1]);
 }
 
+#[cfg(feature = "editor")]
 #[test]
 fn a_landmark_at_a_pixel_centre_is_drawn_in_that_pixel_in_the_preview() {
     // The preview draws the image over corner .. corner + zoom * size, so

@@ -7,10 +7,10 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+#[cfg(feature = "editor")]
 use caricature3d::app::session::{MAX_SESSION_FILE_BYTES, Session, SessionError};
-use caricature3d::io::landmarks::{
-    LandmarkError, LandmarkFormat, Landmarks, MAX_LANDMARK_FILE_BYTES,
-};
+use caricature3d::io::landmarks::{LandmarkError, LandmarkFormat, MAX_LANDMARK_FILE_BYTES};
+use caricature3d::landmarks::Landmarks;
 
 /// A sparse file of `size` bytes (nothing written: reading it whole would
 /// still cost its size in memory).
@@ -21,7 +21,6 @@ fn sparse_file(path: &Path, size: u64) {
 #[test]
 fn landmark_and_session_files_over_16_mib_are_refused_unread() {
     assert_eq!(MAX_LANDMARK_FILE_BYTES, 16 << 20);
-    assert_eq!(MAX_SESSION_FILE_BYTES, 16 << 20);
     let dir = tempfile::tempdir().unwrap();
     for ext in ["txt", "pts", "json"] {
         let path = dir.path().join(format!("huge.{ext}"));
@@ -37,29 +36,34 @@ fn landmark_and_session_files_over_16_mib_are_refused_unread() {
             "{msg}"
         );
     }
-    let path = dir.path().join("huge.session.json");
-    sparse_file(&path, 1 << 30);
-    let err = Session::read(&path).unwrap_err();
-    assert!(matches!(err, SessionError::TooLarge { .. }), "{err}");
-    assert!(
-        err.to_string().contains("too large for a session file"),
-        "{err}"
-    );
-    // At the limit a file is read (and then refused for what it holds).
-    let path = dir.path().join("limit.txt");
-    sparse_file(&path, MAX_LANDMARK_FILE_BYTES);
-    let err = Landmarks::read(&path).unwrap_err();
-    assert!(matches!(err, LandmarkError::Parse { .. }), "{err}");
-    // Not a regular file: refused, not waited on.
-    let err = Landmarks::read(dir.path()).unwrap_err();
-    assert!(
-        matches!(err, LandmarkError::UnsupportedFormat { .. }),
-        "{err}"
-    );
-    let folder = dir.path().join("folder.txt");
-    std::fs::create_dir(&folder).unwrap();
-    let err = Landmarks::read(&folder).unwrap_err();
-    assert!(err.to_string().contains("not a regular file"), "{err}");
+    // Sessions are the editor's files.
+    #[cfg(feature = "editor")]
+    {
+        assert_eq!(MAX_SESSION_FILE_BYTES, 16 << 20);
+        let path = dir.path().join("huge.session.json");
+        sparse_file(&path, 1 << 30);
+        let err = Session::read(&path).unwrap_err();
+        assert!(matches!(err, SessionError::TooLarge { .. }), "{err}");
+        assert!(
+            err.to_string().contains("too large for a session file"),
+            "{err}"
+        );
+        // At the limit a file is read (and then refused for what it holds).
+        let path = dir.path().join("limit.txt");
+        sparse_file(&path, MAX_LANDMARK_FILE_BYTES);
+        let err = Landmarks::read(&path).unwrap_err();
+        assert!(matches!(err, LandmarkError::Parse { .. }), "{err}");
+        // Not a regular file: refused, not waited on.
+        let err = Landmarks::read(dir.path()).unwrap_err();
+        assert!(
+            matches!(err, LandmarkError::UnsupportedFormat { .. }),
+            "{err}"
+        );
+        let folder = dir.path().join("folder.txt");
+        std::fs::create_dir(&folder).unwrap();
+        let err = Landmarks::read(&folder).unwrap_err();
+        assert!(err.to_string().contains("not a regular file"), "{err}");
+    }
 }
 
 #[test]

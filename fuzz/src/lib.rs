@@ -16,7 +16,8 @@ use caricature3d::face_model::{
     FaceModel, FaceModelSource, parse_landmark_sets, parse_obj_bytes, part_geometry, triangulate,
 };
 use caricature3d::io::image_file::{MAX_DIMENSION, decode_image};
-use caricature3d::io::landmarks::{LANDMARK_COUNT, LandmarkFormat, Landmarks};
+use caricature3d::io::landmarks::LandmarkFormat;
+use caricature3d::landmarks::{LANDMARK_COUNT, Landmarks};
 
 /// What a target does with one input.
 pub type Driver = fn(&[u8]);
@@ -70,6 +71,7 @@ fn landmarks(data: &[u8], format: LandmarkFormat, name: &str) {
 }
 
 /// An accepted session holds 68 finite landmarks and usable settings.
+#[cfg(feature = "editor")]
 pub fn session(data: &[u8]) {
     use caricature3d::app::session::Session;
     let Ok(s) = Session::parse_bytes(data, Path::new("fuzz.session.json")) else {
@@ -79,6 +81,11 @@ pub fn session(data: &[u8]) {
     let settings = s.settings.fit_settings();
     assert!(settings.lambda > 0.0 && settings.iterations >= 1);
 }
+
+/// Sessions are the editor's files: a build without the `editor` feature
+/// (the core's `cargo test --no-default-features`) has no session parser.
+#[cfg(not(feature = "editor"))]
+pub fn session(_data: &[u8]) {}
 
 /// An accepted OBJ triangulates, and any vertex range of it cuts out.
 pub fn obj(data: &[u8]) {

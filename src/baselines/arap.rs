@@ -18,9 +18,9 @@ use glam::{DMat3, DVec2, DVec3};
 
 use crate::deformation::cotangent_weights::{EdgeWeights, cotangent_weights};
 use crate::deformation::deformation_gradient::cross_moments;
-use crate::deformation::polar::polar_decomposition;
 use crate::deformation::reconstruct::{SolveError, factor_spd};
 use crate::fitting::Camera;
+use crate::geometry::polar::polar_decomposition;
 
 /// Constraints of an ARAP solve.
 pub struct ArapConstraints<'a> {

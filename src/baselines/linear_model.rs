@@ -19,7 +19,7 @@ use crate::fitting::silhouette::JAW_LANDMARKS;
 use crate::fitting::{
     Camera, CameraLandmarks, FitError, FitPrecomputation, Rms, estimate_camera, landmark_rms,
 };
-use crate::io::landmarks::Landmarks;
+use crate::landmarks::Landmarks;
 
 /// The linear model: mean and (3n x K) basis, identities first.
 pub struct LinearModel {

@@ -7,13 +7,15 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, Result, anyhow, bail};
 use clap::Args;
 
-use caricature3d::detect::template::{place_from_eyes, place_in_box, refine};
+use caricature3d::detect::refine::refine;
 use caricature3d::detect::{
     DetectError, DetectOptions, LICENCE_NOTE, LandmarkDetector, ShapePredictor, locate_model,
     to_dlib_gray,
 };
 use caricature3d::io::image_file::load_image;
-use caricature3d::io::landmarks::{LandmarkFormat, Landmarks};
+use caricature3d::io::landmarks::LandmarkFormat;
+use caricature3d::landmarks::Landmarks;
+use caricature3d::landmarks::template::{place_from_eyes, place_in_box};
 
 use super::Context;
 
@@ -171,19 +173,10 @@ fn load_predictor(explicit: Option<&Path>) -> Result<ShapePredictor, DetectError
     Ok(ShapePredictor::load(&path)?)
 }
 
-/// The face model's 68 landmark vertices seen from the front (x, -y), for
-/// when dlib's model is not available.
+/// The face model's mean template, for when dlib's model is not available.
 fn face_model_template(ctx: &Context) -> Result<Vec<[f64; 2]>> {
     let model = ctx
         .open_model()
         .context("neither dlib's model nor the face model is available for the template")?;
-    Ok(model
-        .landmark_sets
-        .landmarks
-        .iter()
-        .map(|&v| {
-            let p = model.reference.positions[v as usize];
-            [p.x, -p.y]
-        })
-        .collect())
+    Ok(model.landmark_template().points().to_vec())
 }

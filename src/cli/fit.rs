@@ -13,7 +13,7 @@ use caricature3d::expressions::{
 use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings};
 use caricature3d::io::image_file::load_image;
-use caricature3d::io::landmarks::Landmarks;
+use caricature3d::landmarks::Landmarks;
 use caricature3d::parts::PartsModel;
 use caricature3d::pipeline::{
     ExpressionOptions, fit_for_export, fit_report, write_expression_objs,
@@ -472,18 +472,14 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
     let parts = args.options.parts_model(&model)?;
     let format = Format::from_path(Path::new(&format!("x.{}", args.format)))?;
     let basis = args.options.expression_basis(&space, &model, format)?;
-    let bar = indicatif::ProgressBar::new(pairs.len() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("fitting {bar:30} {pos}/{len} {msg}")
-            .expect("template"),
-    );
+    let bar = super::progress::Progress::new("fitting", pairs.len() as u64);
     // One small row per image (the figures, or the error cut to a line), so
     // memory stays bounded however many images the folder holds; each
     // failure is also reported as it happens.
     let mut rows: Vec<BatchRow> = Vec::with_capacity(pairs.len());
     let mut failures = 0;
     for (stem, image_path, landmarks_path) in &pairs {
-        bar.set_message(stem.clone());
+        bar.set_message(stem);
         let outcome = (|| -> Result<FitResult> {
             if !std::fs::metadata(image_path)
                 .with_context(|| format!("{}: cannot read", image_path.display()))?
@@ -519,7 +515,7 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
             Err(e) => {
                 failures += 1;
                 let why = short_error(&super::one_line(&e));
-                bar.suspend(|| eprintln!("caricature3d: {stem}: failed: {why}"));
+                bar.println(&format!("caricature3d: {stem}: failed: {why}"));
                 Err(why)
             }
         };
@@ -527,9 +523,9 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
             stem: stem.clone(),
             outcome,
         });
-        bar.inc(1);
+        bar.inc();
     }
-    bar.finish_and_clear();
+    bar.finish();
     let mut csv = String::from("image,status,rms_all_px,rms_inner_px,rms_jaw_px,time_ms,error\n");
     let mut md = String::from(
         "| image | status | RMS all (px) | RMS inner (px) | RMS jaw (px) | time (ms) | error |\n| --- | --- | --- | --- | --- | --- | --- |\n",

@@ -1,11 +1,14 @@
 //! Subcommands. Errors are `anyhow` here, at the binary's edge.
 
+#[cfg(feature = "charts")]
 mod chart;
 mod detect;
+#[cfg(feature = "editor")]
 mod edit;
 mod eval;
 mod fit;
 mod model;
+mod progress;
 
 use std::path::PathBuf;
 
@@ -37,6 +40,7 @@ pub struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// The editor: the caricature with draggable landmarks beside a live 3D preview
+    #[cfg(feature = "editor")]
     Edit(edit::EditArgs),
     /// Fit a 3D caricature to an image's 68 landmarks (Algorithm 1) and write it textured
     Fit(fit::FitArgs),
@@ -61,10 +65,16 @@ pub fn run() -> Result<()> {
         face_model: cli.face_model,
         cache_dir: cli.cache_dir.unwrap_or_else(default_cache_dir),
     };
-    match cli
+    #[cfg(feature = "editor")]
+    let command = cli
         .command
-        .unwrap_or_else(|| Command::Edit(edit::EditArgs::default()))
-    {
+        .unwrap_or_else(|| Command::Edit(edit::EditArgs::default()));
+    #[cfg(not(feature = "editor"))]
+    let command = cli.command.ok_or_else(|| {
+        anyhow::anyhow!("this build has no editor (built without the `editor` feature): give a subcommand, see --help")
+    })?;
+    match command {
+        #[cfg(feature = "editor")]
         Command::Edit(args) => edit::run(&ctx, args),
         Command::Fit(args) => fit::run(&ctx, args),
         Command::Batch(args) => fit::batch(&ctx, args),
@@ -89,30 +99,14 @@ impl Context {
     /// Loads the deformation space from the cache, or builds it with a
     /// progress bar on stderr.
     pub fn space(&self, model: &FaceModel) -> Result<DeformationSpace> {
-        let bar = indicatif::ProgressBar::new(0);
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "building the deformation space {bar:30} {pos}/{len} {msg}",
-            )
-            .expect("valid template"),
-        );
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-        let mut shown = false;
+        let mut bar = progress::Progress::hidden_until_used("building the deformation space", 0);
         let (space, outcome) = load_or_build(
             model,
             &BasisSpec::default(),
             &self.cache_dir,
-            &mut |done, total, name| {
-                if !shown {
-                    bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-                    shown = true;
-                }
-                bar.set_length(total as u64);
-                bar.set_position(done as u64);
-                bar.set_message(name.to_string());
-            },
+            &mut |done, total, name| bar.set(done as u64, total as u64, name),
         )?;
-        bar.finish_and_clear();
+        bar.finish();
         match outcome {
             CacheOutcome::Loaded(_) => {}
             CacheOutcome::Built(p) => eprintln!(

@@ -73,7 +73,7 @@ fn info(ctx: &Context) -> Result<()> {
     }
     let space = ctx.space(&model)?;
     println!("basis models: {}", space.basis_len());
-    for (l, name) in space.basis_names.iter().enumerate() {
+    for (l, name) in space.basis_names().iter().enumerate() {
         println!("  {l:3} {name}");
     }
     Ok(())
@@ -143,12 +143,12 @@ pub fn morph(ctx: &Context, args: MorphArgs) -> Result<()> {
     Format::from_path(&args.out)?;
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
-    let w = parse_weights(&args, &space.basis_names)?;
+    let w = parse_weights(&args, &space.basis_names())?;
     let positions = space.reconstruct(&w)?;
     export_mesh(
         &ExportMesh {
             positions: &positions,
-            triangles: &space.reference.triangles,
+            triangles: &space.reference().triangles,
             texture: None,
         },
         &args.out,

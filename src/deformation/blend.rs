@@ -5,7 +5,7 @@ use faer::{Col, Mat};
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
-use super::rotation_log::exp_rotation;
+use crate::geometry::rotation::exp_rotation;
 
 /// Combination weights `w = (w_R, w_S)`, one of each per basis model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

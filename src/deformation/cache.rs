@@ -217,30 +217,30 @@ fn encode(space: &DeformationSpace) -> Vec<u8> {
     let mut w = Writer(Vec::new());
     let n = space.vertex_count();
     w.u64(n as u64);
-    for p in &space.reference.positions {
+    for p in &space.reference().positions {
         w.f64s(&p.to_array());
     }
-    w.u64(space.reference.triangles.len() as u64);
-    for t in &space.reference.triangles {
+    w.u64(space.reference().triangles.len() as u64);
+    for t in &space.reference().triangles {
         w.u32s(t);
     }
-    w.u32s(&space.landmark_sets.landmarks);
-    w.u64(space.landmark_sets.right_extended_jawline.len() as u64);
-    w.u32s(&space.landmark_sets.right_extended_jawline);
-    w.u64(space.landmark_sets.left_extended_jawline.len() as u64);
-    w.u32s(&space.landmark_sets.left_extended_jawline);
+    w.u32s(&space.landmark_sets().landmarks);
+    w.u64(space.landmark_sets().right_extended_jawline.len() as u64);
+    w.u32s(&space.landmark_sets().right_extended_jawline);
+    w.u64(space.landmark_sets().left_extended_jawline.len() as u64);
+    w.u32s(&space.landmark_sets().left_extended_jawline);
     w.bytes(
-        serde_json::to_string(&space.spec)
+        serde_json::to_string(&space.spec())
             .unwrap_or_default()
             .as_bytes(),
     );
-    w.u64(space.basis_names.len() as u64);
-    for name in &space.basis_names {
+    w.u64(space.basis_names().len() as u64);
+    for name in space.basis_names() {
         w.bytes(name.as_bytes());
     }
-    w.mat(&space.log_rotations);
-    w.mat(&space.stretches);
-    w.mat(&space.weight_hessian);
+    w.mat(&space.log_rotations());
+    w.mat(&space.stretches());
+    w.mat(&space.weight_hessian());
     w.0
 }
 

@@ -9,7 +9,7 @@ use faer::Mat;
 use glam::DVec3;
 
 use super::blend::{Blend, sym_from6};
-use super::rotation_log::exp_rotation;
+use crate::geometry::rotation::exp_rotation;
 
 /// Threads used for one pass.
 pub const THREADS: usize = 2;

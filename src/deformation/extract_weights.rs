@@ -17,11 +17,12 @@
 use faer::{Accum, Col, Mat};
 use glam::{DMat3, DVec3};
 
-use super::blend::{Blend, Weights, blend, sym_from6};
+use super::blend::{Blend, Weights, blend};
 use super::deformation_gradient::cross_moments;
-use super::polar::symmetric_eigen;
-use super::rotation_log::{right_jacobian, skew};
 use super::space::{DeformationSpace, SpaceError};
+use super::weight_hessian::{frob, local_basis, sym_basis};
+use crate::geometry::rotation::right_jacobian;
+use crate::geometry::symmetric_eigen::symmetric_eigen;
 use crate::lm::{LeastSquaresProblem, LmReport, LmSettings, levenberg_marquardt};
 
 /// The deformed mesh `P'` as Eq. 9 sees it.
@@ -36,8 +37,8 @@ pub struct DeformationTarget {
 impl DeformationTarget {
     /// `deformed` has shape n (ICT numbering, cm).
     pub fn new(space: &DeformationSpace, deformed: &[DVec3]) -> Self {
-        let w = &space.edge_weights;
-        let cross = cross_moments(deformed, &space.reference.positions, w);
+        let w = &space.edge_weights();
+        let cross = cross_moments(deformed, &space.reference().positions, w);
         let edge_energy = w
             .edges
             .iter()
@@ -53,10 +54,6 @@ impl DeformationTarget {
     }
 }
 
-fn frob(a: DMat3, b: DMat3) -> f64 {
-    a.x_axis.dot(b.x_axis) + a.y_axis.dot(b.y_axis) + a.z_axis.dot(b.z_axis)
-}
-
 /// `E_def` (Eq. 6/9, cm^2) for per-vertex gradients `T_i` against `target`.
 pub fn deformation_energy(
     space: &DeformationSpace,
@@ -66,39 +63,12 @@ pub fn deformation_energy(
     let mut e = target.edge_energy;
     for ((t, a), b) in gradients
         .iter()
-        .zip(&space.edge_moments)
+        .zip(space.edge_moments())
         .zip(&target.cross_moments)
     {
         e += frob(*t * *a, *t) - 2.0 * frob(*t, *b);
     }
     e.max(0.0)
-}
-
-/// The six symmetric basis matrices matching `sym_from6`.
-fn sym_basis() -> [DMat3; 6] {
-    let mut out = [DMat3::ZERO; 6];
-    for (k, o) in out.iter_mut().enumerate() {
-        let mut s = [0.0; 6];
-        s[k] = 1.0;
-        *o = sym_from6(s);
-    }
-    out
-}
-
-/// `dT_i / dp_k` for the nine local parameters `p = (d phi (3), d s (6))`.
-#[allow(clippy::needless_range_loop)]
-fn local_basis(blend: &Blend, i: usize, sym: &[DMat3; 6]) -> [DMat3; 9] {
-    let r = blend.rotations[i];
-    let s = blend.stretches[i];
-    let jr = right_jacobian(blend.rotation_vectors[i]);
-    let mut e = [DMat3::ZERO; 9];
-    for k in 0..3 {
-        e[k] = r * skew(jr.col(k)) * s;
-    }
-    for k in 0..6 {
-        e[3 + k] = r * sym[k];
-    }
-    e
 }
 
 /// Per-vertex gradients of `E_def` in the local parameters: `g_phi_i`
@@ -117,9 +87,9 @@ pub fn local_gradients(
     for i in 0..n {
         let r = blend.rotations[i];
         let s = blend.stretches[i];
-        let g_t = (r * s * space.edge_moments[i] - target.cross_moments[i]) * 2.0;
+        let g_t = (r * s * space.edge_moments()[i] - target.cross_moments[i]) * 2.0;
         let x = s * g_t.transpose() * r;
-        let g_u = super::rotation_log::vee_antisymmetric(x) * -2.0;
+        let g_u = crate::geometry::rotation::vee_antisymmetric(x) * -2.0;
         let g = right_jacobian(blend.rotation_vectors[i]).transpose() * g_u;
         g_phi.push(g.to_array());
         let h = r.transpose() * g_t;
@@ -146,93 +116,9 @@ pub fn energy_gradient(
     let (g_phi, g_s) = local_gradients(space, blend, target);
     let g_phi = Col::<f64>::from_fn(3 * g_phi.len(), |r| g_phi[r / 3][r % 3]);
     let g_s = Col::<f64>::from_fn(6 * g_s.len(), |r| g_s[r / 6][r % 6]);
-    let gr: Col<f64> = space.log_rotations.transpose() * &g_phi;
-    let gs: Col<f64> = space.stretches.transpose() * &g_s;
+    let gr: Col<f64> = space.log_rotations().transpose() * &g_phi;
+    let gs: Col<f64> = space.stretches().transpose() * &g_s;
     gr.iter().chain(gs.iter()).copied().collect()
-}
-
-/// Gauss-Newton Hessian of `E_def` (= its exact Hessian in `T`, pulled back
-/// through the linearised blend) at `blend` (2m x 2m).
-pub fn gauss_newton_hessian(space: &DeformationSpace, blend: &Blend) -> Mat<f64> {
-    let n = space.vertex_count();
-    let m = space.basis_len();
-    let sym = sym_basis();
-    // Y = D B for the per-vertex 9x9 D_i = 2 <E_k A_i, E_l>.
-    let mut y_rr = Mat::<f64>::zeros(3 * n, m);
-    let mut y_rs = Mat::<f64>::zeros(3 * n, m);
-    let mut y_ss = Mat::<f64>::zeros(6 * n, m);
-    let wr = &space.log_rotations;
-    let ws = &space.stretches;
-    for i in 0..n {
-        let e = local_basis(blend, i, &sym);
-        let a = space.edge_moments[i];
-        let mut d = [[0.0f64; 9]; 9];
-        for k in 0..9 {
-            let ea = e[k] * a;
-            for l in k..9 {
-                let v = 2.0 * frob(ea, e[l]);
-                d[k][l] = v;
-                d[l][k] = v;
-            }
-        }
-        for c in 0..m {
-            let wr_i = [wr[(3 * i, c)], wr[(3 * i + 1, c)], wr[(3 * i + 2, c)]];
-            let mut ws_i = [0.0; 6];
-            for k in 0..6 {
-                ws_i[k] = ws[(6 * i + k, c)];
-            }
-            for k in 0..3 {
-                y_rr[(3 * i + k, c)] = (0..3).map(|q| d[k][q] * wr_i[q]).sum();
-                y_rs[(3 * i + k, c)] = (0..6).map(|q| d[k][3 + q] * ws_i[q]).sum();
-            }
-            for k in 0..6 {
-                y_ss[(6 * i + k, c)] = (0..6).map(|q| d[3 + k][3 + q] * ws_i[q]).sum();
-            }
-        }
-    }
-    let par = faer::get_global_parallelism();
-    let mut h = Mat::<f64>::zeros(2 * m, 2 * m);
-    faer::linalg::matmul::matmul(
-        h.as_mut().submatrix_mut(0, 0, m, m),
-        Accum::Replace,
-        wr.transpose(),
-        &y_rr,
-        1.0,
-        par,
-    );
-    faer::linalg::matmul::matmul(
-        h.as_mut().submatrix_mut(0, m, m, m),
-        Accum::Replace,
-        wr.transpose(),
-        &y_rs,
-        1.0,
-        par,
-    );
-    faer::linalg::matmul::matmul(
-        h.as_mut().submatrix_mut(m, m, m, m),
-        Accum::Replace,
-        ws.transpose(),
-        &y_ss,
-        1.0,
-        par,
-    );
-    for r in 0..m {
-        for c in 0..m {
-            h[(m + c, r)] = h[(r, m + c)];
-        }
-    }
-    h
-}
-
-/// The Gauss-Newton Hessian at `w = 0` (2m x 2m): fixed for the space, so it
-/// is computed once when the space is built and stored in the cache.
-pub fn hessian_at_zero(space: &DeformationSpace) -> Mat<f64> {
-    let b = blend(
-        &space.log_rotations,
-        &space.stretches,
-        &Weights::zeros(space.basis_len()),
-    );
-    gauss_newton_hessian(space, &b)
 }
 
 /// How the w-step linearises.
@@ -358,10 +244,10 @@ impl WeightProblem<'_> {
             return b;
         }
         let b = std::sync::Arc::new(match self.method {
-            WStepMethod::FixedHessian => self.space.compact.blend(theta),
+            WStepMethod::FixedHessian => self.space.compact().blend(theta),
             WStepMethod::DenseJacobian => blend(
-                &self.space.log_rotations,
-                &self.space.stretches,
+                &self.space.log_rotations(),
+                &self.space.stretches(),
                 &Weights::from_slice(theta),
             ),
         });
@@ -384,7 +270,7 @@ impl LeastSquaresProblem for WeightProblem<'_> {
         let (e, mut g, mut h) = match self.method {
             WStepMethod::FixedHessian => {
                 let (g_phi, g_s) = local_gradients(self.space, &b, self.target);
-                let g = self.space.compact.pull_back(&g_phi, &g_s);
+                let g = self.space.compact().pull_back(&g_phi, &g_s);
                 let h = self.quasi_newton.update(theta, &g);
                 (e, g, h)
             }
@@ -422,7 +308,7 @@ fn residual_factors(
     let mut ls = Vec::with_capacity(space.vertex_count());
     let mut zs = Vec::with_capacity(space.vertex_count());
     let mut offset = target.edge_energy;
-    for (a, b) in space.edge_moments.iter().zip(&target.cross_moments) {
+    for (a, b) in space.edge_moments().iter().zip(&target.cross_moments) {
         let (lambda, v) = symmetric_eigen(*a);
         let top = lambda.x.max(0.0);
         let root = |x: f64| if x > 1e-12 * top { x.sqrt() } else { 0.0 };
@@ -470,13 +356,13 @@ pub fn residual_jacobian(
         let f: Vec<[f64; 9]> = e.iter().map(|ek| (*ek * ls[i]).to_cols_array()).collect();
         for l in 0..m {
             let w = [
-                space.log_rotations[(3 * i, l)],
-                space.log_rotations[(3 * i + 1, l)],
-                space.log_rotations[(3 * i + 2, l)],
+                space.log_rotations()[(3 * i, l)],
+                space.log_rotations()[(3 * i + 1, l)],
+                space.log_rotations()[(3 * i + 2, l)],
             ];
             let mut s = [0.0; 6];
             for (k, sk) in s.iter_mut().enumerate() {
-                *sk = space.stretches[(6 * i + k, l)];
+                *sk = space.stretches()[(6 * i + k, l)];
             }
             for q in 0..9 {
                 j[(9 * i + q, l)] = (0..3).map(|k| f[k][q] * w[k]).sum();

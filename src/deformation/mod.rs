@@ -1,5 +1,5 @@
 //! The intrinsic deformation representation (Sec. 3): deformation gradients,
-//! polar decomposition, rotation logarithms, blending, reconstruction and
+//! the rotation logarithms of each example (with [`crate::geometry`]), blending, reconstruction and
 //! weight extraction, and the on-disk cache of the built space.
 
 pub mod blend;
@@ -8,10 +8,9 @@ pub mod compact_basis;
 pub mod cotangent_weights;
 pub mod deformation_gradient;
 pub mod extract_weights;
-pub mod polar;
 pub mod reconstruct;
-pub mod rotation_log;
 pub mod space;
+pub mod weight_hessian;
 
 pub use blend::Weights;
 pub use space::{BasisSpec, DeformationSpace, SpaceError};

@@ -8,10 +8,11 @@ use serde::{Deserialize, Serialize};
 use super::blend::{Blend, Weights, blend, sym_to6};
 use super::cotangent_weights::{EdgeWeights, cotangent_weights};
 use super::deformation_gradient::{deformation_gradients, edge_second_moments};
-use super::polar::polar_decomposition;
 use super::reconstruct::{ReconstructionPrecomputation, SolveError, reconstruct_from_gradients};
-use super::rotation_log::log_rotation;
 use crate::face_model::{FaceModel, FaceModelError, LandmarkSets, NEUTRAL_MESH};
+use crate::geometry::polar::polar_decomposition;
+use crate::geometry::rotation::log_rotation;
+use crate::landmarks::template::LandmarkTemplate;
 use crate::mesh::{TriMesh, similarity_transform};
 
 /// Which ICT meshes become basis models (the example set of Sec. 3.2, 5.1).
@@ -61,35 +62,94 @@ pub enum SpaceError {
 /// The deformation space: reference, cotangent weights, and per basis model
 /// the fields `log R_l,i` and `S'_l,i` (Eq. 4).
 pub struct DeformationSpace {
-    pub reference: TriMesh,
-    pub landmark_sets: LandmarkSets,
-    pub spec: BasisSpec,
+    reference: TriMesh,
+    landmark_sets: LandmarkSets,
+    spec: BasisSpec,
     /// Basis model names (ICT file stems; identities carry their amplitude in
     /// the spec, not in the name).
-    pub basis_names: Vec<String>,
-    pub edge_weights: EdgeWeights,
+    basis_names: Vec<String>,
+    edge_weights: EdgeWeights,
     /// `A_i = sum_j c_ij e_ij e_ij^T` (shape n, cm^2).
-    pub edge_moments: Vec<DMat3>,
+    edge_moments: Vec<DMat3>,
     /// `(3n x m)`: column l holds `log R_l,i` as rotation vectors (radians).
-    pub log_rotations: Mat<f64>,
+    log_rotations: Mat<f64>,
     /// `(6n x m)`: column l holds `S'_l,i = S_l,i - I` as (xx, yy, zz, xy, xz, yz).
-    pub stretches: Mat<f64>,
+    stretches: Mat<f64>,
     /// Width of the reference face area (cm).
-    pub face_width: f64,
+    face_width: f64,
     /// Anchored vertex for reconstruction (the rearmost head vertex).
-    pub anchor: usize,
-    pub precomputation: ReconstructionPrecomputation,
+    anchor: usize,
+    precomputation: ReconstructionPrecomputation,
     /// Gauss-Newton Hessian of `E_def` in `w` at `w = 0` (2m x 2m), the fixed
     /// model Hessian of the fast w-step.
-    pub weight_hessian: Mat<f64>,
+    weight_hessian: Mat<f64>,
     /// The basis in the fast w-step's layout.
-    pub compact: super::compact_basis::CompactBasis,
+    compact: super::compact_basis::CompactBasis,
+    /// The reference's mean 68-point template (built once, shared by the
+    /// fit, detection and the editor).
+    landmark_template: LandmarkTemplate,
 }
 
 /// What `build` reports while it works: (done, total, current model name).
 pub type Progress<'a> = &'a mut dyn FnMut(usize, usize, &str);
 
 impl DeformationSpace {
+    /// The reference mesh (ICT numbering, cm).
+    pub fn reference(&self) -> &TriMesh {
+        &self.reference
+    }
+    /// The 68 landmark vertices and the jaw lines.
+    pub fn landmark_sets(&self) -> &LandmarkSets {
+        &self.landmark_sets
+    }
+    /// Which basis models the space holds.
+    pub fn spec(&self) -> &BasisSpec {
+        &self.spec
+    }
+    /// Basis model names (ICT file stems), shape m.
+    pub fn basis_names(&self) -> &[String] {
+        &self.basis_names
+    }
+    /// Cotangent weights `c_ij` of the reference.
+    pub fn edge_weights(&self) -> &EdgeWeights {
+        &self.edge_weights
+    }
+    /// `A_i = sum_j c_ij e_ij e_ij^T` (shape n, cm^2).
+    pub fn edge_moments(&self) -> &[DMat3] {
+        &self.edge_moments
+    }
+    /// `(3n x m)`: column l holds `log R_l,i` as rotation vectors (radians).
+    pub fn log_rotations(&self) -> &Mat<f64> {
+        &self.log_rotations
+    }
+    /// `(6n x m)`: column l holds `S_l,i - I` as (xx, yy, zz, xy, xz, yz).
+    pub fn stretches(&self) -> &Mat<f64> {
+        &self.stretches
+    }
+    /// The factored Laplacian of Eq. 8.
+    pub fn precomputation(&self) -> &ReconstructionPrecomputation {
+        &self.precomputation
+    }
+    /// The w-step's fixed model Hessian: Gauss-Newton at `w = 0` (2m x 2m).
+    pub fn weight_hessian(&self) -> &Mat<f64> {
+        &self.weight_hessian
+    }
+    /// The basis in the fast w-step's layout.
+    pub fn compact(&self) -> &super::compact_basis::CompactBasis {
+        &self.compact
+    }
+    /// The reference's mean 68-point template.
+    pub fn landmark_template(&self) -> &LandmarkTemplate {
+        &self.landmark_template
+    }
+    /// Width of the reference face area (cm).
+    pub fn face_width(&self) -> f64 {
+        self.face_width
+    }
+    /// Anchored vertex for reconstruction (the rearmost head vertex).
+    pub fn anchor(&self) -> usize {
+        self.anchor
+    }
     pub fn basis_len(&self) -> usize {
         self.basis_names.len()
     }
@@ -200,9 +260,16 @@ impl DeformationSpace {
             })
             .unwrap_or(0);
         let precomputation = ReconstructionPrecomputation::new(n, &edge_weights, anchor)?;
-        let m = basis_names.len();
         let compact = super::compact_basis::CompactBasis::new(&log_rotations, &stretches);
-        let mut space = Self {
+        let weight_hessian = match weight_hessian {
+            Some(h) => h,
+            None => {
+                super::weight_hessian::hessian_at_zero(&log_rotations, &stretches, &edge_moments)
+            }
+        };
+        let landmark_template =
+            LandmarkTemplate::from_reference(&reference.positions, &landmark_sets.landmarks);
+        Ok(Self {
             reference,
             landmark_sets,
             spec,
@@ -214,14 +281,10 @@ impl DeformationSpace {
             face_width,
             anchor,
             precomputation,
-            weight_hessian: Mat::zeros(2 * m, 2 * m),
+            weight_hessian,
             compact,
-        };
-        space.weight_hessian = match weight_hessian {
-            Some(h) => h,
-            None => super::extract_weights::hessian_at_zero(&space),
-        };
-        Ok(space)
+            landmark_template,
+        })
     }
 
     /// Eq. 5 for all vertices.

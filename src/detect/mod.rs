@@ -1,5 +1,5 @@
 //! Automatic 68-point landmarks for a new caricature, with a fallback that
-//! always works (issue 5).
+//! always works.
 //!
 //! - [`face_detector`]: face boxes from SeetaFace (the `rustface` crate, its
 //!   model embedded);
@@ -8,24 +8,24 @@
 //!   `shape_predictor_68_face_landmarks.dat` (not shipped: Debian's
 //!   `libdlib-data` or a path the user gives; its iBUG 300-W training data
 //!   allows no commercial use, see [`LICENCE_NOTE`]);
-//! - [`template`]: the mean template placed from two eye centres or a face
-//!   box, and the refine step that runs the trees from such a placement.
+//! - [`refine`]: the trees run from a placement of the mean template
+//!   ([`crate::landmarks::template`]: from two eye centres or a face box).
 //!
 //! [`LandmarkDetector`] holds both models for repeated use (the editor);
 //! [`detect_landmarks`] is the one-call form.
 //!
 //! Coordinates everywhere: image pixels, x right, y down, origin at the
-//! top-left pixel's centre (the convention of `io::landmarks` and of dlib).
+//! top-left pixel's centre (the convention of [`crate::landmarks`] and of dlib).
 
 pub mod face_detector;
+pub mod refine;
 pub mod shape_predictor;
-pub mod template;
 
 use std::path::PathBuf;
 
 use image::{GrayImage, RgbaImage};
 
-use crate::io::landmarks::Landmarks;
+use crate::landmarks::Landmarks;
 
 pub use face_detector::{DetectedFace, DetectorSettings, FaceDetector};
 pub use shape_predictor::{ModelError, ShapePredictor, locate_model};
@@ -126,7 +126,7 @@ pub struct DetectOptions {
     pub detector: DetectorSettings,
     /// Refine passes after the first prediction in the detector's box: each
     /// re-runs the cascade in an upright frame fitted to the previous
-    /// points ([`template::refine`]). 0 gives dlib's plain output.
+    /// points ([`refine::refine`]). 0 gives dlib's plain output.
     pub refine_passes: usize,
 }
 
@@ -170,7 +170,7 @@ impl Detection {
 }
 
 /// Why automatic landmarks failed; every case has the eye-click or face-box
-/// fallback ([`template::place_from_eyes`], [`template::place_in_box`]).
+/// fallback ([`crate::landmarks::template::place_from_eyes`], [`crate::landmarks::template::place_in_box`]).
 #[derive(Debug, thiserror::Error)]
 pub enum DetectError {
     /// The dlib model file is not at any place tried.
@@ -239,7 +239,7 @@ impl LandmarkDetector {
         }
     }
 
-    /// The dlib predictor (for [`template::refine`] and its mean shape).
+    /// The dlib predictor (for [`refine::refine`] and its mean shape).
     pub fn predictor(&self) -> &ShapePredictor {
         &self.predictor
     }
@@ -285,7 +285,7 @@ impl LandmarkDetector {
     pub fn landmarks_in_box(&self, gray: &GrayImage, face_box: FaceBox) -> Landmarks {
         let mut lm = self.predictor.predict(gray, face_box);
         for _ in 0..self.options.refine_passes {
-            lm = template::refine(&self.predictor, gray, &lm)
+            lm = refine::refine(&self.predictor, gray, &lm)
                 .expect("predict gives the model's number of points, which refine takes");
         }
         lm

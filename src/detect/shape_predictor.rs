@@ -44,7 +44,7 @@ use std::path::{Path, PathBuf};
 use image::GrayImage;
 
 use crate::detect::{DetectError, FaceBox};
-use crate::io::landmarks::{LANDMARK_COUNT, Landmarks};
+use crate::landmarks::{LANDMARK_COUNT, Landmarks};
 
 /// The file name dlib distributes the 68-point model under.
 pub const MODEL_FILE_NAME: &str = "shape_predictor_68_face_landmarks.dat";

@@ -21,11 +21,11 @@ use glam::{DMat3, DVec3};
 use super::ExpressionError;
 use crate::deformation::deformation_gradient::deformation_gradients;
 use crate::deformation::extract_weights::extract_weights;
-use crate::deformation::polar::polar_decomposition;
-use crate::deformation::rotation_log::log_rotation;
 use crate::deformation::space::basis_shape;
 use crate::deformation::{DeformationSpace, Weights};
 use crate::face_model::FaceModel;
+use crate::geometry::polar::polar_decomposition;
+use crate::geometry::rotation::log_rotation;
 use crate::lm::LmSettings;
 
 /// One expression's deformation against the reference, per vertex.
@@ -75,7 +75,7 @@ impl ExpressionBasis {
             .clamp(1, names.len());
         type One = (Option<Weights>, ExpressionField, Vec<DVec3>);
         let one = |name: &String| -> Result<One, ExpressionError> {
-            let aligned = basis_shape(model, &space.spec, name)?;
+            let aligned = basis_shape(model, &space.spec(), name)?;
             if aligned.len() != n || neutral.len() != n {
                 return Err(ExpressionError::HeadSize {
                     expected: n,
@@ -83,15 +83,15 @@ impl ExpressionBasis {
                 });
             }
             let w = if project {
-                Some(extract_weights(space, &aligned, &space.weight_hessian, &lm)?.0)
+                Some(extract_weights(space, &aligned, &space.weight_hessian(), &lm)?.0)
             } else {
                 None
             };
             let t = deformation_gradients(
-                &space.reference.positions,
+                &space.reference().positions,
                 &aligned,
-                &space.reference.triangles,
-                &space.edge_weights,
+                &space.reference().triangles,
+                &space.edge_weights(),
             );
             let (log_rotations, stretches) = t
                 .iter()
@@ -156,8 +156,8 @@ pub fn expression_basis(
 ) -> Result<Arc<ExpressionBasis>, ExpressionError> {
     static CACHE: Mutex<Vec<(u64, Arc<ExpressionBasis>)>> = Mutex::new(Vec::new());
     let mut h = crate::util::Fnv64::new();
-    h.write(&crate::deformation::cache::cache_key(model, &space.spec)?.to_le_bytes());
-    for name in &space.basis_names {
+    h.write(&crate::deformation::cache::cache_key(model, &space.spec())?.to_le_bytes());
+    for name in space.basis_names() {
         h.write(name.as_bytes());
         h.write(&[0]);
     }

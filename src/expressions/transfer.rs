@@ -6,9 +6,9 @@ use glam::{DMat3, DVec3};
 use super::{ExpressionBasis, ExpressionError};
 use crate::deformation::deformation_gradient::deformation_gradients;
 use crate::deformation::reconstruct::reconstruct_from_gradients;
-use crate::deformation::rotation_log::exp_rotation;
 use crate::deformation::{DeformationSpace, Weights};
 use crate::fitting::FitResult;
+use crate::geometry::rotation::exp_rotation;
 
 /// How an expression is carried onto the caricature.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -103,12 +103,12 @@ impl FittedFrame {
             .map(|(h, q)| *h - (scale * (rotation * *q) + translation))
             .collect();
         let head_gradients = deformation_gradients(
-            &space.reference.positions,
+            &space.reference().positions,
             head,
-            &space.reference.triangles,
-            &space.edge_weights,
+            &space.reference().triangles,
+            &space.edge_weights(),
         );
-        let lm = space.landmark_sets.landmarks;
+        let lm = space.landmark_sets().landmarks;
         let lid_pairs: Vec<(usize, usize)> = LID_PAIRS
             .iter()
             .map(|&(u, l)| (lm[u] as usize, lm[l] as usize))
@@ -118,7 +118,7 @@ impl FittedFrame {
             rhs[(u, c)] += 1.0;
             rhs[(l, c)] -= 1.0;
         }
-        space.precomputation.solve_in_place(rhs.as_mut());
+        space.precomputation().solve_in_place(rhs.as_mut());
         let lid_green = (0..lid_pairs.len())
             .map(|c| (0..n).map(|i| rhs[(i, c)]).collect())
             .collect();
@@ -141,11 +141,11 @@ impl FittedFrame {
     /// Eq. 7-8 for per-vertex gradients `t`, the anchor on the head.
     fn rebuild(&self, space: &DeformationSpace, t: &[DMat3]) -> Vec<DVec3> {
         reconstruct_from_gradients(
-            &space.precomputation,
-            &space.reference.positions,
-            &space.edge_weights,
+            &space.precomputation(),
+            &space.reference().positions,
+            &space.edge_weights(),
             t,
-            self.head[space.anchor],
+            self.head[space.anchor()],
         )
     }
 
@@ -225,11 +225,11 @@ impl FittedFrame {
                     .map(|((phi, s), (phi_k, s_k))| exp_rotation(*phi + *phi_k) * (*s + *s_k))
                     .collect();
                 let p = reconstruct_from_gradients(
-                    &space.precomputation,
-                    &space.reference.positions,
-                    &space.edge_weights,
+                    &space.precomputation(),
+                    &space.reference().positions,
+                    &space.edge_weights(),
                     &t,
-                    space.reference.positions[space.anchor],
+                    space.reference().positions[space.anchor()],
                 );
                 Ok(self.onto_fit(&p))
             }

@@ -98,6 +98,15 @@ pub struct FaceModel {
 }
 
 impl FaceModel {
+    /// The mean 68-point template of the reference (built on each call; the
+    /// deformation space keeps one).
+    pub fn landmark_template(&self) -> crate::landmarks::template::LandmarkTemplate {
+        crate::landmarks::template::LandmarkTemplate::from_reference(
+            &self.reference.positions,
+            &self.landmark_sets.landmarks,
+        )
+    }
+
     /// Locates (see [`locate_face_model`]) and opens the face model.
     pub fn open(explicit: Option<&Path>) -> Result<Self, FaceModelError> {
         let path = locate_face_model(explicit)?;

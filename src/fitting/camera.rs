@@ -7,7 +7,7 @@
 use glam::{DMat3, DVec2, DVec3};
 use serde::Serialize;
 
-use crate::deformation::polar::symmetric_eigen;
+use crate::geometry::symmetric_eigen::symmetric_eigen;
 
 /// `q_up = scale * (R p).xy + translation_up` (pixels, y up; p in cm).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -158,9 +158,9 @@ pub fn refine_camera(camera: &mut Camera, points: &[DVec3], targets: &[DVec2], i
         let Some(step) = solve6(h, g) else { return };
         let mut trial = *camera;
         trial.scale -= step[0];
-        trial.rotation = crate::deformation::rotation_log::exp_rotation(DVec3::new(
-            -step[1], -step[2], -step[3],
-        )) * camera.rotation;
+        trial.rotation =
+            crate::geometry::rotation::exp_rotation(DVec3::new(-step[1], -step[2], -step[3]))
+                * camera.rotation;
         trial.translation_up -= DVec2::new(step[4], step[5]);
         let e = lan_energy(&trial, points, targets);
         if e.is_nan() || e >= energy || trial.scale <= 0.0 {

@@ -17,7 +17,6 @@ pub mod camera;
 pub mod p_step;
 pub mod silhouette;
 pub mod space_correction;
-pub mod template;
 pub mod texture;
 
 use std::time::Instant;
@@ -30,7 +29,7 @@ use crate::deformation::extract_weights::{
 };
 use crate::deformation::reconstruct::deformation_rhs;
 use crate::deformation::{DeformationSpace, SpaceError, Weights};
-use crate::io::landmarks::{LandmarkError, Landmarks};
+use crate::landmarks::{InvalidLandmarks, Landmarks};
 use crate::lm::{LmReport, LmSettings, levenberg_marquardt};
 pub use camera::{Camera, CameraReport, estimate_camera};
 use p_step::{GreenColumns, LandmarkTerm, p_step_refactor, p_step_woodbury};
@@ -139,7 +138,7 @@ impl FitSettings {
 #[derive(Debug, thiserror::Error)]
 pub enum FitError {
     #[error(transparent)]
-    Landmarks(#[from] LandmarkError),
+    Landmarks(#[from] InvalidLandmarks),
     #[error(transparent)]
     Space(#[from] SpaceError),
     #[error(transparent)]
@@ -297,15 +296,17 @@ pub struct FitPrecomputation {
 
 impl FitPrecomputation {
     pub fn new(space: &DeformationSpace) -> Result<Self, FitError> {
-        let silhouette =
-            SilhouetteLines::new(&space.reference.positions, &space.landmark_sets.landmarks);
+        let silhouette = SilhouetteLines::new(
+            &space.reference().positions,
+            &space.landmark_sets().landmarks,
+        );
         // K^-1 columns of the per-vertex Woodbury P'-step: solved on its
         // first use (the default P'-step does not need them).
         let green = GreenColumns::default();
         // The inner landmark vertices never change: their kernel columns and
         // Gram entries now, the jaw's silhouette vertices on first use.
         let space_basis = space_correction::SpaceCorrectionBasis::new(space);
-        space_basis.prepare(space, &space.landmark_sets.landmarks);
+        space_basis.prepare(space, &space.landmark_sets().landmarks);
         Ok(Self {
             silhouette,
             green,
@@ -330,7 +331,7 @@ fn rms_of(projected: &[[f64; 2]], targets: &[[f64; 2]], range: std::ops::Range<u
 pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Result<Rms, FitError> {
     for (what, points) in [("projected", projected), ("target", targets)] {
         if points.len() != 68 {
-            return Err(FitError::Landmarks(LandmarkError::Invalid(format!(
+            return Err(FitError::Landmarks(InvalidLandmarks(format!(
                 "landmark RMS needs 68 {what} points, got {}",
                 points.len()
             ))));
@@ -383,7 +384,7 @@ pub fn fit(
     }
     let start = Instant::now();
     let m = space.basis_len();
-    let w_norm2 = space.face_width * space.face_width;
+    let w_norm2 = space.face_width() * space.face_width();
     let mut weights = match warm_start {
         Some(w) => {
             space.check_weights(w)?;
@@ -397,21 +398,21 @@ pub fn fit(
         .map(|p| DVec2::new(p[0], -p[1]))
         .collect();
     let image_height = image_size[1] as f64;
-    let mut vertices = space.landmark_sets.landmarks;
+    let mut vertices = space.landmark_sets().landmarks;
     let mut gradients = space.blend(&weights)?.gradients();
     let mut positions = if warm_start.is_some() {
         // The warm start's face, from the gradients just blended.
         crate::deformation::reconstruct::reconstruct_from_gradients(
-            &space.precomputation,
-            &space.reference.positions,
-            &space.edge_weights,
+            &space.precomputation(),
+            &space.reference().positions,
+            &space.edge_weights(),
             &gradients,
-            space.reference.positions[space.anchor],
+            space.reference().positions[space.anchor()],
         )
     } else {
-        space.reference.positions.clone()
+        space.reference().positions.clone()
     };
-    let mut quasi_newton = QuasiNewton::new(&space.weight_hessian);
+    let mut quasi_newton = QuasiNewton::new(&space.weight_hessian());
     let mut blend_memo = BlendMemo::default();
     // The face the current weights describe, once a w-step has run.
     let mut model_shape: Option<Vec<DVec3>> = None;
@@ -474,7 +475,7 @@ pub fn fit(
         let camera_ms = t0.elapsed().as_secs_f64() * 1e3;
         // P'-step.
         let t1 = Instant::now();
-        let s_face = camera.scale * space.face_width;
+        let s_face = camera.scale * space.face_width();
         let lan_norm = (CANONICAL_FACE_PIXELS / s_face).powi(2);
         // E = E_def / W^2 + lambda E_lan lan_norm  =>  multiply by W^2:
         let lambda_e = settings.lambda * lan_norm * w_norm2;
@@ -486,8 +487,14 @@ pub fn fit(
         };
         // The per-vertex paths solve for P' from Eq. 8's right-hand side;
         // the space correction moves the weights' face `shape` itself.
-        let rhs = || deformation_rhs(&space.reference.positions, &space.edge_weights, &gradients);
-        let anchor_target = positions[space.anchor];
+        let rhs = || {
+            deformation_rhs(
+                &space.reference().positions,
+                &space.edge_weights(),
+                &gradients,
+            )
+        };
+        let anchor_target = positions[space.anchor()];
         positions = match settings.p_step {
             PStepMethod::Woodbury => {
                 p_step_woodbury(space, &pre.green, rhs(), anchor_target, &term)
@@ -546,11 +553,11 @@ pub fn fit(
             blend_memo = problem.memo;
             weights = Weights::from_slice(&theta);
             model_shape = Some(crate::deformation::reconstruct::reconstruct_from_gradients(
-                &space.precomputation,
-                &space.reference.positions,
-                &space.edge_weights,
+                &space.precomputation(),
+                &space.reference().positions,
+                &space.edge_weights(),
                 &gradients,
-                positions[space.anchor],
+                positions[space.anchor()],
             ));
             w_report = Some(report);
         }

@@ -50,7 +50,7 @@ impl GreenColumns {
             for (c, &v) in missing.iter().enumerate() {
                 rhs[(v as usize, c)] = 1.0;
             }
-            space.precomputation.solve_in_place(rhs.as_mut());
+            space.precomputation().solve_in_place(rhs.as_mut());
             let mut have = self.columns.write().unwrap_or_else(|e| e.into_inner());
             for (c, &v) in missing.iter().enumerate() {
                 let col: Vec<f64> = (0..n).map(|i| rhs[(i, c)]).collect();
@@ -87,8 +87,8 @@ pub fn p_step_woodbury(
     let [m0, m1] = lm.camera.linear();
     let s2 = lm.camera.scale * lm.camera.scale;
     let t = lm.camera.translation_up;
-    add_anchor(&space.precomputation, &mut b_def, anchor_target);
-    space.precomputation.solve_in_place(b_def.as_mut());
+    add_anchor(&space.precomputation(), &mut b_def, anchor_target);
+    space.precomputation().solve_in_place(b_def.as_mut());
     let g = green.get(space, lm.vertices);
     // X0' = K^-1 b + lambda_e sum_k g_k (M^T q^_k)^T
     let mut x = b_def;
@@ -153,17 +153,17 @@ pub fn p_step_refactor(
     lm: &LandmarkTerm,
 ) -> Result<Vec<DVec3>, SolveError> {
     let n = space.vertex_count();
-    let pre = &space.precomputation;
+    let pre = &space.precomputation();
     let [m0, m1] = lm.camera.linear();
     let t = lm.camera.translation_up;
     let mut diag = vec![0.0; n];
     let mut triplets =
-        Vec::with_capacity(3 * (space.edge_weights.edges.len() + n) + 9 * lm.vertices.len());
+        Vec::with_capacity(3 * (space.edge_weights().edges.len() + n) + 9 * lm.vertices.len());
     for (&[i, j], &c) in space
-        .edge_weights
+        .edge_weights()
         .edges
         .iter()
-        .zip(&space.edge_weights.weights)
+        .zip(&space.edge_weights().weights)
     {
         diag[i as usize] += 2.0 * c;
         diag[j as usize] += 2.0 * c;

@@ -67,15 +67,15 @@ pub struct SpaceCorrectionBasis {
 
 impl SpaceCorrectionBasis {
     pub fn new(space: &DeformationSpace) -> Self {
-        let r = &space.reference.positions;
+        let r = &space.reference().positions;
         let centroid = r.iter().copied().sum::<DVec3>() / r.len().max(1) as f64;
-        let lm = &space.landmark_sets.landmarks;
+        let lm = &space.landmark_sets().landmarks;
         let near = crate::mesh::near_lips(r, &lm[48..68], [lm[48], lm[54]], LIP_MARGIN);
         Self {
             away_from_lips: near.iter().map(|n| !n).collect(),
             scaled: r
                 .iter()
-                .map(|p| (*p - centroid) / space.face_width)
+                .map(|p| (*p - centroid) / space.face_width())
                 .collect(),
             columns: RwLock::new(HashMap::new()),
             gram: RwLock::new(HashMap::new()),
@@ -144,12 +144,12 @@ impl SpaceCorrectionBasis {
 
 /// `K x` for `K = 2L + mu e_a e_a^T` of Eq. 8 (x shape n, one coordinate).
 fn apply_stiffness(space: &DeformationSpace, x: &[f64]) -> Vec<f64> {
-    let mut y = space.edge_weights.apply_laplacian(x);
+    let mut y = space.edge_weights().apply_laplacian(x);
     for v in &mut y {
         *v *= 2.0;
     }
-    let anchor = space.precomputation.anchor;
-    y[anchor] += space.precomputation.anchor_weight * x[anchor];
+    let anchor = space.precomputation().anchor;
+    y[anchor] += space.precomputation().anchor_weight * x[anchor];
     y
 }
 
@@ -414,7 +414,7 @@ pub fn p_step_space(
     let min_det = MIN_FIELD_DETERMINANT;
     let field = solve_field(space, basis, base, lm);
     let one_shot = apply_field(&field, base);
-    let jacobians = field_jacobians(&field, basis, space.face_width);
+    let jacobians = field_jacobians(&field, basis, space.face_width());
     let det = min_determinant(basis, &jacobians, 1.0);
     if det >= min_det {
         return one_shot;
@@ -432,7 +432,7 @@ pub fn p_step_space(
         .scaled
         .iter()
         .zip(base.iter().zip(&one_shot))
-        .map(|(x, (b, o))| *x + (*o - *b) * (t / space.face_width))
+        .map(|(x, (b, o))| *x + (*o - *b) * (t / space.face_width()))
         .collect();
     let centres: Vec<u32> = field
         .columns
@@ -453,7 +453,7 @@ pub fn p_step_space(
         &centres,
         &displacement,
         &partial,
-        space.face_width,
+        space.face_width(),
         steps,
     )
 }

@@ -17,7 +17,7 @@ use glam::{DVec2, DVec3};
 
 use super::FitResult;
 use crate::io::image_file::sample_bilinear;
-use crate::io::landmarks::{pixel_centre, pixel_containing};
+use crate::landmarks::{pixel_centre, pixel_containing};
 use crate::mesh::vertex_normals;
 
 /// Side of the baked texture (pixels).

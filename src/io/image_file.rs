@@ -131,7 +131,7 @@ pub fn decode_image(bytes: &[u8], path: &Path) -> Result<image::RgbaImage, Image
 
 /// The bilinear sample of `image` (RGBA, channels 0-255) at `p_in_image`, a
 /// point in landmark coordinates (the top-left pixel's centre at (0, 0); see
-/// [`crate::io::landmarks`]): a point at a pixel's centre gives exactly that
+/// [`crate::landmarks`]): a point at a pixel's centre gives exactly that
 /// pixel; points outside take the nearest edge pixel. What the texture and
 /// eyeball bakes read the caricature with.
 pub fn sample_bilinear(image: &image::RgbaImage, p_in_image: [f64; 2]) -> [f64; 4] {

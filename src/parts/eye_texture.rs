@@ -14,7 +14,7 @@ use glam::{DVec2, DVec3};
 
 use crate::fitting::Camera;
 use crate::io::image_file::sample_bilinear;
-use crate::io::landmarks::pixel_centre;
+use crate::landmarks::pixel_centre;
 use crate::mesh::vertex_normals;
 
 /// Side of an eyeball texture (pixels).

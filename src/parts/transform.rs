@@ -2,7 +2,7 @@
 
 use glam::{DMat3, DVec3};
 
-use crate::deformation::polar::symmetric_eigen;
+use crate::geometry::symmetric_eigen::symmetric_eigen;
 use crate::mesh::{outer, similarity_transform};
 
 /// `x -> linear x + translation` (cm to cm).

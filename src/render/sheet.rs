@@ -9,7 +9,7 @@ use super::{
     GpuContext, MeshRenderer, OffscreenTarget, OrbitCamera, RenderError, RenderMesh, ShadingMode,
     ViewPreset,
 };
-use crate::io::landmarks::{LANDMARK_CONTOURS, Landmarks};
+use crate::landmarks::{LANDMARK_CONTOURS, Landmarks};
 
 /// Side of one tile (pixels).
 pub const TILE: u32 = 256;
