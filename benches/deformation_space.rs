@@ -40,9 +40,9 @@ fn benches(c: &mut Criterion) {
     w.scale[3] = 1.0;
     let t = space.blend(&w).unwrap().gradients();
     group.bench_function("solve_only", |b| {
-        let mut rhs = deformation_rhs(&space.reference().positions, &space.edge_weights(), &t);
+        let mut rhs = deformation_rhs(&space.reference().positions, space.edge_weights(), &t);
         add_anchor(
-            &space.precomputation(),
+            space.precomputation(),
             &mut rhs,
             space.reference().positions[space.anchor()],
         );

@@ -175,7 +175,7 @@ fn main() {
     println!("cold first fit: {cold_ms:.1} ms");
 
     // One warm fit at a time, for the breakdown.
-    let pre = FitPrecomputation::new(&space_for_fits).expect("precomputation");
+    let pre = FitPrecomputation::new(&space_for_fits);
     let cold = fit(
         &space_for_fits,
         &pre,
@@ -239,10 +239,10 @@ fn main() {
         println!(
             "warm fit, {iterations} iteration(s), + viewport mesh: median {:.1} ms (fit total {:.1}: camera {:.1}, P'-step {:.1}, w-step {:.1})",
             percentile(&totals, 0.5),
-            t.total,
-            t.camera,
-            t.p_step,
-            t.w_step
+            t.total_ms,
+            t.camera_ms,
+            t.p_step_ms,
+            t.w_step_ms
         );
     }
 }

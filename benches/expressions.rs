@@ -56,7 +56,7 @@ fn benches(c: &mut Criterion) {
         &mut |_, _, _| {},
     )
     .expect("space");
-    let pre = FitPrecomputation::new(&space).expect("precomputation");
+    let pre = FitPrecomputation::new(&space);
     let dev = root.join("../shared/caricature-data/dev");
     let landmarks = Landmarks::read(&dev.join("1.txt")).expect("landmarks");
     let image = image::open(dev.join("1.jpg")).expect("image").to_rgba8();

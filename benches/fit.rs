@@ -22,7 +22,7 @@ fn benches(c: &mut Criterion) {
     let cache = root.join("target/test-cache");
     let (space, _) =
         load_or_build(&model, &BasisSpec::default(), &cache, &mut |_, _, _| {}).expect("space");
-    let pre = FitPrecomputation::new(&space).expect("precomputation");
+    let pre = FitPrecomputation::new(&space);
     let dev = root.join("../shared/caricature-data/dev");
     let landmarks = Landmarks::read(&dev.join("1.txt")).expect("landmarks");
     let (w, h) = image::image_dimensions(dev.join("1.jpg")).expect("image");
@@ -56,21 +56,21 @@ fn benches(c: &mut Criterion) {
     };
     eprintln!(
         "plain path: {plain_ms:.0} ms (camera {:.1}, P'-step {:.1}, w-step {:.1}), final E_def {:.5}, RMS {:.4} px",
-        plain.timing_ms.camera,
-        plain.timing_ms.p_step,
-        plain.timing_ms.w_step,
+        plain.timing_ms.camera_ms,
+        plain.timing_ms.p_step_ms,
+        plain.timing_ms.w_step_ms,
         last(&plain),
         plain.rms_px.all
     );
     eprintln!(
         "fast path:  {:.0} ms (camera {:.1}, P'-step {:.1}, w-step {:.1}), final E_def {:.5}, RMS {:.4} px; ratio {:.1}x",
-        fast.timing_ms.total,
-        fast.timing_ms.camera,
-        fast.timing_ms.p_step,
-        fast.timing_ms.w_step,
+        fast.timing_ms.total_ms,
+        fast.timing_ms.camera_ms,
+        fast.timing_ms.p_step_ms,
+        fast.timing_ms.w_step_ms,
         last(&fast),
         fast.rms_px.all,
-        plain_ms / fast.timing_ms.total
+        plain_ms / fast.timing_ms.total_ms
     );
 
     let mut group = c.benchmark_group("fit");
@@ -119,13 +119,13 @@ fn benches(c: &mut Criterion) {
     let anchor = space.reference().positions[space.anchor()];
     group.bench_function("p_step_woodbury", |b| {
         b.iter(|| {
-            let rhs = deformation_rhs(&space.reference().positions, &space.edge_weights(), &t);
+            let rhs = deformation_rhs(&space.reference().positions, space.edge_weights(), &t);
             p_step_woodbury(&space, &pre.green, rhs, anchor, &term)
         })
     });
     group.bench_function("p_step_refactor", |b| {
         b.iter(|| {
-            let rhs = deformation_rhs(&space.reference().positions, &space.edge_weights(), &t);
+            let rhs = deformation_rhs(&space.reference().positions, space.edge_weights(), &t);
             p_step_refactor(&space, &rhs, anchor, &term).expect("solve")
         })
     });

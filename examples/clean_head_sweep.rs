@@ -182,7 +182,7 @@ fn main() -> anyhow::Result<()> {
         },
         ..FitSettings::default()
     };
-    let pre = FitPrecomputation::new(&space)?;
+    let pre = FitPrecomputation::new(&space);
     let (drags, diag) = (
         std::env::var("DRAGS").is_ok(),
         std::env::var("DIAG").is_ok(),
@@ -208,7 +208,7 @@ fn main() -> anyhow::Result<()> {
             r.rms_px.inner,
             r.rms_px.all,
             q.stretch,
-            r.timing_ms.total
+            r.timing_ms.total_ms
         );
         if diag {
             measure.diagnose(&r)?;
@@ -218,7 +218,7 @@ fn main() -> anyhow::Result<()> {
         folds_away += q.folds_away;
         inner += r.rms_px.inner;
         all += r.rms_px.all;
-        ms += r.timing_ms.total;
+        ms += r.timing_ms.total_ms;
         if !drags {
             continue;
         }
@@ -237,7 +237,7 @@ fn main() -> anyhow::Result<()> {
                 let rd = fit_of(&moved)?;
                 let qd = measure.quality(&rd.positions);
                 drag_count += 1;
-                drag_ms += rd.timing_ms.total;
+                drag_ms += rd.timing_ms.total_ms;
                 if !qd.crossing.is_empty() || qd.stretch > 2.0 * q.stretch {
                     drag_failures += 1;
                     println!(

@@ -47,7 +47,7 @@ fn main() -> anyhow::Result<()> {
         &default_cache_dir(),
         &mut |_, _, _| {},
     )?;
-    let pre = FitPrecomputation::new(&space)?;
+    let pre = FitPrecomputation::new(&space);
     let parts = PartsModel::new(&model)?;
     let gpu = GpuContext::headless()?;
     let paper = FitSettings {

@@ -967,7 +967,7 @@ fn after_a_chin_drag_the_viewport_shows_what_caricature3d_fit_writes() {
 
     // What `caricature3d fit` writes for the landmarks now in the document.
     let image_size = harness.state().image_size().unwrap();
-    let pre = FitPrecomputation::new(&space).unwrap();
+    let pre = FitPrecomputation::new(&space);
     let settings = FitSettings::default();
     let expected = fit_for_export(&space, &pre, &after, image_size, &settings, &|| false).unwrap();
     let image =

@@ -42,7 +42,7 @@ fn dev_landmarks() -> (PathBuf, PathBuf, Landmarks, [u32; 2]) {
 #[test]
 fn the_stop_token_stops_only_after_the_first_p_step_and_the_fit_says_why_it_ended() {
     let space = common::space();
-    let pre = FitPrecomputation::new(space).unwrap();
+    let pre = FitPrecomputation::new(space);
     let (_, _, landmarks, size) = dev_landmarks();
     let settings = FitSettings::default();
 

@@ -181,7 +181,7 @@ fn final_fits_and_exports_are_what_caricature3d_fit_writes_after_previews() {
     let shown = meshes_until(&mut worker, end).pop().unwrap();
     assert!(shown.is_final());
 
-    let pre = FitPrecomputation::new(&space).unwrap();
+    let pre = FitPrecomputation::new(&space);
     let expected = fit_for_export(&space, &pre, &moved, size, &FitSettings::default(), &|| {
         false
     })
@@ -267,7 +267,7 @@ fn the_editors_glb_export_carries_parts_and_expressions_as_fit_writes_them() {
     }));
     wait_for_export(&mut worker, Duration::from_secs(120));
     let space = common::space();
-    let pre = FitPrecomputation::new(space).unwrap();
+    let pre = FitPrecomputation::new(space);
     let expected = fit_for_export(
         space,
         &pre,

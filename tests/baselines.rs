@@ -12,7 +12,7 @@ use glam::DVec2;
 fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
     let space = common::space();
     let model = common::face_model();
-    let pre = FitPrecomputation::new(space).unwrap();
+    let pre = FitPrecomputation::new(space);
     let linear = LinearModel::load(model, 100).unwrap();
     let dev = common::shared_dir().join("caricature-data/dev");
     let settings = |lambda_reg: f64, expression_box: bool| LinearFitSettings {

@@ -17,8 +17,8 @@ fn energy_through_problem(space: &DeformationSpace, theta: &[f64]) -> (f64, f64)
     let mut problem = WeightProblem {
         space,
         target: &target,
-        method: WStepMethod::FixedHessian,
-        quasi_newton: QuasiNewton::new(&space.weight_hessian()),
+        method: WStepMethod::Bfgs,
+        quasi_newton: QuasiNewton::new(space.weight_hessian()),
         stop: None,
         memo: BlendMemo::default(),
         ridge: 0.0,

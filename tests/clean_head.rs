@@ -56,7 +56,7 @@ fn quality(r: &FitResult) -> Quality {
 fn fit_dev(n: u32, landmarks: &Landmarks) -> FitResult {
     let space = common::space();
     static PRE: std::sync::OnceLock<FitPrecomputation> = std::sync::OnceLock::new();
-    let pre = PRE.get_or_init(|| FitPrecomputation::new(space).expect("precomputation"));
+    let pre = PRE.get_or_init(|| FitPrecomputation::new(space));
     let (image, _) = common::dev_caricature(n);
     let (w, h) = image::image_dimensions(image).expect("image size");
     fit(

@@ -46,7 +46,7 @@ fn unit_weights_reconstruct_every_basis_model() {
     let m = space.basis_len();
     assert_eq!(m, 98);
     for (l, name) in space.basis_names().iter().enumerate() {
-        let truth = basis_shape(model, &space.spec(), name).unwrap();
+        let truth = basis_shape(model, space.spec(), name).unwrap();
         let p = space.reconstruct(&unit(m, l, 1.0)).unwrap();
         let rms = rms_distance(&centred(&p), &centred(&truth));
         assert!(
@@ -64,9 +64,8 @@ fn extraction_recovers_unit_weights_of_each_model() {
     let m = space.basis_len();
     let settings = LmSettings::default();
     for (l, name) in space.basis_names().iter().enumerate() {
-        let truth = basis_shape(model, &space.spec(), name).unwrap();
-        let (w, report) =
-            extract_weights(space, &truth, &space.weight_hessian(), &settings).unwrap();
+        let truth = basis_shape(model, space.spec(), name).unwrap();
+        let (w, report) = extract_weights(space, &truth, space.weight_hessian(), &settings);
         let expected = unit(m, l, 1.0);
         let err = w
             .to_vec()
@@ -98,8 +97,7 @@ fn extraction_recovers_a_random_blend() {
         w_true.scale[l] = sign * (0.3 + 0.7 * next());
     }
     let p = space.reconstruct(&w_true).unwrap();
-    let (w, report) =
-        extract_weights(space, &p, &space.weight_hessian(), &LmSettings::default()).unwrap();
+    let (w, report) = extract_weights(space, &p, space.weight_hessian(), &LmSettings::default());
     let err = w
         .to_vec()
         .iter()

@@ -18,7 +18,7 @@ use glam::DVec3;
 fn fit_dev(n: u32) -> FitResult {
     let space = common::space();
     static PRE: std::sync::OnceLock<FitPrecomputation> = std::sync::OnceLock::new();
-    let pre = PRE.get_or_init(|| FitPrecomputation::new(space).expect("precomputation"));
+    let pre = PRE.get_or_init(|| FitPrecomputation::new(space));
     let (image, txt) = common::dev_caricature(n);
     let landmarks = Landmarks::read(&txt).expect("landmarks");
     let (w, h) = image::image_dimensions(image).expect("image size");

@@ -33,7 +33,6 @@ fn the_zip_in_shared_is_found_and_imported() {
         model.landmark_sets.landmarks[30], 4857,
         "nose tip (landmark 30)"
     );
-    assert_eq!(model.landmark_sets.right_extended_jawline.len(), 17);
     assert_eq!(model.identity_names.len(), 100);
     assert_eq!(model.expression_names.len(), 53);
     // Units and axes as ABOUT.md states: face ~18 cm wide, outer eye corners

@@ -10,7 +10,7 @@ use glam::{DMat3, DVec2, DVec3};
 
 fn precomputation() -> &'static FitPrecomputation {
     static PRE: std::sync::OnceLock<FitPrecomputation> = std::sync::OnceLock::new();
-    PRE.get_or_init(|| FitPrecomputation::new(common::space()).unwrap())
+    PRE.get_or_init(|| FitPrecomputation::new(common::space()))
 }
 
 /// A face from known weights, seen by a camera with the given yaw and roll
@@ -99,7 +99,7 @@ fn synthetic_faces_are_recovered_from_their_landmarks() {
             result.rms_px.all,
             result.rms_px.inner,
             100.0 * vertex_rms,
-            result.timing_ms.total
+            result.timing_ms.total_ms
         );
         assert!(
             result.rms_px.all < 0.05,
@@ -200,7 +200,7 @@ fn the_dev_caricatures_fit_their_landmarks_with_sound_meshes() {
             result.rms_px.inner,
             result.rms_px.jaw,
             unexplained.len(),
-            result.timing_ms.total,
+            result.timing_ms.total_ms,
             result
                 .iterations
                 .iter()

@@ -83,7 +83,7 @@ struct Fitted {
 
 fn fit_all() -> Vec<Fitted> {
     let space = common::space();
-    let pre = FitPrecomputation::new(space).unwrap();
+    let pre = FitPrecomputation::new(space);
     let parts = PartsModel::new(common::face_model()).unwrap();
     DEV.iter()
         .map(|&n| {

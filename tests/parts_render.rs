@@ -20,7 +20,7 @@ fn a_dev_caricature_renders_with_its_eyes_and_mouth() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/parts-renders");
     std::fs::create_dir_all(&dir).unwrap();
     let space = common::space();
-    let pre = FitPrecomputation::new(space).unwrap();
+    let pre = FitPrecomputation::new(space);
     let parts = PartsModel::new(common::face_model()).unwrap();
     let gpu = GpuContext::headless().expect("a wgpu adapter (lavapipe in CI)");
     let numbers: Vec<u32> = std::env::var("PARTS_RENDER_DEV")

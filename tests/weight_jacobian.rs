@@ -19,8 +19,8 @@ fn gradient_and_jacobian_match_finite_differences() {
     let target = DeformationTarget::new(space, &target_mesh);
     let theta = test_point(m);
     let b = blend(
-        &space.log_rotations(),
-        &space.stretches(),
+        space.log_rotations(),
+        space.stretches(),
         &Weights::from_slice(&theta),
     );
     let g = energy_gradient(space, &b, &target);
@@ -40,13 +40,13 @@ fn gradient_and_jacobian_match_finite_differences() {
         let mut tm = theta.clone();
         tm[k] -= h;
         let bp = blend(
-            &space.log_rotations(),
-            &space.stretches(),
+            space.log_rotations(),
+            space.stretches(),
             &Weights::from_slice(&tp),
         );
         let bm = blend(
-            &space.log_rotations(),
-            &space.stretches(),
+            space.log_rotations(),
+            space.stretches(),
             &Weights::from_slice(&tm),
         );
         let ep = deformation_energy(space, &bp.gradients(), &target);
@@ -84,8 +84,8 @@ fn the_fast_f32_path_matches_the_f64_blend_and_gradient() {
     );
     let theta = test_point(m);
     let exact = blend(
-        &space.log_rotations(),
-        &space.stretches(),
+        space.log_rotations(),
+        space.stretches(),
         &Weights::from_slice(&theta),
     );
     let fast = space.compact().blend(&theta);

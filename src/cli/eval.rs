@@ -108,7 +108,7 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
         .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
-    let pre = FitPrecomputation::new(&space)?;
+    let pre = FitPrecomputation::new(&space);
     #[cfg(feature = "render")]
     let mut pictures = if args.no_pictures {
         None

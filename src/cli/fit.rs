@@ -308,7 +308,7 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     let image = read_inputs(&image_path, &landmarks)?;
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
-    let pre = FitPrecomputation::new(&space)?;
+    let pre = FitPrecomputation::new(&space);
     let size = [image.width(), image.height()];
     let result = fit_for_export(&space, &pre, &landmarks, size, &settings, &|| false)?;
     let parts = args.options.parts_model(&model)?;
@@ -368,7 +368,7 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
         args.out.display(),
         result.rms_px.all,
         result.rms_px.inner,
-        result.timing_ms.total
+        result.timing_ms.total_ms
     );
     Ok(())
 }
@@ -468,7 +468,7 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
         .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
-    let pre = FitPrecomputation::new(&space)?;
+    let pre = FitPrecomputation::new(&space);
     let parts = args.options.parts_model(&model)?;
     let format = Format::from_path(Path::new(&format!("x.{}", args.format)))?;
     let basis = args.options.expression_basis(&space, &model, format)?;
@@ -510,7 +510,7 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
                 r.rms_px.all,
                 r.rms_px.inner,
                 r.rms_px.jaw,
-                r.timing_ms.total,
+                r.timing_ms.total_ms,
             ]),
             Err(e) => {
                 failures += 1;

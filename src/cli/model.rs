@@ -55,11 +55,6 @@ fn info(ctx: &Context) -> Result<()> {
             .join(" ")
     );
     println!(
-        "jaw-line candidates: right {} vertices, left {} vertices (extended jaw lines)",
-        model.landmark_sets.right_extended_jawline.len(),
-        model.landmark_sets.left_extended_jawline.len()
-    );
-    println!(
         "example set: {} identity modes at {} standard deviations, {} expressions (farthest first)",
         spec.identity_modes, spec.identity_amplitude, spec.expression_count
     );
@@ -143,7 +138,7 @@ pub fn morph(ctx: &Context, args: MorphArgs) -> Result<()> {
     Format::from_path(&args.out)?;
     let model = ctx.open_model()?;
     let space = ctx.space(&model)?;
-    let w = parse_weights(&args, &space.basis_names())?;
+    let w = parse_weights(&args, space.basis_names())?;
     let positions = space.reconstruct(&w)?;
     export_mesh(
         &ExportMesh {

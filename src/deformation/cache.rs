@@ -19,7 +19,7 @@ use crate::util::{Fnv64, hash_bytes, write_bytes_atomically};
 
 const MAGIC: &[u8; 8] = b"C3DSPACE";
 /// Bumped whenever the layout or the way the space is computed changes.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// Environment variable overriding the cache folder.
 pub const CACHE_DIR_ENV: &str = "CARICATURE3D_CACHE_DIR";
 
@@ -225,10 +225,6 @@ fn encode(space: &DeformationSpace) -> Vec<u8> {
         w.u32s(t);
     }
     w.u32s(&space.landmark_sets().landmarks);
-    w.u64(space.landmark_sets().right_extended_jawline.len() as u64);
-    w.u32s(&space.landmark_sets().right_extended_jawline);
-    w.u64(space.landmark_sets().left_extended_jawline.len() as u64);
-    w.u32s(&space.landmark_sets().left_extended_jawline);
     w.bytes(
         serde_json::to_string(&space.spec())
             .unwrap_or_default()
@@ -238,9 +234,9 @@ fn encode(space: &DeformationSpace) -> Vec<u8> {
     for name in space.basis_names() {
         w.bytes(name.as_bytes());
     }
-    w.mat(&space.log_rotations());
-    w.mat(&space.stretches());
-    w.mat(&space.weight_hessian());
+    w.mat(space.log_rotations());
+    w.mat(space.stretches());
+    w.mat(space.weight_hessian());
     w.0
 }
 
@@ -264,20 +260,7 @@ fn decode(bytes: &[u8]) -> Result<Parts, String> {
     for l in &mut landmarks {
         *l = r.u32()?;
     }
-    let right_len = r.count(10_000, 4)?;
-    let right = (0..right_len)
-        .map(|_| r.u32())
-        .collect::<Result<Vec<_>, _>>()?;
-    let left_len = r.count(10_000, 4)?;
-    let left = (0..left_len)
-        .map(|_| r.u32())
-        .collect::<Result<Vec<_>, _>>()?;
-    if landmarks
-        .iter()
-        .chain(&right)
-        .chain(&left)
-        .any(|&v| v as usize >= n)
-    {
+    if landmarks.iter().any(|&v| v as usize >= n) {
         return Err("landmark index out of range".into());
     }
     let spec: BasisSpec = serde_json::from_slice(r.bytes()?).map_err(|e| e.to_string())?;
@@ -296,11 +279,7 @@ fn decode(bytes: &[u8]) -> Result<Parts, String> {
             positions,
             triangles,
         },
-        landmark_sets: LandmarkSets {
-            landmarks,
-            right_extended_jawline: right,
-            left_extended_jawline: left,
-        },
+        landmark_sets: LandmarkSets { landmarks },
         spec,
         names,
         log_rotations,

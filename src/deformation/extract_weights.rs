@@ -19,7 +19,7 @@ use glam::{DMat3, DVec3};
 
 use super::blend::{Blend, Weights, blend};
 use super::deformation_gradient::cross_moments;
-use super::space::{DeformationSpace, SpaceError};
+use super::space::DeformationSpace;
 use super::weight_hessian::{frob, local_basis, sym_basis};
 use crate::geometry::rotation::right_jacobian;
 use crate::geometry::symmetric_eigen::symmetric_eigen;
@@ -128,8 +128,10 @@ pub enum WStepMethod {
     /// True energy and gradient; the model Hessian starts as the Gauss-Newton
     /// Hessian at `w = 0` (precomputed with the space) and is corrected by a
     /// BFGS update after every accepted step, so an iteration costs one blend
-    /// and one gradient, O(n m), and convergence is superlinear.
-    FixedHessian,
+    /// and one gradient, O(n m), and convergence is superlinear. (Files
+    /// written before the rename say `fixed_hessian`.)
+    #[serde(alias = "fixed_hessian")]
+    Bfgs,
     /// The plain path: the dense Jacobian of the 9n per-vertex residuals and
     /// `2 J^T J` rebuilt every iteration, O(n m^2).
     DenseJacobian,
@@ -140,7 +142,7 @@ pub struct WeightProblem<'a> {
     pub space: &'a DeformationSpace,
     pub target: &'a DeformationTarget,
     pub method: WStepMethod,
-    /// The model Hessian state of `FixedHessian` (start it with
+    /// The model Hessian state of `Bfgs` (start it with
     /// `QuasiNewton::new(&space.weight_hessian)`; keep it between w-steps).
     pub quasi_newton: QuasiNewton,
     pub stop: Option<&'a dyn Fn() -> bool>,
@@ -244,10 +246,10 @@ impl WeightProblem<'_> {
             return b;
         }
         let b = std::sync::Arc::new(match self.method {
-            WStepMethod::FixedHessian => self.space.compact().blend(theta),
+            WStepMethod::Bfgs => self.space.compact().blend(theta),
             WStepMethod::DenseJacobian => blend(
-                &self.space.log_rotations(),
-                &self.space.stretches(),
+                self.space.log_rotations(),
+                self.space.stretches(),
                 &Weights::from_slice(theta),
             ),
         });
@@ -268,7 +270,7 @@ impl LeastSquaresProblem for WeightProblem<'_> {
         let b = self.blend_at(theta);
         let e = deformation_energy(self.space, &b.gradients(), self.target);
         let (e, mut g, mut h) = match self.method {
-            WStepMethod::FixedHessian => {
+            WStepMethod::Bfgs => {
                 let (g_phi, g_s) = local_gradients(self.space, &b, self.target);
                 let g = self.space.compact().pull_back(&g_phi, &g_s);
                 let h = self.quasi_newton.update(theta, &g);
@@ -378,20 +380,39 @@ pub fn residual_jacobian(
 pub fn extract_weights(
     space: &DeformationSpace,
     deformed: &[DVec3],
-    fixed_hessian: &Mat<f64>,
+    initial_hessian: &Mat<f64>,
     settings: &LmSettings,
-) -> Result<(Weights, LmReport), SpaceError> {
+) -> (Weights, LmReport) {
     let target = DeformationTarget::new(space, deformed);
     let mut problem = WeightProblem {
         ridge: 0.0,
         memo: BlendMemo::default(),
         space,
         target: &target,
-        method: WStepMethod::FixedHessian,
-        quasi_newton: QuasiNewton::new(fixed_hessian),
+        method: WStepMethod::Bfgs,
+        quasi_newton: QuasiNewton::new(initial_hessian),
         stop: None,
     };
     let mut theta = vec![0.0; 2 * space.basis_len()];
     let report = levenberg_marquardt(&mut problem, &mut theta, settings);
-    Ok((Weights::from_slice(&theta), report))
+    (Weights::from_slice(&theta), report)
+}
+
+#[cfg(test)]
+mod method_name_tests {
+    use super::WStepMethod;
+
+    /// Settings and sessions written before the method was named for what it
+    /// does (a BFGS-updated model Hessian) still read.
+    #[test]
+    fn the_old_name_of_the_bfgs_w_step_still_reads() {
+        let old: WStepMethod = serde_json::from_str("\"fixed_hessian\"").unwrap();
+        assert_eq!(old, WStepMethod::Bfgs);
+        assert_eq!(
+            serde_json::to_string(&WStepMethod::Bfgs).unwrap(),
+            "\"bfgs\""
+        );
+        let dense: WStepMethod = serde_json::from_str("\"dense_jacobian\"").unwrap();
+        assert_eq!(dense, WStepMethod::DenseJacobian);
+    }
 }

@@ -67,7 +67,7 @@ pub struct EvalRow {
     pub crossing: usize,
     /// `E_def` (Eq. 9, normalised by the face width squared) of the mesh
     /// against the deformation space: how well the space's best weights
-    /// explain it (NaN when the extraction fails).
+    /// explain it.
     pub e_def: f64,
     pub time_ms: f64,
 }
@@ -200,9 +200,8 @@ impl<'a> Evaluation<'a> {
             ..Default::default()
         };
         let width = space.face_width();
-        let e_def = extract_weights(space, positions, space.weight_hessian(), &lm)
-            .map(|(_, r)| r.final_energy / (width * width))
-            .unwrap_or(f64::NAN);
+        let (_, report) = extract_weights(space, positions, space.weight_hessian(), &lm);
+        let e_def = report.final_energy / (width * width);
         (inverted, crossing, e_def)
     }
 }

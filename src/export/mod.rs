@@ -235,9 +235,8 @@ impl FileSet {
         let staged = std::mem::take(&mut self.staged);
         for (k, (tmp, path)) in staged.iter().enumerate() {
             if let Err(e) = std::fs::rename(tmp, path) {
-                for (t, p) in &staged[k..] {
+                for (t, _) in &staged[k..] {
                     let _ = std::fs::remove_file(t);
-                    let _ = p;
                 }
                 for (_, p) in &staged[..k] {
                     let _ = std::fs::remove_file(p);

@@ -75,7 +75,7 @@ impl ExpressionBasis {
             .clamp(1, names.len());
         type One = (Option<Weights>, ExpressionField, Vec<DVec3>);
         let one = |name: &String| -> Result<One, ExpressionError> {
-            let aligned = basis_shape(model, &space.spec(), name)?;
+            let aligned = basis_shape(model, space.spec(), name)?;
             if aligned.len() != n || neutral.len() != n {
                 return Err(ExpressionError::HeadSize {
                     expected: n,
@@ -83,7 +83,7 @@ impl ExpressionBasis {
                 });
             }
             let w = if project {
-                Some(extract_weights(space, &aligned, &space.weight_hessian(), &lm)?.0)
+                Some(extract_weights(space, &aligned, space.weight_hessian(), &lm).0)
             } else {
                 None
             };
@@ -91,7 +91,7 @@ impl ExpressionBasis {
                 &space.reference().positions,
                 &aligned,
                 &space.reference().triangles,
-                &space.edge_weights(),
+                space.edge_weights(),
             );
             let (log_rotations, stretches) = t
                 .iter()
@@ -156,7 +156,7 @@ pub fn expression_basis(
 ) -> Result<Arc<ExpressionBasis>, ExpressionError> {
     static CACHE: Mutex<Vec<(u64, Arc<ExpressionBasis>)>> = Mutex::new(Vec::new());
     let mut h = crate::util::Fnv64::new();
-    h.write(&crate::deformation::cache::cache_key(model, &space.spec())?.to_le_bytes());
+    h.write(&crate::deformation::cache::cache_key(model, space.spec())?.to_le_bytes());
     for name in space.basis_names() {
         h.write(name.as_bytes());
         h.write(&[0]);

@@ -106,7 +106,7 @@ impl FittedFrame {
             &space.reference().positions,
             head,
             &space.reference().triangles,
-            &space.edge_weights(),
+            space.edge_weights(),
         );
         let lm = space.landmark_sets().landmarks;
         let lid_pairs: Vec<(usize, usize)> = LID_PAIRS
@@ -141,9 +141,9 @@ impl FittedFrame {
     /// Eq. 7-8 for per-vertex gradients `t`, the anchor on the head.
     fn rebuild(&self, space: &DeformationSpace, t: &[DMat3]) -> Vec<DVec3> {
         reconstruct_from_gradients(
-            &space.precomputation(),
+            space.precomputation(),
             &space.reference().positions,
-            &space.edge_weights(),
+            space.edge_weights(),
             t,
             self.head[space.anchor()],
         )
@@ -225,9 +225,9 @@ impl FittedFrame {
                     .map(|((phi, s), (phi_k, s_k))| exp_rotation(*phi + *phi_k) * (*s + *s_k))
                     .collect();
                 let p = reconstruct_from_gradients(
-                    &space.precomputation(),
+                    space.precomputation(),
                     &space.reference().positions,
-                    &space.edge_weights(),
+                    space.edge_weights(),
                     &t,
                     space.reference().positions[space.anchor()],
                 );

@@ -74,11 +74,6 @@ pub enum FaceModelError {
 pub struct LandmarkSets {
     /// The 68 landmark vertices in iBUG / Multi-PIE order.
     pub landmarks: [u32; 68],
-    /// Right (subject's right, image left) extended jaw line, superset of the
-    /// substitutes for landmarks 0-7.
-    pub right_extended_jawline: Vec<u32>,
-    /// Left extended jaw line (landmarks 9-16 side).
-    pub left_extended_jawline: Vec<u32>,
 }
 
 /// The imported face model: reference mesh, landmarks and the names of the
@@ -396,9 +391,7 @@ pub fn parse_landmark_sets(readme: &str) -> Result<LandmarkSets, FaceModelError>
     let landmarks: [u32; 68] = lm.clone().try_into().map_err(|_| {
         FaceModelError::Readme(format!("expected 68 landmark vertices, found {}", lm.len()))
     })?;
-    let right = list_after("Right extended jawline")?;
-    let left = list_after("Left extended jawline")?;
-    for &v in landmarks.iter().chain(&right).chain(&left) {
+    for &v in &landmarks {
         if v as usize >= KEPT_VERTICES {
             return Err(FaceModelError::Readme(format!(
                 "landmark vertex {v} is outside the face and head (0..{})",
@@ -406,11 +399,7 @@ pub fn parse_landmark_sets(readme: &str) -> Result<LandmarkSets, FaceModelError>
             )));
         }
     }
-    Ok(LandmarkSets {
-        landmarks,
-        right_extended_jawline: right,
-        left_extended_jawline: left,
-    })
+    Ok(LandmarkSets { landmarks })
 }
 
 fn parse_expression_list(json: &str) -> Option<Vec<String>> {

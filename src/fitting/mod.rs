@@ -114,7 +114,7 @@ impl Default for FitSettings {
             silhouette: true,
             camera_landmarks: CameraLandmarks::Inner,
             p_step: PStepMethod::Space,
-            w_step: WStepMethod::FixedHessian,
+            w_step: WStepMethod::Bfgs,
             w_step_iterations: 30,
             w_step_tolerance: 1e-4,
             weight_ridge: DEFAULT_WEIGHT_RIDGE,
@@ -252,13 +252,22 @@ pub struct Rms {
     pub jaw: f64,
 }
 
-/// Time spent (milliseconds).
+/// Time spent in a fit (milliseconds; the report's `timing_ms` object keeps
+/// the plain keys `total`, `camera`, `p_step`, `w_step`).
 #[derive(Clone, Copy, Debug, Serialize, Default, PartialEq)]
 pub struct Timing {
-    pub total: f64,
-    pub camera: f64,
-    pub p_step: f64,
-    pub w_step: f64,
+    /// The whole fit.
+    #[serde(rename = "total")]
+    pub total_ms: f64,
+    /// Camera updates (Eq. 11-13), all iterations.
+    #[serde(rename = "camera")]
+    pub camera_ms: f64,
+    /// P'-steps (Eq. 15), all iterations.
+    #[serde(rename = "p_step")]
+    pub p_step_ms: f64,
+    /// w-steps (Eq. 9-10), all iterations.
+    #[serde(rename = "w_step")]
+    pub w_step_ms: f64,
 }
 
 /// The fitted caricature.
@@ -295,7 +304,7 @@ pub struct FitPrecomputation {
 }
 
 impl FitPrecomputation {
-    pub fn new(space: &DeformationSpace) -> Result<Self, FitError> {
+    pub fn new(space: &DeformationSpace) -> Self {
         let silhouette = SilhouetteLines::new(
             &space.reference().positions,
             &space.landmark_sets().landmarks,
@@ -307,11 +316,11 @@ impl FitPrecomputation {
         // Gram entries now, the jaw's silhouette vertices on first use.
         let space_basis = space_correction::SpaceCorrectionBasis::new(space);
         space_basis.prepare(space, &space.landmark_sets().landmarks);
-        Ok(Self {
+        Self {
             silhouette,
             green,
             space_basis,
-        })
+        }
     }
 }
 
@@ -403,16 +412,16 @@ pub fn fit(
     let mut positions = if warm_start.is_some() {
         // The warm start's face, from the gradients just blended.
         crate::deformation::reconstruct::reconstruct_from_gradients(
-            &space.precomputation(),
+            space.precomputation(),
             &space.reference().positions,
-            &space.edge_weights(),
+            space.edge_weights(),
             &gradients,
             space.reference().positions[space.anchor()],
         )
     } else {
         space.reference().positions.clone()
     };
-    let mut quasi_newton = QuasiNewton::new(&space.weight_hessian());
+    let mut quasi_newton = QuasiNewton::new(space.weight_hessian());
     let mut blend_memo = BlendMemo::default();
     // The face the current weights describe, once a w-step has run.
     let mut model_shape: Option<Vec<DVec3>> = None;
@@ -490,7 +499,7 @@ pub fn fit(
         let rhs = || {
             deformation_rhs(
                 &space.reference().positions,
-                &space.edge_weights(),
+                space.edge_weights(),
                 &gradients,
             )
         };
@@ -553,18 +562,18 @@ pub fn fit(
             blend_memo = problem.memo;
             weights = Weights::from_slice(&theta);
             model_shape = Some(crate::deformation::reconstruct::reconstruct_from_gradients(
-                &space.precomputation(),
+                space.precomputation(),
                 &space.reference().positions,
-                &space.edge_weights(),
+                space.edge_weights(),
                 &gradients,
                 positions[space.anchor()],
             ));
             w_report = Some(report);
         }
         let w_step_ms = t2.elapsed().as_secs_f64() * 1e3;
-        timing.camera += camera_ms;
-        timing.p_step += p_step_ms;
-        timing.w_step += w_step_ms;
+        timing.camera_ms += camera_ms;
+        timing.p_step_ms += p_step_ms;
+        timing.w_step_ms += w_step_ms;
         reports.push(IterationReport {
             e_def,
             e_lan,
@@ -593,7 +602,7 @@ pub fn fit(
         .map(|&v| camera.project(positions[v as usize]))
         .collect();
     let rms_px = landmark_rms(&projected_px, &landmarks.points)?;
-    timing.total = start.elapsed().as_secs_f64() * 1e3;
+    timing.total_ms = start.elapsed().as_secs_f64() * 1e3;
     Ok(FitResult {
         positions,
         weights,

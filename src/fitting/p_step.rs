@@ -87,7 +87,7 @@ pub fn p_step_woodbury(
     let [m0, m1] = lm.camera.linear();
     let s2 = lm.camera.scale * lm.camera.scale;
     let t = lm.camera.translation_up;
-    add_anchor(&space.precomputation(), &mut b_def, anchor_target);
+    add_anchor(space.precomputation(), &mut b_def, anchor_target);
     space.precomputation().solve_in_place(b_def.as_mut());
     let g = green.get(space, lm.vertices);
     // X0' = K^-1 b + lambda_e sum_k g_k (M^T q^_k)^T
