@@ -5,79 +5,17 @@
 //! [`MeshRenderer::set_object_vertices`] is called with a new mesh) and
 //! texture (bound in its own bind group).
 
-use glam::{DVec3, Vec3};
+use glam::Vec3;
 use wgpu::util::DeviceExt;
 
+use super::render_mesh::{RenderMesh, ShadingMode};
+use super::surface_texture::{surface_bind_group, upload_texture};
 use super::target::{COLOUR_FORMAT, DEPTH_FORMAT, SAMPLE_COUNT};
 use super::{GpuContext, OffscreenTarget, OrbitCamera, RenderError};
 
 /// The WGSL sources (also validated by the tests).
 pub const MESH_SHADER: &str = include_str!("../../shaders/mesh.wgsl");
 pub const MARKER_SHADER: &str = include_str!("../../shaders/markers.wgsl");
-
-/// How the surface is drawn.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum ShadingMode {
-    /// Lit skin colour.
-    #[default]
-    Shaded,
-    /// Each object's texture (for the face, the texture the export
-    /// carries), lit.
-    Textured,
-    /// Hidden-line wireframe: the triangle edges over a flat fill.
-    Wireframe,
-}
-
-impl ShadingMode {
-    fn shader_value(self) -> f32 {
-        match self {
-            ShadingMode::Shaded => 0.0,
-            ShadingMode::Textured => 1.0,
-            ShadingMode::Wireframe => 2.0,
-        }
-    }
-}
-
-/// A mesh ready for upload: per-vertex positions and normals in world space
-/// (cm, +y up) and texture coordinates (u right, v down, in [0, 1]; negative
-/// where no image lies behind the vertex).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct RenderMesh {
-    pub positions_in_world: Vec<[f32; 3]>,
-    pub normals_in_world: Vec<[f32; 3]>,
-    pub uv: Vec<[f32; 2]>,
-}
-
-impl RenderMesh {
-    /// Converts positions (normals from the triangles); with no `uv` every
-    /// vertex gets "no image".
-    pub fn from_positions(
-        positions_in_world: &[DVec3],
-        triangles: &[[u32; 3]],
-        uv: Option<Vec<[f32; 2]>>,
-    ) -> Self {
-        let normals = crate::mesh::vertex_normals(positions_in_world, triangles);
-        Self {
-            positions_in_world: positions_in_world
-                .iter()
-                .map(|p| p.as_vec3().to_array())
-                .collect(),
-            normals_in_world: normals.iter().map(|n| n.as_vec3().to_array()).collect(),
-            uv: uv.unwrap_or_else(|| vec![[-1.0, -1.0]; positions_in_world.len()]),
-        }
-    }
-
-    pub fn vertex_count(&self) -> usize {
-        self.positions_in_world.len()
-    }
-
-    pub fn positions_vec3(&self) -> Vec<Vec3> {
-        self.positions_in_world
-            .iter()
-            .map(|p| Vec3::from_array(*p))
-            .collect()
-    }
-}
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -608,55 +546,4 @@ impl MeshRenderer {
             pass.draw(0..6, 0..*marker_count);
         }
     }
-}
-
-fn upload_texture(gpu: &GpuContext, image: &image::RgbaImage) -> wgpu::TextureView {
-    let (width, height) = image.dimensions();
-    let texture = gpu.device.create_texture_with_data(
-        &gpu.queue,
-        &wgpu::TextureDescriptor {
-            label: Some("caricature"),
-            size: wgpu::Extent3d {
-                width: width.max(1),
-                height: height.max(1),
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8UnormSrgb,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-            view_formats: &[],
-        },
-        wgpu::util::TextureDataOrder::LayerMajor,
-        image.as_raw(),
-    );
-    texture.create_view(&Default::default())
-}
-
-fn surface_bind_group(
-    device: &wgpu::Device,
-    layout: &wgpu::BindGroupLayout,
-    globals: &wgpu::Buffer,
-    texture_view: &wgpu::TextureView,
-    sampler: &wgpu::Sampler,
-) -> wgpu::BindGroup {
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("mesh globals + texture"),
-        layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: globals.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::TextureView(texture_view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: wgpu::BindingResource::Sampler(sampler),
-            },
-        ],
-    })
 }

@@ -7,12 +7,15 @@
 pub mod camera;
 pub mod gpu;
 pub mod mesh_renderer;
+pub mod render_mesh;
 pub mod sheet;
+mod surface_texture;
 pub mod target;
 
 pub use camera::{OrbitCamera, ViewPreset};
 pub use gpu::GpuContext;
-pub use mesh_renderer::{MeshRenderer, RenderMesh, ShadingMode};
+pub use mesh_renderer::MeshRenderer;
+pub use render_mesh::{RenderMesh, ShadingMode};
 pub use target::OffscreenTarget;
 
 /// Errors of the renderer.

@@ -1,0 +1,259 @@
+//! The head and its parts as named objects with their materials
+//! ([`assemble_head`]): the texture bake, ICT's eyes, teeth and sockets placed
+//! on the fitted head, the eyeball bake.
+
+use super::{FACE_OBJECT, PipelineError, head_positions};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::deformation::DeformationSpace;
+use crate::fitting::FitResult;
+use crate::fitting::texture::bake_texture;
+use crate::parts::{
+    EYE_LANDMARKS, PartKind, PartsModel, bake_eye_texture, eye_texture, place_parts, sclera_colour,
+};
+
+/// A material: a texture, or a plain base colour where there is none.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectMaterial {
+    pub name: String,
+    /// sRGB; the colour of an untextured object.
+    pub base_colour_srgb: [u8; 3],
+    /// RGBA8, indexed by the object's `uv`.
+    pub texture: Option<image::RgbaImage>,
+}
+
+/// One object of the written head: positions (shape n, cm, the fitted
+/// camera's world frame, +y up), triangles, texture coordinates (u right,
+/// v up, [0, 1]; present when the material has a texture) and material.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedObject {
+    pub name: String,
+    pub positions: Vec<glam::DVec3>,
+    pub triangles: Vec<[u32; 3]>,
+    pub uv: Option<Vec<[f32; 2]>>,
+    pub material: ObjectMaterial,
+}
+
+/// Time spent assembling (milliseconds).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct AssemblyTiming {
+    pub head_texture_ms: f64,
+    pub place_parts_ms: f64,
+    pub bake_eyes_ms: f64,
+}
+
+/// Everything written for a fit: the head first (ICT vertices 0..11247,
+/// named `head`), then the parts in [`PartKind::ALL`] order, each keeping
+/// ICT's vertex order within its range. The editor can render exactly these.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AssembledHead {
+    pub objects: Vec<NamedObject>,
+    pub timing_ms: AssemblyTiming,
+}
+
+impl AssembledHead {
+    pub fn object(&self, name: &str) -> Option<&NamedObject> {
+        self.objects.iter().find(|o| o.name == name)
+    }
+
+    /// All objects as one mesh with one texture atlas, for renderers that
+    /// take a single texture (the headless renders; the editor's viewport).
+    /// Atlas: the first textured object 1024 x 1024 at the left, the other
+    /// textured objects 512 x 512 in columns beside it, and a 64 x 64
+    /// swatch of each untextured object's colour in the last column.
+    pub fn display_mesh(&self) -> DisplayMesh {
+        const HEAD: u32 = 1024;
+        const TILE: u32 = 512;
+        const SWATCH: u32 = 64;
+        let textured = self
+            .objects
+            .iter()
+            .filter(|o| o.material.texture.is_some() && o.uv.is_some())
+            .count() as u32;
+        let plain = self.objects.len() as u32 - textured;
+        let columns = textured.saturating_sub(1).div_ceil(2);
+        let width = HEAD + columns * TILE + SWATCH;
+        let height = HEAD.max(plain * SWATCH);
+        let mut atlas = image::RgbaImage::from_pixel(width, height, image::Rgba([0, 0, 0, 255]));
+        let (mut positions, mut triangles, mut uv_down) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut t_index, mut p_index) = (0u32, 0u32);
+        for o in &self.objects {
+            let base = positions.len() as u32;
+            positions.extend_from_slice(&o.positions);
+            triangles.extend(o.triangles.iter().map(|t| t.map(|i| i + base)));
+            let rect = match (&o.material.texture, &o.uv) {
+                (Some(tex), Some(uv)) => {
+                    let (x0, y0, side) = if t_index == 0 {
+                        (0, 0, HEAD)
+                    } else {
+                        let k = t_index - 1;
+                        (HEAD + (k / 2) * TILE, (k % 2) * TILE, TILE)
+                    };
+                    t_index += 1;
+                    let tile = if tex.dimensions() == (side, side) {
+                        tex.clone()
+                    } else {
+                        image::imageops::resize(
+                            tex,
+                            side,
+                            side,
+                            image::imageops::FilterType::Triangle,
+                        )
+                    };
+                    image::imageops::replace(&mut atlas, &tile, x0 as i64, y0 as i64);
+                    uv_down.extend(uv.iter().map(|[u, v]| {
+                        [
+                            (x0 as f32 + u * side as f32) / width as f32,
+                            (y0 as f32 + (1.0 - v) * side as f32) / height as f32,
+                        ]
+                    }));
+                    continue;
+                }
+                _ => {
+                    let y0 = p_index * SWATCH;
+                    p_index += 1;
+                    (width - SWATCH, y0)
+                }
+            };
+            let [r, g, b] = o.material.base_colour_srgb;
+            for y in rect.1..(rect.1 + SWATCH).min(height) {
+                for x in rect.0..width {
+                    atlas.put_pixel(x, y, image::Rgba([r, g, b, 255]));
+                }
+            }
+            let centre = [
+                (rect.0 as f32 + 0.5 * SWATCH as f32) / width as f32,
+                (rect.1 as f32 + 0.5 * SWATCH as f32) / height as f32,
+            ];
+            uv_down.extend(std::iter::repeat_n(centre, o.positions.len()));
+        }
+        DisplayMesh {
+            positions,
+            triangles,
+            uv_down,
+            atlas,
+        }
+    }
+}
+
+/// The objects of an [`AssembledHead`] merged for display.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DisplayMesh {
+    /// Positions (cm), objects concatenated in order.
+    pub positions: Vec<glam::DVec3>,
+    pub triangles: Vec<[u32; 3]>,
+    /// Texture coordinates into `atlas`, u right and v DOWN (the renderer's
+    /// convention), in [0, 1].
+    pub uv_down: Vec<[f32; 2]>,
+    pub atlas: image::RgbaImage,
+}
+
+/// Base colours (sRGB) of the untextured parts.
+pub fn part_colour(kind: PartKind) -> [u8; 3] {
+    match kind {
+        PartKind::Teeth => [236, 230, 212],
+        PartKind::GumsTongue => [196, 98, 106],
+        PartKind::MouthSocket => [112, 38, 44],
+        PartKind::EyeSocketLeft | PartKind::EyeSocketRight => [206, 138, 132],
+        PartKind::EyeLeft | PartKind::EyeRight => eye_texture::OFF_WHITE,
+    }
+}
+
+/// Assembles the head of `result`, textured from `image`, and (with
+/// `parts`) the parts placed on it. With `exaggeration != 1` the head is
+/// rebuilt from the weights times `exaggeration` (Fig. 2), in the fitted
+/// camera frame, and the parts are placed on that head; textures are baked
+/// on the fitted head and carried by the texture coordinates.
+pub fn assemble_head(
+    space: &DeformationSpace,
+    parts: Option<&PartsModel>,
+    result: &FitResult,
+    image: &image::RgbaImage,
+    exaggeration: f64,
+) -> Result<AssembledHead, PipelineError> {
+    let mut timing = AssemblyTiming::default();
+    let t0 = Instant::now();
+    let (uv, texture) = bake_texture(
+        &space.reference().positions,
+        &space.reference().triangles,
+        result,
+        image,
+    );
+    timing.head_texture_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let positions = head_positions(space, result, exaggeration)?;
+    let mut objects = vec![NamedObject {
+        name: FACE_OBJECT.into(),
+        positions,
+        triangles: space.reference().triangles.clone(),
+        uv: Some(uv),
+        material: ObjectMaterial {
+            name: FACE_OBJECT.into(),
+            base_colour_srgb: [255, 255, 255],
+            texture: Some(texture),
+        },
+    }];
+    let Some(parts) = parts else {
+        return Ok(AssembledHead {
+            objects,
+            timing_ms: timing,
+        });
+    };
+    let t1 = Instant::now();
+    let on_fitted = place_parts(parts, &result.positions)?;
+    let placed = if (exaggeration - 1.0).abs() > 1e-12 {
+        place_parts(parts, &objects[0].positions)?
+    } else {
+        on_fitted.clone()
+    };
+    timing.place_parts_ms = t1.elapsed().as_secs_f64() * 1e3;
+    let t2 = Instant::now();
+    let eyes_px: Vec<Vec<glam::DVec2>> = EYE_LANDMARKS
+        .iter()
+        .map(|r| {
+            r.clone()
+                .map(|k| glam::DVec2::from(result.projected_px[k]))
+                .collect()
+        })
+        .collect();
+    let sclera = sclera_colour(image, &eyes_px);
+    for ((reference, fitted), placed) in parts.parts.iter().zip(&on_fitted).zip(placed) {
+        let kind = reference.kind;
+        let (uv, texture) = match kind.eye_side() {
+            Some(side) if kind.is_eyeball() => {
+                let tex = bake_eye_texture(
+                    &fitted.positions,
+                    &reference.geometry.triangles,
+                    &reference.uv,
+                    &result.camera,
+                    image,
+                    &eyes_px[side],
+                    sclera,
+                );
+                (Some(reference.uv.clone()), Some(tex))
+            }
+            _ => (None, None),
+        };
+        objects.push(NamedObject {
+            name: kind.name().into(),
+            positions: placed.positions,
+            triangles: reference.geometry.triangles.clone(),
+            uv,
+            material: ObjectMaterial {
+                name: kind.name().into(),
+                base_colour_srgb: if kind.is_eyeball() {
+                    sclera
+                } else {
+                    part_colour(kind)
+                },
+                texture,
+            },
+        });
+    }
+    timing.bake_eyes_ms = t2.elapsed().as_secs_f64() * 1e3;
+    Ok(AssembledHead {
+        objects,
+        timing_ms: timing,
+    })
+}
