@@ -1,4 +1,4 @@
-//! The expressions after a fit (issue 10): the time to compute all 51 ARKit
+//! The expressions after a fit: the time to compute all 51 ARKit
 //! targets of dev caricature 1 with its parts (the expressions' fields are
 //! computed once per process, before), the time to write the .glb, and the
 //! .glb's size without targets, with them, and with them plus a 10 s

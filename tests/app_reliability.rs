@@ -1,4 +1,4 @@
-//! The editor's reliability (issue 12, editor side): the fit's stop token
+//! The editor's reliability: the fit's stop token
 //! and termination reason, the solver protocol (a new k is never dropped
 //! and its answer lets the editor report idle), a panic inside a fit that
 //! the solver survives, dlib's model read once, damaged sessions and

@@ -1,4 +1,4 @@
-//! The fitted head is clean (issue: crossing triangles, folds, spikes): on
+//! The fitted head is clean (no crossing triangles, folds or spikes): on
 //! every dev caricature, no triangles cross away from the lips, the
 //! landmarks are met, and folds stay near the reference's; single landmarks
 //! dragged by 10% of the face width keep it so, with no edge stretched more
@@ -129,7 +129,7 @@ fn dev_caricatures_fit_clean_heads() {
     let mean_inner = inner.iter().sum::<f64>() / inner.len() as f64;
     assert!(mean_inner <= 0.05, "mean inner RMS {mean_inner}");
     // The paper's P'-step and w-step give 25-245 folds (mean 67); the
-    // reference head has 8. README, "Fitting", has the figures.
+    // reference head has 8. docs/fitting.md, "The clean head", has the figures.
     let mean_folds = folds.iter().sum::<usize>() as f64 / folds.len() as f64;
     assert!(mean_folds <= 30.0, "mean folds {mean_folds}: {folds:?}");
     // Away from the lips (where the reference has none of its 8): 0-15,
@@ -179,7 +179,7 @@ fn assert_drag_clean(
 /// triangles away from the lips, landmarks met, and no spike (no edge
 /// stretched more than twice the undragged fit's largest stretch). Eye
 /// corners, brows, the nose and the mouth corners are not yet robust to such drags
-/// (README, "Fitting": known limits).
+/// (docs/fitting.md, "Known limits: dragging one landmark far").
 #[test]
 fn dragged_landmarks_keep_the_head_clean() {
     for n in [1u32, 6, 30] {
@@ -199,7 +199,7 @@ fn dragged_landmarks_keep_the_head_clean() {
 /// Eye corners, the nose base and the brows dragged by 10% of the face
 /// width in directions where the correction applied at once folds space
 /// (each of these crossed 6-50 pairs before the P'-step carried the rest
-/// of the way as a flow: README, "Fitting": drags). Not every direction of
+/// of the way as a flow: docs/fitting.md, "Drags"). Not every direction of
 /// every landmark is clean yet (same section: known limits).
 #[test]
 fn far_drags_that_fold_space_are_carried_by_the_flow() {

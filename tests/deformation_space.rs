@@ -1,4 +1,4 @@
-//! The deformation space built from ICT-FaceKit (issue: Sec. 3 of the paper).
+//! The deformation space built from ICT-FaceKit (Sec. 3 of the paper).
 mod common;
 
 use caricature3d::deformation::Weights;

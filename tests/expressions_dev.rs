@@ -1,7 +1,7 @@
-//! The fitted caricature's own expressions (issue 10) on dev caricatures:
+//! The fitted caricature's own expressions on dev caricatures:
 //! jawOpen opens the mouth, eyeBlinkLeft/Right close that eye, the smiles
 //! lift that mouth corner, and jawOpen adds no crossing triangles away from
-//! the lips. `expressions_table` (ignored) prints the README's comparison of
+//! the lips. `expressions_table` (ignored) prints docs/expressions.md's comparison of
 //! the deformation-space and the naive transfer.
 
 mod common;
@@ -233,7 +233,7 @@ fn weight_zero_is_the_exported_head_and_parts_follow() {
 /// angle (30 degrees in/out, 25 up/down at weight 1), the gaze going up,
 /// down, towards the nose (in) or away from it (out); the other eyeball
 /// stays in place; looking down crosses ICT's lowered lid less than the
-/// unturned eyeball does (the README gives the crossings of all eight).
+/// unturned eyeball does (docs/expressions.md, "Morph targets", gives the crossings of all eight).
 #[test]
 fn eye_look_targets_turn_the_eyeballs() {
     use caricature3d::expressions::{EYE_LOOK_HORIZONTAL_DEG, EYE_LOOK_VERTICAL_DEG};
@@ -337,7 +337,7 @@ fn eye_look_targets_turn_the_eyeballs() {
     }
 }
 
-/// The README's table: `cargo test --test expressions_dev -- --ignored --nocapture`.
+/// The table of docs/expressions.md, "Measured": `cargo test --test expressions_dev -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn expressions_table() {

@@ -1,4 +1,4 @@
-//! Resource limits (issue 12, item 6): landmark and session files over
+//! Resource limits: landmark and session files over
 //! 16 MiB are refused before they are read whole, error messages stay short
 //! whatever the file holds, and `batch` on a folder of thousands of bad
 //! files and unreadable entries reports each failure and keeps going.

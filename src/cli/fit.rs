@@ -53,7 +53,7 @@ pub struct FitOptions {
     /// cheekPuff summed, no tongueOut) or ict (ICT's own 53)
     #[arg(long, default_value = "arkit", value_parser = ["arkit", "ict"])]
     pub expression_names: String,
-    /// How expressions are carried onto the caricature (README, "Expressions")
+    /// How expressions are carried onto the caricature (docs/expressions.md)
     #[arg(long, default_value = "composed", value_parser = ["composed", "blend", "projected", "naive"])]
     pub expression_transfer: String,
 }
@@ -163,7 +163,7 @@ pub struct FitArgs {
     expressions_dir: Option<PathBuf>,
     /// A face-capture recording to write as the .glb/.gltf's animation: a
     /// Live Link Face CSV (Timecode, ARKit names, head and eye angles) or a
-    /// CSV with `time` in seconds and ARKit names (README, "Expressions")
+    /// CSV with `time` in seconds and ARKit names (docs/expressions.md)
     #[arg(long, value_name = "TAKE.csv", conflicts_with = "no_expressions")]
     animation: Option<PathBuf>,
     /// Frame rate of the recording's Live Link Face timecodes

@@ -151,7 +151,7 @@ pub struct WeightProblem<'a> {
     pub memo: BlendMemo,
     /// `gamma`: adds `gamma |theta|^2` to the energy (units of E_def, cm^2;
     /// 0 for Eq. 9 as it stands). The fit's w-step uses it to keep the
-    /// weights from extrapolating into folds (README, "Fitting").
+    /// weights from extrapolating into folds (docs/fitting.md, "The clean head").
     pub ridge: f64,
 }
 

@@ -29,8 +29,9 @@ pub struct BasisSpec {
 }
 
 impl Default for BasisSpec {
-    /// 75 identities and 23 expressions as in the paper; the amplitude was
-    /// chosen by measurement (README, "Example set").
+    /// 75 identities and 23 expressions as in the paper; the identities at
+    /// the amplitude of docs/method.md's example set (a choice, not a
+    /// measured optimum).
     fn default() -> Self {
         Self {
             identity_modes: 75,

@@ -27,8 +27,8 @@ struct Packed {
 }
 
 /// Morph-target deltas smaller than this (cm, in every coordinate) are
-/// written as zero: 0.05 mm, far below what a viewer shows (README,
-/// "Expressions": the .glb sizes).
+/// written as zero: 0.05 mm, far below what a viewer shows
+/// (docs/expressions.md, "Cost": the .glb sizes).
 pub const MORPH_EPSILON_CM: f64 = 5e-3;
 
 fn pad4(buf: &mut Vec<u8>, byte: u8) {

@@ -7,7 +7,7 @@
 //! - optionally its weights `e_k`, those that best describe the mesh in the
 //!   space's 98-model basis (Eq. 9-10 by `extract_weights`, from `w = 0`).
 //!   Only 23 of ICT's expressions are basis models, so `e_k` of the others
-//!   is a projection that loses much of them (README, "Expressions").
+//!   is a projection that loses much of them (docs/expressions.md, "The transfers").
 //!
 //! ICT's expression meshes are the neutral face with the expression, so no
 //! neutral is subtracted: both are relative to the reference (`w = 0`).

@@ -1,4 +1,4 @@
-//! The fitted caricature's own expressions (issue 10): ICT's 53 expressions
+//! The fitted caricature's own expressions: ICT's 53 expressions
 //! carried into the deformation space of Sec. 3.2 and out onto the fit as
 //! morph targets, named as ARKit names its blendshapes.
 //!

@@ -11,7 +11,7 @@
 //! (`E_lan * (1000 / (s W))^2`, s the camera scale in pixels per model unit).
 //! Both are then dimensionless, and `lambda = 0.01` weighs a landmark 1 px off
 //! in a 1000-pixel-wide face like 1% of one unit of squared relative
-//! edge distortion. (README: "Fitting" has the measurements behind it.)
+//! edge distortion. (docs/fitting.md has the measurements behind it.)
 
 pub mod camera;
 pub mod p_step;
@@ -50,7 +50,7 @@ pub enum PStepMethod {
     /// Assemble and factor the full 3n x 3n matrix every iteration.
     Refactor,
     /// Over smooth space deformations of the weights' face
-    /// (`space_correction`; README, "Fitting": crossing triangles).
+    /// (`space_correction`; docs/fitting.md, "The clean head").
     Space,
 }
 
@@ -62,7 +62,7 @@ pub enum CameraLandmarks {
     All,
     /// The inner landmarks (17-67): the jaw line is a silhouette that moves
     /// with the pose and the jaw with expression, and fitting the pose to it
-    /// biases the pose (README, "Fitting": rotation error 2.1-3.3 degrees with
+    /// biases the pose (docs/fitting.md, "Camera from the weights' face": rotation error 2.1-3.3 degrees with
     /// all 68, 2.4-2.8 with these).
     Inner,
     /// Brows, nose and eyes (17-47).
@@ -79,7 +79,7 @@ impl CameraLandmarks {
     }
 }
 
-/// Default `gamma / W^2` of the w-step's ridge (README, "Fitting": crossing
+/// Default `gamma / W^2` of the w-step's ridge (docs/fitting.md, "The clean head": crossing
 /// triangles and folds against gamma).
 pub const DEFAULT_WEIGHT_RIDGE: f64 = 3e-2;
 
@@ -389,7 +389,7 @@ pub fn fit(
         // update of the jaw vertices, then the camera again. P' itself meets
         // the landmarks almost exactly for the previous camera, so fitting
         // the camera to P' would return that camera unchanged and freeze the
-        // pose at its first estimate (README, "Fitting").
+        // pose at its first estimate (docs/fitting.md, "Camera from the weights' face").
         let shape: &[DVec3] = match &model_shape {
             Some(s) => s,
             None => &positions,

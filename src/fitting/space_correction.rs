@@ -392,7 +392,7 @@ fn flow_to_targets(
 pub const MIN_FIELD_DETERMINANT: f64 = 0.2;
 
 /// Flow steps per unit of the field's largest Jacobian norm (Frobenius):
-/// each step's own Jacobian stays near 1/6 of it (README, "Fitting": drags,
+/// each step's own Jacobian stays near 1/6 of it (docs/fitting.md, "Drags":
 /// the choice measured against 2 and 20).
 const FLOW_STEPS_PER_JACOBIAN: f64 = 6.0;
 

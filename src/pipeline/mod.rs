@@ -28,7 +28,7 @@ use crate::fitting::{
 use crate::landmarks::Landmarks;
 use crate::parts::PartsError;
 
-/// The JSON report of a fit (schema in the README).
+/// The JSON report of a fit (schema in docs/fitting.md, "The report").
 #[derive(Serialize)]
 pub struct FitReport<'a> {
     pub image_size: [u32; 2],

@@ -242,7 +242,7 @@ pub fn write_result(
     write_result_with_expressions(path, space, parts, result, image, exaggeration, None)
 }
 
-/// How `fit` writes the expressions (issue 10).
+/// How `fit` writes the expressions.
 #[derive(Clone, Copy, Debug)]
 pub struct ExpressionOptions<'a> {
     pub basis: &'a ExpressionBasis,
