@@ -10,7 +10,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use caricature3d::app::solver_worker::SpaceSource;
-use caricature3d::app::{EditorApp, EditorOptions};
+use caricature3d::app::{EditorApp, EditorCommand, EditorOptions};
 use caricature3d::io::landmarks::{Landmarks, mirror_partner};
 use egui::{Key, Modifiers, Pos2, Vec2};
 use egui_kittest::Harness;
@@ -45,21 +45,21 @@ fn wait_idle(harness: &mut Harness<'_, EditorApp>) {
     let start = Instant::now();
     loop {
         harness.step();
-        if harness.state().is_idle() {
+        if harness.state().view().is_idle() {
             harness.step();
             return;
         }
         assert!(
             start.elapsed() < Duration::from_secs(120),
             "the solver did not finish: errors {:?}",
-            harness.state().errors()
+            harness.state().view().errors()
         );
         std::thread::sleep(Duration::from_millis(10));
     }
 }
 
 fn point_on_screen(harness: &Harness<'_, EditorApp>, k: usize) -> Pos2 {
-    let app = harness.state();
+    let app = harness.state().view();
     app.image_panel()
         .screen_from_image(app.landmarks().expect("landmarks").points[k])
 }
@@ -92,7 +92,12 @@ fn shortcut(harness: &mut Harness<'_, EditorApp>, modifiers: Modifiers, key: Key
 
 /// The viewport's pixels in the harness's own render.
 fn viewport_pixels(harness: &mut Harness<'_, EditorApp>) -> image::RgbaImage {
-    let rect = harness.state().viewport().expect("a viewport").rect();
+    let rect = harness
+        .state()
+        .view()
+        .viewport()
+        .expect("a viewport")
+        .rect();
     let full = harness.render().expect("kittest render");
     let ppp = full.width() as f32 / SIZE[0];
     image::imageops::crop_imm(
@@ -121,13 +126,14 @@ fn dragging_a_landmark_moves_it_refits_the_mesh_and_undo_puts_it_back() {
     let mut harness = dev_harness();
     wait_idle(&mut harness);
     assert!(
-        harness.state().errors().is_empty(),
+        harness.state().view().errors().is_empty(),
         "{:?}",
-        harness.state().errors()
+        harness.state().view().errors()
     );
-    let before: Landmarks = harness.state().landmarks().unwrap().clone();
+    let before: Landmarks = harness.state().view().landmarks().unwrap().clone();
     let mesh_before = harness
         .state()
+        .view()
         .last_mesh()
         .unwrap()
         .face()
@@ -137,16 +143,21 @@ fn dragging_a_landmark_moves_it_refits_the_mesh_and_undo_puts_it_back() {
     pixels_before
         .save(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/app_viewport_before.png"))
         .unwrap();
-    let uploads_before = harness.state().viewport().unwrap().vertex_upload_count();
-    let meshes_before = harness.state().meshes_received();
+    let uploads_before = harness
+        .state()
+        .view()
+        .viewport()
+        .unwrap()
+        .vertex_upload_count();
+    let meshes_before = harness.state().view().meshes_received();
 
     // Drag the chin (landmark 8) down by 30 screen points.
     let k = 8;
     let from = point_on_screen(&harness, k);
     let by = Vec2::new(6.0, 30.0);
     drag(&mut harness, from, by);
-    let zoom = f64::from(harness.state().image_panel().zoom());
-    let after = harness.state().landmarks().unwrap().clone();
+    let zoom = f64::from(harness.state().view().image_panel().zoom());
+    let after = harness.state().view().landmarks().unwrap().clone();
     let moved = [
         after.points[k][0] - before.points[k][0],
         after.points[k][1] - before.points[k][1],
@@ -162,10 +173,19 @@ fn dragging_a_landmark_moves_it_refits_the_mesh_and_undo_puts_it_back() {
 
     // A solve follows and the viewport shows a different mesh.
     wait_idle(&mut harness);
-    assert!(harness.state().meshes_received() > meshes_before);
-    assert!(harness.state().viewport().unwrap().vertex_upload_count() > uploads_before);
+    assert!(harness.state().view().meshes_received() > meshes_before);
+    assert!(
+        harness
+            .state()
+            .view()
+            .viewport()
+            .unwrap()
+            .vertex_upload_count()
+            > uploads_before
+    );
     let mesh_after = harness
         .state()
+        .view()
         .last_mesh()
         .unwrap()
         .face()
@@ -188,18 +208,19 @@ fn dragging_a_landmark_moves_it_refits_the_mesh_and_undo_puts_it_back() {
 
     // Undo (Ctrl+Z) puts it back; redo (Ctrl+Shift+Z, Ctrl+Y) moves it again.
     shortcut(&mut harness, ctrl(), Key::Z);
-    assert_eq!(harness.state().landmarks().unwrap(), &before);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &before);
     shortcut(&mut harness, ctrl() | Modifiers::SHIFT, Key::Z);
-    assert_eq!(harness.state().landmarks().unwrap(), &after);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &after);
     shortcut(&mut harness, ctrl(), Key::Z);
-    assert_eq!(harness.state().landmarks().unwrap(), &before);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &before);
     shortcut(&mut harness, ctrl(), Key::Y);
-    assert_eq!(harness.state().landmarks().unwrap(), &after);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &after);
     shortcut(&mut harness, ctrl(), Key::Z);
     wait_idle(&mut harness);
     // Back at the first landmarks, the fit comes back close to the first mesh.
     let mesh_undone = harness
         .state()
+        .view()
         .last_mesh()
         .unwrap()
         .face()
@@ -214,22 +235,23 @@ fn the_symmetry_switch_moves_the_mirror_partner() {
     wait_idle(&mut harness);
     harness.get_by_label("Symmetry").click();
     harness.step();
-    assert!(harness.state().landmark_editor().unwrap().symmetry);
-    let before = harness.state().landmarks().unwrap().clone();
+    assert!(harness.state().settings.symmetry);
+    let before = harness.state().view().landmarks().unwrap().clone();
     let k = 36; // the right eye's outer corner; its partner is 45
     let partner = mirror_partner(k).unwrap();
     assert_eq!(partner, 45);
     let expected_mirror = {
-        let zoom = f64::from(harness.state().image_panel().zoom());
+        let zoom = f64::from(harness.state().view().image_panel().zoom());
         harness
             .state()
+            .view()
             .landmark_editor()
             .unwrap()
             .mirror_delta([-8.0 / zoom, 5.0 / zoom])
     };
     drag_point(&mut harness, k, Vec2::new(-8.0, 5.0));
-    let after = harness.state().landmarks().unwrap().clone();
-    let zoom = f64::from(harness.state().image_panel().zoom());
+    let after = harness.state().view().landmarks().unwrap().clone();
+    let zoom = f64::from(harness.state().view().image_panel().zoom());
     let d = [
         after.points[k][0] - before.points[k][0],
         after.points[k][1] - before.points[k][1],
@@ -250,14 +272,14 @@ fn the_symmetry_switch_moves_the_mirror_partner() {
     assert!(dp[0] > 0.0 && dp[1] > 0.0, "{dp:?}");
     // One undo restores both.
     shortcut(&mut harness, ctrl(), Key::Z);
-    assert_eq!(harness.state().landmarks().unwrap(), &before);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &before);
 }
 
 #[test]
 fn a_box_or_ctrl_click_selects_several_that_move_together_and_hover_names_a_point() {
     let mut harness = dev_harness();
     wait_idle(&mut harness);
-    let before = harness.state().landmarks().unwrap().clone();
+    let before = harness.state().view().landmarks().unwrap().clone();
     // Hover names the point.
     harness.hover_at(point_on_screen(&harness, 30));
     harness.step();
@@ -271,8 +293,12 @@ fn a_box_or_ctrl_click_selects_several_that_move_together_and_hover_names_a_poin
     // Zoom in at the eye with the wheel: the image point under the cursor
     // stays under it.
     let eye_centre = point_on_screen(&harness, 44) + Vec2::new(0.0, 8.0);
-    let under_cursor = harness.state().image_panel().image_from_screen(eye_centre);
-    let zoom_before = harness.state().image_panel().zoom();
+    let under_cursor = harness
+        .state()
+        .view()
+        .image_panel()
+        .image_from_screen(eye_centre);
+    let zoom_before = harness.state().view().image_panel().zoom();
     harness.hover_at(eye_centre);
     harness.step();
     harness.event(egui::Event::MouseWheel {
@@ -285,12 +311,16 @@ fn a_box_or_ctrl_click_selects_several_that_move_together_and_hover_names_a_poin
     for _ in 0..30 {
         harness.step();
     }
-    let zoom_after = harness.state().image_panel().zoom();
+    let zoom_after = harness.state().view().image_panel().zoom();
     assert!(
         zoom_after > zoom_before * 1.5,
         "zoom {zoom_before} -> {zoom_after}"
     );
-    let still = harness.state().image_panel().image_from_screen(eye_centre);
+    let still = harness
+        .state()
+        .view()
+        .image_panel()
+        .image_from_screen(eye_centre);
     assert!(
         (still[0] - under_cursor[0]).abs() < 0.05 && (still[1] - under_cursor[1]).abs() < 0.05,
         "{under_cursor:?} moved to {still:?}"
@@ -316,7 +346,13 @@ fn a_box_or_ctrl_click_selects_several_that_move_together_and_hover_names_a_poin
         })
         .expect("a clear box around the left eye");
     drag(&mut harness, from, to - from);
-    let selection = harness.state().landmark_editor().unwrap().selection.clone();
+    let selection = harness
+        .state()
+        .view()
+        .landmark_editor()
+        .unwrap()
+        .selection
+        .clone();
     assert_eq!(selection, (42..48).collect(), "box selected {selection:?}");
     // Ctrl-click adds the nose tip.
     let nose = point_on_screen(&harness, 30);
@@ -342,15 +378,21 @@ fn a_box_or_ctrl_click_selects_several_that_move_together_and_hover_names_a_poin
         ctrl(),
     );
     harness.step();
-    let selection = harness.state().landmark_editor().unwrap().selection.clone();
+    let selection = harness
+        .state()
+        .view()
+        .landmark_editor()
+        .unwrap()
+        .selection
+        .clone();
     assert!(
         selection.contains(&30) && selection.len() == 7,
         "{selection:?}"
     );
     // Dragging one selected point moves all seven by the same amount.
     drag_point(&mut harness, 44, Vec2::new(10.0, -4.0));
-    let after = harness.state().landmarks().unwrap().clone();
-    let zoom = f64::from(harness.state().image_panel().zoom());
+    let after = harness.state().view().landmarks().unwrap().clone();
+    let zoom = f64::from(harness.state().view().image_panel().zoom());
     for k in 0..68 {
         let d = [
             after.points[k][0] - before.points[k][0],
@@ -368,7 +410,7 @@ fn a_box_or_ctrl_click_selects_several_that_move_together_and_hover_names_a_poin
     // Reset returns to the landmarks the image came with.
     harness.get_by_label("Reset landmarks").click();
     harness.step();
-    assert_eq!(harness.state().landmarks().unwrap(), &before);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &before);
 }
 
 #[derive(Debug)]
@@ -398,8 +440,8 @@ fn broken_files_show_an_error_and_keep_the_work() {
     let mut harness = dev_harness();
     wait_idle(&mut harness);
     drag_point(&mut harness, 48, Vec2::new(5.0, 5.0));
-    let work = harness.state().landmarks().unwrap().clone();
-    let image_path = harness.state().image_path().unwrap().to_path_buf();
+    let work = harness.state().view().landmarks().unwrap().clone();
+    let image_path = harness.state().view().image_path().unwrap().to_path_buf();
     let dir = tempfile::tempdir().unwrap();
 
     let broken_image = dir.path().join("broken.png");
@@ -408,15 +450,16 @@ fn broken_files_show_an_error_and_keep_the_work() {
     assert!(
         harness
             .state()
+            .view()
             .errors()
             .iter()
             .any(|e| e.contains("broken.png")),
         "{:?}",
-        harness.state().errors()
+        harness.state().view().errors()
     );
     assert!(harness.query_by_label_contains("Error:").is_some());
-    assert_eq!(harness.state().landmarks().unwrap(), &work);
-    assert_eq!(harness.state().image_path().unwrap(), image_path);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &work);
+    assert_eq!(harness.state().view().image_path().unwrap(), image_path);
 
     let bad_landmarks = dir.path().join("bad.txt");
     std::fs::write(&bad_landmarks, "1 2\n3 4\nnot numbers\n").unwrap();
@@ -424,11 +467,12 @@ fn broken_files_show_an_error_and_keep_the_work() {
     assert!(
         harness
             .state()
+            .view()
             .errors()
             .iter()
             .any(|e| e.contains("bad.txt"))
     );
-    assert_eq!(harness.state().landmarks().unwrap(), &work);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &work);
 
     let bad_session = dir.path().join("bad.session.json");
     std::fs::write(&bad_session, "{\"version\": 1, \"landmarks\": []}").unwrap();
@@ -436,12 +480,13 @@ fn broken_files_show_an_error_and_keep_the_work() {
     assert!(
         harness
             .state()
+            .view()
             .errors()
             .iter()
             .any(|e| e.contains("bad.session.json"))
     );
-    assert_eq!(harness.state().landmarks().unwrap(), &work);
-    assert!(harness.state().has_unsaved_changes());
+    assert_eq!(harness.state().view().landmarks().unwrap(), &work);
+    assert!(harness.state().view().has_unsaved_changes());
 
     // An export to a folder that does not exist fails visibly.
     harness
@@ -450,6 +495,7 @@ fn broken_files_show_an_error_and_keep_the_work() {
     let start = Instant::now();
     while !harness
         .state()
+        .view()
         .errors()
         .iter()
         .any(|e| e.contains("export failed"))
@@ -457,12 +503,12 @@ fn broken_files_show_an_error_and_keep_the_work() {
         assert!(
             start.elapsed() < Duration::from_secs(60),
             "{:?}",
-            harness.state().errors()
+            harness.state().view().errors()
         );
         harness.step();
         std::thread::sleep(Duration::from_millis(10));
     }
-    assert_eq!(harness.state().landmarks().unwrap(), &work);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &work);
 }
 
 #[test]
@@ -473,8 +519,8 @@ fn sessions_round_trip_exports_work_and_unsaved_changes_prompt() {
     let mut harness = harness(&image, &landmarks, Some(autosave.clone()));
     wait_idle(&mut harness);
     drag_point(&mut harness, 57, Vec2::new(0.0, 12.0));
-    let edited = harness.state().landmarks().unwrap().clone();
-    assert!(harness.state().has_unsaved_changes());
+    let edited = harness.state().view().landmarks().unwrap().clone();
+    assert!(harness.state().view().has_unsaved_changes());
 
     // Exports write what `caricature3d fit` writes.
     wait_idle(&mut harness);
@@ -487,7 +533,7 @@ fn sessions_round_trip_exports_work_and_unsaved_changes_prompt() {
         assert!(
             start.elapsed() < Duration::from_secs(60),
             "{:?}",
-            harness.state().errors()
+            harness.state().view().errors()
         );
         harness.step();
         std::thread::sleep(Duration::from_millis(10));
@@ -498,14 +544,13 @@ fn sessions_round_trip_exports_work_and_unsaved_changes_prompt() {
     let session = dir.path().join("work.session.json");
     harness.state_mut().settings.exaggeration = 1.5;
     assert!(harness.state_mut().save_session(&session));
-    assert!(!harness.state().has_unsaved_changes());
+    assert!(!harness.state().view().has_unsaved_changes());
     let mut other = dev_harness();
     wait_idle(&mut other);
-    let ctx = other.ctx.clone();
-    other.state_mut().open_path(&ctx, &session);
+    other.state_mut().open_path(&session);
     other.step();
     other.step();
-    let loaded = other.state().landmarks().unwrap().clone();
+    let loaded = other.state().view().landmarks().unwrap().clone();
     for (a, b) in loaded.points.iter().zip(&edited.points) {
         assert!(
             (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9,
@@ -516,7 +561,7 @@ fn sessions_round_trip_exports_work_and_unsaved_changes_prompt() {
 
     // Unsaved changes prompt before another image replaces them.
     drag_point(&mut harness, 57, Vec2::new(0.0, 6.0));
-    let unsaved = harness.state().landmarks().unwrap().clone();
+    let unsaved = harness.state().view().landmarks().unwrap().clone();
     // Unsaved work is autosaved.
     harness.state_mut().autosave_now();
     let autosaved = caricature3d::app::session::Session::read(&autosave).expect("an autosave");
@@ -551,19 +596,25 @@ fn sessions_round_trip_exports_work_and_unsaved_changes_prompt() {
     let (image2, _) = common::dev_caricature(10);
     drop_file(&mut harness, &image2);
     assert!(harness.query_by_label_contains("Unsaved changes").is_some());
-    assert_eq!(harness.state().landmarks().unwrap(), &unsaved);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &unsaved);
     harness.get_by_label("Cancel").click();
     harness.step();
-    assert_eq!(harness.state().image_path().unwrap(), image.as_path());
+    assert_eq!(
+        harness.state().view().image_path().unwrap(),
+        image.as_path()
+    );
     drop_file(&mut harness, &image2);
     harness.get_by_label("Discard changes").click();
     harness.step();
     harness.step();
-    assert_eq!(harness.state().image_path().unwrap(), image2.as_path());
+    assert_eq!(
+        harness.state().view().image_path().unwrap(),
+        image2.as_path()
+    );
     // The new image got the template at once, and it is fitted.
-    let placed = harness.state().landmarks().unwrap().clone();
+    let placed = harness.state().view().landmarks().unwrap().clone();
     assert_eq!(placed.points.len(), 68);
-    let [w, h] = harness.state().image_size().unwrap();
+    let [w, h] = harness.state().view().image_size().unwrap();
     assert!(placed.validate(w, h).is_ok());
     wait_idle(&mut harness);
 }
@@ -572,15 +623,20 @@ fn sessions_round_trip_exports_work_and_unsaved_changes_prompt() {
 fn the_viewport_orbits_zooms_switches_views_and_modes_and_exaggeration_previews_at_once() {
     let mut harness = dev_harness();
     wait_idle(&mut harness);
-    let uploads = harness.state().viewport().unwrap().vertex_upload_count();
-    let renders = harness.state().viewport().unwrap().render_count();
+    let uploads = harness
+        .state()
+        .view()
+        .viewport()
+        .unwrap()
+        .vertex_upload_count();
+    let renders = harness.state().view().viewport().unwrap().render_count();
     let front = viewport_pixels(&mut harness);
-    let camera = harness.state().viewport().unwrap().camera;
+    let camera = harness.state().view().viewport().unwrap().camera;
 
     // Orbit with a left drag inside the view.
-    let centre = harness.state().viewport().unwrap().rect().center();
+    let centre = harness.state().view().viewport().unwrap().rect().center();
     drag(&mut harness, centre, Vec2::new(80.0, 0.0));
-    let orbited = harness.state().viewport().unwrap().camera;
+    let orbited = harness.state().view().viewport().unwrap().camera;
     assert!(
         (orbited.yaw_rad - camera.yaw_rad).abs() > 0.3,
         "{camera:?} -> {orbited:?}"
@@ -597,7 +653,7 @@ fn the_viewport_orbits_zooms_switches_views_and_modes_and_exaggeration_previews_
     for _ in 0..20 {
         harness.step();
     }
-    let zoomed = harness.state().viewport().unwrap().camera;
+    let zoomed = harness.state().view().viewport().unwrap().camera;
     assert!(
         zoomed.distance_cm < orbited.distance_cm * 0.9,
         "{orbited:?} -> {zoomed:?}"
@@ -632,13 +688,14 @@ fn the_viewport_orbits_zooms_switches_views_and_modes_and_exaggeration_previews_
     harness.get_by_label("Wireframe").click();
     harness.step();
     // Camera moves and mode changes redraw without uploading vertices.
-    let viewport = harness.state().viewport().unwrap();
+    let viewport = harness.state().view().viewport().unwrap();
     assert!(viewport.render_count() >= renders + 4);
     assert_eq!(viewport.vertex_upload_count(), uploads);
 
     // The exaggeration k rebuilds the mesh from k w without a refit.
     let fitted = harness
         .state()
+        .view()
         .last_mesh()
         .unwrap()
         .face()
@@ -648,7 +705,7 @@ fn the_viewport_orbits_zooms_switches_views_and_modes_and_exaggeration_previews_
     let start = Instant::now();
     loop {
         harness.step();
-        if let Some(m) = harness.state().last_mesh()
+        if let Some(m) = harness.state().view().last_mesh()
             && (m.exaggeration - 2.0).abs() < 1e-12
         {
             assert_eq!(m.solve_ms, 0.0, "a refit ran");
@@ -674,7 +731,7 @@ fn with_no_image_the_bundled_example_opens_fitted() {
         .wgpu()
         .build_eframe(move |cc| EditorApp::new(cc, options));
     wait_idle(&mut harness);
-    let app = harness.state();
+    let app = harness.state().view();
     assert!(app.errors().is_empty(), "{:?}", app.errors());
     let path = app.image_path().expect("the example image");
     assert!(
@@ -724,34 +781,37 @@ fn middle_drag_pans_a_face_box_places_the_template_and_landmark_files_load_and_s
     wait_idle(&mut harness);
     // Middle drag pans: the image follows the pointer.
     let p = [100.0, 100.0];
-    let before = harness.state().image_panel().screen_from_image(p);
-    let from = harness.state().image_panel().rect().center();
+    let before = harness.state().view().image_panel().screen_from_image(p);
+    let from = harness.state().view().image_panel().rect().center();
     drag_with(
         &mut harness,
         egui::PointerButton::Middle,
         from,
         Vec2::new(-40.0, 25.0),
     );
-    let after = harness.state().image_panel().screen_from_image(p);
+    let after = harness.state().view().image_panel().screen_from_image(p);
     assert!(
         (after - before - Vec2::new(-40.0, 25.0)).length() < 0.01,
         "{before:?} -> {after:?}"
     );
     // So does a primary drag with Space held, even from a landmark.
     let on_point = point_on_screen(&harness, 30);
-    let landmarks_before = harness.state().landmarks().unwrap().clone();
-    let before = harness.state().image_panel().screen_from_image(p);
+    let landmarks_before = harness.state().view().landmarks().unwrap().clone();
+    let before = harness.state().view().image_panel().screen_from_image(p);
     harness.key_down(Key::Space);
     harness.step();
     drag(&mut harness, on_point, Vec2::new(30.0, -10.0));
     harness.key_up(Key::Space);
     harness.step();
-    let after = harness.state().image_panel().screen_from_image(p);
+    let after = harness.state().view().image_panel().screen_from_image(p);
     assert!(
         (after - before - Vec2::new(30.0, -10.0)).length() < 0.01,
         "{before:?} -> {after:?}"
     );
-    assert_eq!(harness.state().landmarks().unwrap(), &landmarks_before);
+    assert_eq!(
+        harness.state().view().landmarks().unwrap(),
+        &landmarks_before
+    );
     harness.get_by_label("Fit image").click();
     harness.step();
     harness.step();
@@ -759,7 +819,7 @@ fn middle_drag_pans_a_face_box_places_the_template_and_landmark_files_load_and_s
     // The face box: the template is placed in the dragged box.
     harness.get_by_label("Drag a face box").click();
     harness.step();
-    let panel = harness.state().image_panel();
+    let panel = harness.state().view().image_panel();
     let (a, b) = (
         panel.screen_from_image([40.0, 60.0]),
         panel.screen_from_image([300.0, 380.0]),
@@ -768,9 +828,9 @@ fn middle_drag_pans_a_face_box_places_the_template_and_landmark_files_load_and_s
     let near = |q: Pos2| (0..68).any(|k| point_on_screen(&harness, k).distance(q) < 12.0);
     assert!(!near(a), "the box corner is on a landmark");
     drag(&mut harness, a, b - a);
-    let placed = harness.state().landmarks().unwrap().clone();
+    let placed = harness.state().view().landmarks().unwrap().clone();
     let [x0, y0, x1, y1] = placed.bounding_box();
-    let zoom = f64::from(harness.state().image_panel().zoom());
+    let zoom = f64::from(harness.state().view().image_panel().zoom());
     for (got, want) in [(x0, 40.0), (y0, 60.0), (x1, 300.0), (y1, 380.0)] {
         assert!(
             (got - want).abs() < 1.0 / zoom + 1e-6,
@@ -780,15 +840,15 @@ fn middle_drag_pans_a_face_box_places_the_template_and_landmark_files_load_and_s
     }
     wait_idle(&mut harness);
     assert!(
-        harness.state().errors().is_empty(),
+        harness.state().view().errors().is_empty(),
         "{:?}",
-        harness.state().errors()
+        harness.state().view().errors()
     );
     // Reset now returns to the face-box placement; undo returns to the file's.
     shortcut(&mut harness, ctrl(), Key::Z);
     let (_, landmark_file) = common::dev_caricature(1);
     assert_eq!(
-        harness.state().landmarks().unwrap(),
+        harness.state().view().landmarks().unwrap(),
         &Landmarks::read(&landmark_file).unwrap()
     );
 
@@ -799,17 +859,13 @@ fn middle_drag_pans_a_face_box_places_the_template_and_landmark_files_load_and_s
         assert!(
             harness.state_mut().save_landmarks(&path),
             "{:?}",
-            harness.state().errors()
+            harness.state().view().errors()
         );
-        let saved = harness.state().landmarks().unwrap().clone();
-        harness
-            .state_mut()
-            .landmark_editor_mut()
-            .unwrap()
-            .reset_to_automatic();
-        assert_ne!(harness.state().landmarks().unwrap(), &saved);
+        let saved = harness.state().view().landmarks().unwrap().clone();
+        harness.state_mut().apply(EditorCommand::ResetLandmarks);
+        assert_ne!(harness.state().view().landmarks().unwrap(), &saved);
         drop_file(&mut harness, &path);
-        let loaded = harness.state().landmarks().unwrap().clone();
+        let loaded = harness.state().view().landmarks().unwrap().clone();
         for (x, y) in loaded.points.iter().zip(&saved.points) {
             assert!(
                 (x[0] - y[0]).abs() < 1e-3 && (x[1] - y[1]).abs() < 1e-3,
@@ -818,9 +874,9 @@ fn middle_drag_pans_a_face_box_places_the_template_and_landmark_files_load_and_s
         }
     }
     assert!(
-        harness.state().errors().is_empty(),
+        harness.state().view().errors().is_empty(),
         "{:?}",
-        harness.state().errors()
+        harness.state().view().errors()
     );
 }
 
@@ -836,7 +892,7 @@ fn rms_to(a: &Landmarks, b: &Landmarks) -> f64 {
 
 fn wait_detection(harness: &mut Harness<'_, EditorApp>) {
     let start = Instant::now();
-    while harness.state().is_detecting() {
+    while harness.state().view().is_detecting() {
         assert!(
             start.elapsed() < Duration::from_secs(120),
             "detection hangs"
@@ -863,22 +919,22 @@ fn a_new_image_gets_the_template_at_once_then_detected_landmarks() {
         .build_eframe(move |cc| EditorApp::new(cc, options));
     // The template as soon as the space is there.
     let start = Instant::now();
-    while harness.state().landmarks().is_none() {
+    while harness.state().view().landmarks().is_none() {
         assert!(start.elapsed() < Duration::from_secs(60));
         harness.step();
         std::thread::sleep(Duration::from_millis(5));
     }
-    let template = harness.state().landmarks().unwrap().clone();
-    let [w, h] = harness.state().image_size().unwrap();
+    let template = harness.state().view().landmarks().unwrap().clone();
+    let [w, h] = harness.state().view().image_size().unwrap();
     assert!(template.validate(w, h).is_ok());
-    assert!(harness.state().is_detecting());
+    assert!(harness.state().view().is_detecting());
     wait_detection(&mut harness);
-    let detected = harness.state().landmarks().unwrap().clone();
-    assert_eq!(harness.state().notice(), Some("landmarks detected"));
+    let detected = harness.state().view().landmarks().unwrap().clone();
+    assert_eq!(harness.state().view().notice(), Some("landmarks detected"));
     assert!(
-        harness.state().errors().is_empty(),
+        harness.state().view().errors().is_empty(),
         "{:?}",
-        harness.state().errors()
+        harness.state().view().errors()
     );
     assert!(
         rms_to(&detected, &truth) < 0.5 * rms_to(&template, &truth),
@@ -887,13 +943,13 @@ fn a_new_image_gets_the_template_at_once_then_detected_landmarks() {
         rms_to(&template, &truth),
         rms_to(&detected, &template)
     );
-    assert!(!harness.state().has_unsaved_changes());
+    assert!(!harness.state().view().has_unsaved_changes());
     wait_idle(&mut harness);
     // Reset returns to the detected placement.
     drag_point(&mut harness, 30, Vec2::new(5.0, 0.0));
     harness.get_by_label("Reset landmarks").click();
     harness.step();
-    assert_eq!(harness.state().landmarks().unwrap(), &detected);
+    assert_eq!(harness.state().view().landmarks().unwrap(), &detected);
 }
 
 /// Unique edges of `triangles`.
@@ -929,9 +985,9 @@ fn after_a_chin_drag_the_viewport_shows_what_caricature3d_fit_writes() {
     let mut harness = dev_harness();
     wait_idle(&mut harness);
     assert!(
-        harness.state().errors().is_empty(),
+        harness.state().view().errors().is_empty(),
         "{:?}",
-        harness.state().errors()
+        harness.state().view().errors()
     );
     // The editor fits with the settings `caricature3d fit` takes by default.
     assert_eq!(
@@ -939,7 +995,7 @@ fn after_a_chin_drag_the_viewport_shows_what_caricature3d_fit_writes() {
         FitSettings::default()
     );
     let edges = mesh_edges(&space.reference.triangles);
-    let undragged = harness.state().last_mesh().unwrap();
+    let undragged = harness.state().view().last_mesh().unwrap();
     let undragged_stretch = max_stretch(
         &undragged.face().positions_in_world,
         &space.reference.positions,
@@ -948,15 +1004,15 @@ fn after_a_chin_drag_the_viewport_shows_what_caricature3d_fit_writes() {
 
     // Drag the chin (8) down by 10% of the face width (jaw ends 0 to 16)
     // with the mouse, through the image panel.
-    let before = harness.state().landmarks().unwrap().clone();
+    let before = harness.state().view().landmarks().unwrap().clone();
     let face_width_px = {
         let [a, b] = [before.points[0], before.points[16]];
         ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
     };
-    let zoom = harness.state().image_panel().zoom();
+    let zoom = harness.state().view().image_panel().zoom();
     let by = Vec2::new(0.0, (0.1 * face_width_px) as f32 * zoom);
     drag_point(&mut harness, 8, by);
-    let after = harness.state().landmarks().unwrap().clone();
+    let after = harness.state().view().landmarks().unwrap().clone();
     let moved = after.points[8][1] - before.points[8][1];
     assert!(
         (moved - 0.1 * face_width_px).abs() < 1e-2 * face_width_px,
@@ -966,16 +1022,17 @@ fn after_a_chin_drag_the_viewport_shows_what_caricature3d_fit_writes() {
     wait_idle(&mut harness);
 
     // What `caricature3d fit` writes for the landmarks now in the document.
-    let image_size = harness.state().image_size().unwrap();
+    let image_size = harness.state().view().image_size().unwrap();
     let pre = FitPrecomputation::new(&space).unwrap();
     let settings = FitSettings::default();
     let expected = fit_for_export(&space, &pre, &after, image_size, &settings, &|| false).unwrap();
     let image =
-        caricature3d::io::image_file::load_image(harness.state().image_path().unwrap()).unwrap();
+        caricature3d::io::image_file::load_image(harness.state().view().image_path().unwrap())
+            .unwrap();
     let textures = bake_head_textures(&space, None, &expected, &image).unwrap();
     let objects = head_objects(&space, None, &expected, &textures, 1.0).unwrap();
 
-    let app = harness.state();
+    let app = harness.state().view();
     let last = app.last_mesh().unwrap();
     assert!(last.is_final());
     eprintln!(

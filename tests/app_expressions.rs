@@ -44,7 +44,7 @@ fn wait_targets(harness: &mut Harness<'_, EditorApp>) {
     let start = Instant::now();
     loop {
         harness.step();
-        let app = harness.state();
+        let app = harness.state().view();
         if app.is_idle()
             && app
                 .last_mesh()
@@ -63,7 +63,12 @@ fn wait_targets(harness: &mut Harness<'_, EditorApp>) {
 }
 
 fn viewport_pixels(harness: &mut Harness<'_, EditorApp>) -> image::RgbaImage {
-    let rect = harness.state().viewport().expect("a viewport").rect();
+    let rect = harness
+        .state()
+        .view()
+        .viewport()
+        .expect("a viewport")
+        .rect();
     let full = harness.render().expect("kittest render");
     let ppp = full.width() as f32 / SIZE[0];
     image::imageops::crop_imm(
@@ -84,7 +89,7 @@ fn landmark_box(
     range: std::ops::Range<usize>,
     pad: f32,
 ) -> [u32; 4] {
-    let app = harness.state();
+    let app = harness.state().view();
     let viewport = app.viewport().unwrap();
     let (w, h) = (image.width() as f32, image.height() as f32);
     let clip = viewport.camera.clip_from_world(w / h);
@@ -124,6 +129,7 @@ fn changed_in(a: &image::RgbaImage, b: &image::RgbaImage, [x0, y0, x1, y1]: [u32
 fn shown_positions(harness: &Harness<'_, EditorApp>) -> Vec<(String, Vec<[f32; 3]>)> {
     harness
         .state()
+        .view()
         .viewport()
         .unwrap()
         .shown_objects()
@@ -135,6 +141,7 @@ fn shown_positions(harness: &Harness<'_, EditorApp>) -> Vec<(String, Vec<[f32; 3
 fn fitted_positions(harness: &Harness<'_, EditorApp>) -> Vec<(String, Vec<[f32; 3]>)> {
     harness
         .state()
+        .view()
         .last_mesh()
         .unwrap()
         .objects
@@ -171,7 +178,7 @@ fn drag_slider_to_one(harness: &mut Harness<'_, EditorApp>, group: &str, name: &
 fn the_jaw_open_slider_opens_the_preview_mouth_without_a_refit_and_reset_returns_exactly() {
     let mut harness = harness();
     wait_targets(&mut harness);
-    let app = harness.state();
+    let app = harness.state().view();
     assert!(app.errors().is_empty(), "{:?}", app.errors());
     assert_eq!(app.expressions().names().len(), 51, "the ARKit targets");
     let names = app.expressions().names().to_vec();
@@ -192,13 +199,18 @@ fn the_jaw_open_slider_opens_the_preview_mouth_without_a_refit_and_reset_returns
                 .join("target/app_expressions_neutral.png"),
         )
         .unwrap();
-    let rect = harness.state().viewport().unwrap().rect();
-    let meshes = harness.state().meshes_received();
-    let request = harness.state().last_request_id();
-    let uploads = harness.state().viewport().unwrap().vertex_upload_count();
+    let rect = harness.state().view().viewport().unwrap().rect();
+    let meshes = harness.state().view().meshes_received();
+    let request = harness.state().view().last_request_id();
+    let uploads = harness
+        .state()
+        .view()
+        .viewport()
+        .unwrap()
+        .vertex_upload_count();
 
     drag_slider_to_one(&mut harness, "Jaw", "jawOpen");
-    let app = harness.state();
+    let app = harness.state().view();
     assert_eq!(app.expressions().weight("jawOpen"), Some(1.0));
     // No refit: no new request, no new mesh from the solver; the pose was
     // uploaded (and drawn, as the pixels below are the last frame's).
@@ -261,7 +273,7 @@ fn the_jaw_open_slider_opens_the_preview_mouth_without_a_refit_and_reset_returns
     // Reset: exactly the fitted mesh and the same picture again.
     harness.get_by_label("Reset").click();
     harness.step();
-    assert!(harness.state().expressions().is_neutral());
+    assert!(harness.state().view().expressions().is_neutral());
     assert_eq!(shown_positions(&harness), neutral);
     harness.remove_cursor();
     harness.step();
@@ -280,7 +292,7 @@ fn the_jaw_open_slider_opens_the_preview_mouth_without_a_refit_and_reset_returns
         ),
         0
     );
-    assert_eq!(harness.state().last_request_id(), request);
+    assert_eq!(harness.state().view().last_request_id(), request);
 }
 
 #[test]
@@ -293,7 +305,7 @@ fn presets_pose_the_preview_and_a_new_exaggeration_gets_its_own_targets() {
     let neutral = fitted_positions(&harness);
     harness.get_by_label("Smile").click();
     harness.step();
-    let app = harness.state();
+    let app = harness.state().view();
     assert_eq!(app.expressions().weight("mouthSmileLeft"), Some(0.8));
     assert_eq!(app.expressions().weight("jawOpen"), Some(0.0));
     let lm = app.last_mesh().unwrap().fit.landmark_vertices;
@@ -307,7 +319,7 @@ fn presets_pose_the_preview_and_a_new_exaggeration_gets_its_own_targets() {
     // "O" replaces the pose: the smile is gone.
     harness.get_by_label("O").click();
     harness.step();
-    let app = harness.state();
+    let app = harness.state().view();
     assert_eq!(app.expressions().weight("mouthSmileLeft"), Some(0.0));
     assert_eq!(app.expressions().weight("mouthFunnel"), Some(0.6));
 
@@ -319,7 +331,7 @@ fn presets_pose_the_preview_and_a_new_exaggeration_gets_its_own_targets() {
     let start = Instant::now();
     loop {
         harness.step();
-        let app = harness.state();
+        let app = harness.state().view();
         if let Some(m) = app.last_mesh()
             && (m.exaggeration - 1.5).abs() < 1e-12
             && app.expressions().has_targets_for(m)
@@ -334,7 +346,7 @@ fn presets_pose_the_preview_and_a_new_exaggeration_gets_its_own_targets() {
         std::thread::sleep(Duration::from_millis(10));
     }
     harness.step();
-    let app = harness.state();
+    let app = harness.state().view();
     let mesh = app.last_mesh().unwrap();
     assert_eq!(mesh.solve_ms, 0.0, "a refit ran");
     assert!(app.last_request_id() >= request);
@@ -497,13 +509,13 @@ fn play_follows_a_loaded_recording_over_frames_and_a_bad_recording_is_one_error(
     std::fs::write(&bad, "time,jawOpen\n0,0\n0.5,wide\n").unwrap();
     let mut harness = harness();
     wait_targets(&mut harness);
-    let request = harness.state().last_request_id();
-    let meshes = harness.state().meshes_received();
+    let request = harness.state().view().last_request_id();
+    let meshes = harness.state().view().meshes_received();
 
     // A malformed recording: one error, nothing loaded.
     harness.state_mut().open_recording(&bad);
     harness.step();
-    let app = harness.state();
+    let app = harness.state().view();
     assert!(app.expressions().recording().is_none());
     assert_eq!(app.errors().len(), 1, "{:?}", app.errors());
     assert!(
@@ -516,7 +528,7 @@ fn play_follows_a_loaded_recording_over_frames_and_a_bad_recording_is_one_error(
     harness.state_mut().open_recording(&take);
     harness.step();
     harness.step();
-    let app = harness.state();
+    let app = harness.state().view();
     let recording = app.expressions().recording().expect("loaded").clone();
     assert_eq!(recording.frame_count(), 5);
     assert!(app.expressions().open);
@@ -535,7 +547,7 @@ fn play_follows_a_loaded_recording_over_frames_and_a_bad_recording_is_one_error(
     let mut frames = Vec::new();
     for _ in 0..4 {
         harness.step();
-        let app = harness.state();
+        let app = harness.state().view();
         let t = app.expressions().playback_time_s().unwrap();
         let weights = app.expressions().weights().to_vec();
         assert_eq!(weights, recording.weights_at(t, &names), "at {t} s");
@@ -561,10 +573,15 @@ fn play_follows_a_loaded_recording_over_frames_and_a_bad_recording_is_one_error(
     // Pause holds the frame; still no refit.
     harness.get_by_label("Pause").click();
     harness.step();
-    let held = harness.state().expressions().playback_time_s().unwrap();
+    let held = harness
+        .state()
+        .view()
+        .expressions()
+        .playback_time_s()
+        .unwrap();
     harness.step();
     harness.step();
-    let app = harness.state();
+    let app = harness.state().view();
     assert!(!app.expressions().is_playing());
     assert_eq!(app.expressions().playback_time_s(), Some(held));
     assert_eq!(app.last_request_id(), request, "a solve was requested");
@@ -579,11 +596,12 @@ fn play_follows_a_loaded_recording_over_frames_and_a_bad_recording_is_one_error(
         let start = Instant::now();
         while !harness
             .state()
+            .view()
             .notice()
             .is_some_and(|n| n.starts_with("exported"))
         {
             harness.step();
-            let app = harness.state();
+            let app = harness.state().view();
             // Only the bad recording's.
             assert_eq!(app.errors().len(), 1, "{:?}", app.errors());
             assert!(start.elapsed() < Duration::from_secs(120), "no export");

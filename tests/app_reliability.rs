@@ -11,13 +11,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use caricature3d::app::document::previous_autosave_path;
+use caricature3d::app::autosave::previous_autosave_path;
 use caricature3d::app::files::DialogBackend;
 use caricature3d::app::session::{EditorSettings, Session};
 use caricature3d::app::solver_worker::{
     SolveKind, SolveRequest, SolvedMesh, SolverWorker, SpaceSource, WorkerEvent,
 };
-use caricature3d::app::{EditorApp, EditorOptions};
+use caricature3d::app::{EditorApp, EditorOptions, EditorView};
 use caricature3d::fitting::{
     FitPhase, FitPrecomputation, FitSettings, StopToken, Termination, fit,
 };
@@ -200,18 +200,22 @@ fn harness(
         .build_eframe(move |cc| EditorApp::new(cc, options))
 }
 
-fn wait_until(harness: &mut Harness<'_, EditorApp>, what: &str, done: impl Fn(&EditorApp) -> bool) {
+fn wait_until(
+    harness: &mut Harness<'_, EditorApp>,
+    what: &str,
+    done: impl Fn(&EditorView<'_>) -> bool,
+) {
     let start = Instant::now();
     loop {
         harness.step();
-        if done(harness.state()) {
+        if done(&harness.state().view()) {
             harness.step();
             return;
         }
         assert!(
             start.elapsed() < Duration::from_secs(120),
             "{what}: errors {:?}",
-            harness.state().errors()
+            harness.state().view().errors()
         );
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -226,7 +230,7 @@ fn settle(harness: &mut Harness<'_, EditorApp>) {
 }
 
 fn wait_idle(harness: &mut Harness<'_, EditorApp>) {
-    wait_until(harness, "the solver did not finish", EditorApp::is_idle);
+    wait_until(harness, "the solver did not finish", |app| app.is_idle());
 }
 
 #[test]
@@ -238,14 +242,21 @@ fn after_a_new_k_the_editor_reports_idle_and_a_panicking_fit_keeps_the_work() {
     // A new k: answered by its own mesh, so the editor is idle again.
     harness.state_mut().settings.exaggeration = 1.4;
     wait_idle(&mut harness);
-    assert_eq!(harness.state().last_mesh().unwrap().exaggeration, 1.4);
+    assert_eq!(
+        harness.state().view().last_mesh().unwrap().exaggeration,
+        1.4
+    );
     assert!(harness.query_by_label("idle").is_some());
 
     // A panic inside the next fit: the error shows in the status line, the
     // landmarks and the last good mesh stay, the next request is served.
-    let good = harness.state().last_mesh().unwrap().id;
-    let landmarks = harness.state().landmarks().unwrap().clone();
-    harness.state().solver_worker().inject_panic_in_next_fit();
+    let good = harness.state().view().last_mesh().unwrap().id;
+    let landmarks = harness.state().view().landmarks().unwrap().clone();
+    harness
+        .state()
+        .view()
+        .solver_worker()
+        .inject_panic_in_next_fit();
     harness.state_mut().settings.lambda = 0.02;
     wait_until(&mut harness, "no error shown", |app| {
         app.errors().iter().any(|e| e.contains("panicked"))
@@ -255,11 +266,11 @@ fn after_a_new_k_the_editor_reports_idle_and_a_panicking_fit_keeps_the_work() {
             .query_by_label_contains("the solver panicked")
             .is_some()
     );
-    assert_eq!(harness.state().landmarks(), Some(&landmarks));
-    assert_eq!(harness.state().last_mesh().unwrap().id, good);
+    assert_eq!(harness.state().view().landmarks(), Some(&landmarks));
+    assert_eq!(harness.state().view().last_mesh().unwrap().id, good);
     harness.state_mut().settings.lambda = 0.015;
     wait_idle(&mut harness);
-    assert!(harness.state().last_mesh().unwrap().id > good);
+    assert!(harness.state().view().last_mesh().unwrap().id > good);
 }
 
 #[test]
@@ -270,11 +281,11 @@ fn detections_share_one_load_of_dlibs_model() {
     for _ in 0..2 {
         harness.get_by_label("Detect landmarks").click();
         harness.step();
-        assert!(harness.state().is_detecting());
+        assert!(harness.state().view().is_detecting());
         wait_until(&mut harness, "detection hangs", |app| !app.is_detecting());
-        assert_eq!(harness.state().notice(), Some("landmarks detected"));
+        assert_eq!(harness.state().view().notice(), Some("landmarks detected"));
     }
-    assert_eq!(harness.state().detector().loads(), 1);
+    assert_eq!(harness.state().view().detector().loads(), 1);
 }
 
 fn session_of(image: &Path, landmarks: &Landmarks) -> Session {
@@ -303,7 +314,7 @@ fn a_damaged_session_or_autosave_offers_the_last_good_autosave() {
 
     let mut harness = harness(&image, Some(&landmark_file), Some(autosave.clone()));
     harness.step();
-    let errors = harness.state().errors().to_vec();
+    let errors = harness.state().view().errors().to_vec();
     assert!(
         errors
             .iter()
@@ -311,7 +322,7 @@ fn a_damaged_session_or_autosave_offers_the_last_good_autosave() {
         "{errors:?}"
     );
     assert!(errors.iter().all(|e| !e.contains('\n')));
-    let offer = harness.state().autosave_offer().expect("an offer");
+    let offer = harness.state().view().autosave_offer().expect("an offer");
     assert_eq!(offer.path, previous_autosave_path(&autosave));
     assert!(
         harness
@@ -321,16 +332,15 @@ fn a_damaged_session_or_autosave_offers_the_last_good_autosave() {
     settle(&mut harness);
     harness.get_by_label("Ignore").click();
     harness.step();
-    assert!(harness.state().autosave_offer().is_none());
+    assert!(harness.state().view().autosave_offer().is_none());
 
     // Opening a damaged session: a one-line error, the work is kept, and
     // the last good autosave is offered; Restore brings it back.
     let session = dir.path().join("broken.session.json");
     std::fs::write(&session, &text[..text.len() - 20]).unwrap();
-    let ctx = harness.ctx.clone();
-    harness.state_mut().open_path(&ctx, &session);
+    harness.state_mut().open_path(&session);
     harness.step();
-    let last = harness.state().errors().last().unwrap().clone();
+    let last = harness.state().view().errors().last().unwrap().clone();
     assert!(
         last.contains("broken.session.json") && last.contains("truncated"),
         "{last}"
@@ -339,7 +349,7 @@ fn a_damaged_session_or_autosave_offers_the_last_good_autosave() {
         last.contains("the last good autosave can be restored"),
         "{last}"
     );
-    assert_eq!(harness.state().landmarks(), Some(&landmarks));
+    assert_eq!(harness.state().view().landmarks(), Some(&landmarks));
     settle(&mut harness);
     harness.get_by_label("Restore").click();
     wait_until(&mut harness, "not restored", |app| {
@@ -494,11 +504,11 @@ fn editor(
         .env_remove("WAYLAND_DISPLAY")
         .env("XDG_RUNTIME_DIR", runtime)
         .env("WINIT_UNIX_BACKEND", "x11")
-        .env_remove(caricature3d::app::document::TEST_EDIT_ENV)
+        .env_remove(caricature3d::app::autosave::TEST_EDIT_ENV)
         .stdout(Stdio::null())
         .stderr(std::fs::File::create(runtime.join("editor.err")).unwrap());
     if let Some(ms) = edit_every_ms {
-        command.env(caricature3d::app::document::TEST_EDIT_ENV, ms.to_string());
+        command.env(caricature3d::app::autosave::TEST_EDIT_ENV, ms.to_string());
     }
     Killed(command.spawn().expect("the editor starts"))
 }
@@ -621,5 +631,5 @@ fn a_killed_editor_leaves_whole_files_and_its_last_autosave_is_restored() {
     wait_until(&mut harness, "not restored", |app| {
         app.landmarks().is_some_and(|l| close(l, &last.landmarks()))
     });
-    assert_eq!(harness.state().image_path(), Some(image.as_path()));
+    assert_eq!(harness.state().view().image_path(), Some(image.as_path()));
 }

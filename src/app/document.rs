@@ -1,256 +1,310 @@
-//! The editor's files on disk, crash-safe: sessions and autosaves are
-//! written to a temporary file in the same folder, synced, and renamed over
-//! the old one ([`crate::util::write_atomically`]), so a kill at any moment
-//! leaves either the old file or the new one, whole. Each autosave first
-//! moves the previous one (if it reads back as a session) to
-//! `<autosave>.prev`, so a damaged autosave still leaves the one before. On
-//! start the editor removes temporaries a killed editor left behind and
-//! offers the newest autosave that reads back whole.
+//! The document: the caricature image, the landmarks being edited (their
+//! undo history and revision, [`LandmarkEditor`]), whether they changed
+//! since the last save, the session file they were last saved to or opened
+//! from, and the autosave of unsaved work (the files in
+//! [`super::autosave`]).
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant, SystemTime};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
-use super::session::{Session, SessionError};
+use super::autosave::{self, AutosaveOffer};
+use super::landmark_edit::LandmarkEditor;
+use super::session::{EditorSettings, Session, SessionError};
+use crate::io::landmarks::{LandmarkError, Landmarks};
 
-/// The autosave before the last one, beside it.
-pub fn previous_autosave_path(autosave: &Path) -> PathBuf {
-    let mut name = autosave
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
-    name.push(".prev");
-    autosave.with_file_name(name)
+/// Why the document could not be saved.
+#[derive(Debug, thiserror::Error)]
+pub enum DocumentError {
+    #[error("nothing to save yet")]
+    Empty,
+    #[error(transparent)]
+    Session(#[from] SessionError),
+    #[error(transparent)]
+    Landmarks(#[from] LandmarkError),
 }
 
-/// Writes `session` as the autosave at `path`, keeping the current one (if
-/// whole) as [`previous_autosave_path`].
-pub fn write_autosave(path: &Path, session: &Session) -> Result<(), SessionError> {
-    if Session::read(path).is_ok() {
-        let previous = previous_autosave_path(path);
-        std::fs::rename(path, &previous).map_err(|source| SessionError::Write {
-            path: previous.clone(),
-            source,
-        })?;
-    }
-    session.write(path)
-}
-
-/// Removes the temporary files ([`crate::util::temporary_sibling`]) that an
-/// editor killed while writing `path` left beside it; those of a process
-/// still running are kept. Returns the files removed.
-pub fn remove_stale_temporaries(path: &Path) -> Vec<PathBuf> {
-    let (Some(dir), Some(name)) = (path.parent(), path.file_name()) else {
-        return Vec::new();
-    };
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
-    let prefix = format!(".{}.tmp", name.to_string_lossy());
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
-    };
-    let mut removed = Vec::new();
-    for entry in entries.filter_map(Result::ok) {
-        let file_name = entry.file_name().to_string_lossy().into_owned();
-        let Some(pid) = file_name.strip_prefix(&prefix) else {
-            continue;
-        };
-        let Ok(pid) = pid.parse::<u32>() else {
-            continue;
-        };
-        if pid == std::process::id() || process_is_running(pid) {
-            continue;
-        }
-        if std::fs::remove_file(entry.path()).is_ok() {
-            removed.push(entry.path());
-        }
-    }
-    removed
-}
-
-fn process_is_running(pid: u32) -> bool {
-    if cfg!(target_os = "linux") {
-        Path::new(&format!("/proc/{pid}")).exists()
-    } else {
-        // Unknown: keep the file.
-        true
-    }
-}
-
-/// An autosave the editor can restore.
-#[derive(Clone, Debug)]
-pub struct AutosaveOffer {
-    pub path: PathBuf,
-    pub session: Session,
-    /// When it was written.
-    pub modified: Option<SystemTime>,
-    /// The newer autosave was damaged (why), so this is the previous one.
-    pub newer_damaged: Option<String>,
-}
-
-impl AutosaveOffer {
-    /// "the autosave of 12 minutes ago" and the like, for the status line.
-    pub fn describe(&self) -> String {
-        let which = if self.newer_damaged.is_some() {
-            "the previous autosave"
-        } else {
-            "an autosaved session"
-        };
-        match self
-            .modified
-            .and_then(|m| SystemTime::now().duration_since(m).ok())
-        {
-            Some(age) => format!("{which} from {} ago", describe_age(age)),
-            None => which.to_string(),
-        }
-    }
-}
-
-fn describe_age(age: Duration) -> String {
-    let s = age.as_secs();
-    if s < 120 {
-        format!("{s} s")
-    } else if s < 2 * 3600 {
-        format!("{} min", s / 60)
-    } else if s < 2 * 86400 {
-        format!("{} h", s / 3600)
-    } else {
-        format!("{} days", s / 86400)
-    }
-}
-
-/// The newest autosave at `path` that reads back whole: the autosave
-/// itself, else the previous one. The second value says why the autosave
-/// itself could not be used, when it exists and is damaged (one line).
-pub fn last_good_autosave(path: &Path) -> (Option<AutosaveOffer>, Option<String>) {
-    let offer = |path: &Path, session: Session, newer_damaged: Option<String>| AutosaveOffer {
-        path: path.to_path_buf(),
-        session,
-        modified: std::fs::metadata(path).and_then(|m| m.modified()).ok(),
-        newer_damaged,
-    };
-    let damaged = match Session::read(path) {
-        Ok(session) => return (Some(offer(path, session, None)), None),
-        Err(SessionError::Read { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
-            None
-        }
-        Err(e) => Some(e.to_string()),
-    };
-    let previous = previous_autosave_path(path);
-    match Session::read(&previous) {
-        Ok(session) => (Some(offer(&previous, session, damaged.clone())), damaged),
-        Err(_) => (None, damaged),
-    }
-}
-
-/// Test knob: `CARICATURE3D_TEST_EDIT_EVERY_MS=N` makes the editor move
-/// the left mouth corner (landmark 48) by 0.05 px every N
-/// milliseconds, as an edit, so that a test can watch autosaves of a real
-/// editor window it then kills.
-#[doc(hidden)]
-pub const TEST_EDIT_ENV: &str = "CARICATURE3D_TEST_EDIT_EVERY_MS";
-
-#[doc(hidden)]
-pub struct TestEdits {
-    pub every: Duration,
+/// When and where unsaved work is autosaved.
+struct Autosave {
+    /// None: no autosave.
+    path: Option<PathBuf>,
+    /// The landmark revision last autosaved.
+    saved_revision: Option<u64>,
     last: Instant,
-    count: u64,
+    interval: Duration,
+    /// The autosave the status line offers to restore.
+    offer: Option<AutosaveOffer>,
 }
 
-impl TestEdits {
-    pub fn from_env() -> Option<Self> {
-        let ms: u64 = std::env::var(TEST_EDIT_ENV).ok()?.parse().ok()?;
-        Some(Self {
-            every: Duration::from_millis(ms.max(1)),
-            last: Instant::now(),
-            count: 0,
-        })
+/// The work being edited.
+pub struct Document {
+    image: Option<Arc<image::RgbaImage>>,
+    image_path: Option<PathBuf>,
+    editor: Option<LandmarkEditor>,
+    /// The image came without landmarks before the space (and so the
+    /// template) was ready: the template is placed when it is.
+    template_pending: bool,
+    /// The session file the work was last saved to or opened from (Save
+    /// writes there without a dialog).
+    session_path: Option<PathBuf>,
+    autosave: Autosave,
+}
+
+impl Document {
+    /// An empty document autosaved to `autosave_path` every `interval`.
+    pub fn new(autosave_path: Option<PathBuf>, interval: Duration) -> Self {
+        Self {
+            image: None,
+            image_path: None,
+            editor: None,
+            template_pending: false,
+            session_path: None,
+            autosave: Autosave {
+                path: autosave_path,
+                saved_revision: None,
+                last: Instant::now(),
+                interval,
+                offer: None,
+            },
+        }
     }
 
-    /// The move to make now, if one is due: right by 0.05 px for the first
-    /// 400 moves, then back and forth (20 px from the start at most).
-    pub fn due(&mut self) -> Option<[f64; 2]> {
-        if self.last.elapsed() < self.every {
-            return None;
+    pub fn image(&self) -> Option<&Arc<image::RgbaImage>> {
+        self.image.as_ref()
+    }
+
+    pub fn image_path(&self) -> Option<&Path> {
+        self.image_path.as_deref()
+    }
+
+    pub fn image_size(&self) -> Option<[u32; 2]> {
+        self.image.as_ref().map(|i| [i.width(), i.height()])
+    }
+
+    pub fn editor(&self) -> Option<&LandmarkEditor> {
+        self.editor.as_ref()
+    }
+
+    pub fn editor_mut(&mut self) -> Option<&mut LandmarkEditor> {
+        self.editor.as_mut()
+    }
+
+    pub fn landmarks(&self) -> Option<&Landmarks> {
+        self.editor.as_ref().map(LandmarkEditor::landmarks)
+    }
+
+    /// Whether the landmarks differ from what was last saved.
+    pub fn has_unsaved_changes(&self) -> bool {
+        self.editor
+            .as_ref()
+            .is_some_and(LandmarkEditor::is_modified)
+    }
+
+    pub fn session_path(&self) -> Option<&Path> {
+        self.session_path.as_deref()
+    }
+
+    /// Another image (its landmarks follow with [`Self::set_landmarks`] or
+    /// [`Self::await_template`]); it has no session file until one is
+    /// saved or opened.
+    pub fn set_image(&mut self, path: PathBuf, image: image::RgbaImage) {
+        self.image = Some(Arc::new(image));
+        self.image_path = Some(path);
+        self.session_path = None;
+    }
+
+    /// Edits `landmarks` from here (reset returns to them); no history,
+    /// nothing unsaved.
+    pub fn set_landmarks(&mut self, landmarks: Landmarks) {
+        self.editor = Some(LandmarkEditor::new(landmarks));
+        self.template_pending = false;
+    }
+
+    /// No landmarks until the template can be placed.
+    pub fn await_template(&mut self) {
+        self.editor = None;
+        self.template_pending = true;
+    }
+
+    /// Whether the image waits for the template.
+    pub fn awaits_template(&self) -> bool {
+        self.template_pending
+    }
+
+    /// The work opened from (or saved to) the session file `path`.
+    pub fn set_session_path(&mut self, path: Option<PathBuf>) {
+        self.session_path = path;
+    }
+
+    /// The session as it would be saved now.
+    pub fn current_session(&self, settings: &EditorSettings) -> Option<Session> {
+        let editor = self.editor.as_ref()?;
+        Some(Session::new(
+            self.image_path.clone(),
+            editor.landmarks(),
+            settings.clone(),
+        ))
+    }
+
+    /// Saves the session to `path`, which becomes the session's file.
+    pub fn save_session(
+        &mut self,
+        path: &Path,
+        settings: &EditorSettings,
+    ) -> Result<(), DocumentError> {
+        let session = self.current_session(settings).ok_or(DocumentError::Empty)?;
+        session.write(path)?;
+        if let Some(editor) = &mut self.editor {
+            editor.mark_saved();
         }
-        self.last = Instant::now();
-        self.count += 1;
-        let dx = if self.count <= 400 || self.count % 2 == 1 {
-            0.05
-        } else {
-            -0.05
+        self.session_path = Some(path.to_path_buf());
+        Ok(())
+    }
+
+    /// Saves the landmarks (format by extension).
+    pub fn save_landmarks(&mut self, path: &Path) -> Result<(), DocumentError> {
+        let size = self.image_size();
+        let (Some(editor), Some(size)) = (&mut self.editor, size) else {
+            return Err(DocumentError::Empty);
         };
-        Some([dx, 0.0])
+        editor.landmarks().write(path, Some(size))?;
+        editor.mark_saved();
+        Ok(())
+    }
+
+    // ----- autosave -----
+
+    pub fn autosave_path(&self) -> Option<&Path> {
+        self.autosave.path.as_deref()
+    }
+
+    pub fn autosave_interval(&self) -> Duration {
+        self.autosave.interval
+    }
+
+    pub fn set_autosave_interval(&mut self, interval: Duration) {
+        self.autosave.interval = interval;
+    }
+
+    /// Whether an autosave (or the one before it) is on disk to restore.
+    pub fn has_autosave_file(&self) -> bool {
+        self.autosave
+            .path
+            .as_deref()
+            .is_some_and(|p| p.is_file() || autosave::previous_autosave_path(p).is_file())
+    }
+
+    /// Looks for the newest whole autosave to offer; returns why the
+    /// newest is damaged, when it is.
+    pub fn look_for_autosave(&mut self) -> Option<String> {
+        let path = self.autosave.path.as_deref()?;
+        let (offer, damaged) = autosave::last_good_autosave(path);
+        self.autosave.offer = offer;
+        damaged
+    }
+
+    /// The autosave the status line offers to restore.
+    pub fn autosave_offer(&self) -> Option<&AutosaveOffer> {
+        self.autosave.offer.as_ref()
+    }
+
+    /// The offer, taken (restored or ignored).
+    pub fn take_autosave_offer(&mut self) -> Option<AutosaveOffer> {
+        self.autosave.offer.take()
+    }
+
+    /// Writes the autosave if the work has unsaved changes not yet
+    /// autosaved, and the interval has passed or `force`.
+    pub fn autosave(&mut self, settings: &EditorSettings, force: bool) -> Result<(), SessionError> {
+        let (Some(path), Some(editor)) = (&self.autosave.path, &self.editor) else {
+            return Ok(());
+        };
+        let revision = editor.revision();
+        if self.autosave.saved_revision == Some(revision) || !editor.is_modified() {
+            return Ok(());
+        }
+        if !force && self.autosave.last.elapsed() < self.autosave.interval {
+            return Ok(());
+        }
+        self.autosave.last = Instant::now();
+        let Some(session) = self.current_session(settings) else {
+            return Ok(());
+        };
+        autosave::write_autosave(path, &session)?;
+        self.autosave.saved_revision = Some(revision);
+        // The autosave offered at start is now the previous one.
+        self.autosave.offer = None;
+        Ok(())
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::app::session::EditorSettings;
-    use crate::io::landmarks::Landmarks;
+    use crate::io::landmarks::LANDMARK_COUNT;
 
-    fn session(x: f64) -> Session {
-        let landmarks = Landmarks {
-            points: (0..68).map(|k| [x + k as f64, 10.0]).collect(),
-        };
-        Session::new(None, &landmarks, EditorSettings::default())
+    fn document(dir: &Path) -> Document {
+        let mut document = Document::new(
+            Some(crate::app::session::autosave_path_in(dir)),
+            Duration::from_secs(3600),
+        );
+        document.set_image(dir.join("face.png"), image::RgbaImage::new(100, 80));
+        document.set_landmarks(Landmarks {
+            points: vec![[10.0, 20.0]; LANDMARK_COUNT],
+        });
+        document
     }
 
     #[test]
-    fn autosaves_keep_the_previous_one_and_a_damaged_one_falls_back_to_it() {
+    fn saving_clears_the_unsaved_state_and_names_the_session_file() {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("a.session.json");
-        write_autosave(&path, &session(1.0)).unwrap();
-        assert!(!previous_autosave_path(&path).exists());
-        write_autosave(&path, &session(2.0)).unwrap();
-        let (offer, damaged) = last_good_autosave(&path);
-        assert_eq!(offer.unwrap().session, session(2.0));
-        assert!(damaged.is_none());
-        assert_eq!(
-            Session::read(&previous_autosave_path(&path)).unwrap(),
-            session(1.0)
-        );
+        let mut document = document(dir.path());
+        let settings = EditorSettings::default();
+        assert!(!document.has_unsaved_changes());
+        assert!(document.session_path().is_none());
+        let moved = [3usize].into();
+        let editor = document.editor_mut().unwrap();
+        editor.move_points(&moved, [1.0, 0.0], false);
+        assert!(document.has_unsaved_changes());
 
-        // Truncated on disk: a one-line reason and the previous autosave.
-        let text = std::fs::read(&path).unwrap();
-        std::fs::write(&path, &text[..text.len() / 2]).unwrap();
-        let (offer, damaged) = last_good_autosave(&path);
-        let damaged = damaged.unwrap();
-        assert!(damaged.contains("truncated"), "{damaged}");
-        assert!(!damaged.contains('\n'));
-        let offer = offer.unwrap();
-        assert_eq!(offer.session, session(1.0));
-        assert!(offer.describe().starts_with("the previous autosave"));
-        // The damaged one does not replace the good previous one.
-        write_autosave(&path, &session(3.0)).unwrap();
-        assert_eq!(
-            Session::read(&previous_autosave_path(&path)).unwrap(),
-            session(1.0)
-        );
-        assert_eq!(Session::read(&path).unwrap(), session(3.0));
-        // No temporaries are left beside them.
-        let names: Vec<String> = std::fs::read_dir(dir.path())
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        assert_eq!(names.len(), 2, "{names:?}");
+        // A failed save changes nothing.
+        let blocked = dir.path().join("file");
+        std::fs::write(&blocked, b"").unwrap();
+        let bad = blocked.join("a.session.json");
+        assert!(document.save_session(&bad, &settings).is_err());
+        assert!(document.has_unsaved_changes() && document.session_path().is_none());
+
+        let path = dir.path().join("work.session.json");
+        document.save_session(&path, &settings).unwrap();
+        assert!(!document.has_unsaved_changes());
+        assert_eq!(document.session_path(), Some(path.as_path()));
+        let saved = Session::read(&path).unwrap();
+        assert_eq!(saved.landmarks[3], [11.0, 20.0]);
+        // Another image has no session file.
+        document.set_image(dir.path().join("b.png"), image::RgbaImage::new(4, 4));
+        assert!(document.session_path().is_none());
     }
 
     #[test]
-    fn stale_temporaries_of_dead_editors_are_removed() {
+    fn the_autosave_waits_for_the_interval_unless_forced() {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("a.session.json");
-        // No process has this id (above Linux's pid_max).
-        let stale = dir.path().join(".a.session.json.tmp4294967295");
-        let own = crate::util::temporary_sibling(&path).unwrap();
-        let other = dir.path().join(".b.session.json.tmp4294967295");
-        for p in [&stale, &own, &other] {
-            std::fs::write(p, b"{").unwrap();
-        }
-        assert_eq!(remove_stale_temporaries(&path), vec![stale.clone()]);
-        assert!(!stale.exists() && own.exists() && other.exists());
+        let mut document = document(dir.path());
+        let settings = EditorSettings::default();
+        let path = document.autosave_path().unwrap().to_path_buf();
+        // Nothing unsaved: nothing written.
+        document.autosave(&settings, true).unwrap();
+        assert!(!path.exists());
+        let moved = [5usize].into();
+        let editor = document.editor_mut().unwrap();
+        editor.move_points(&moved, [2.0, 0.0], false);
+        document.autosave(&settings, false).unwrap();
+        assert!(!path.exists(), "before the interval");
+        document.autosave(&settings, true).unwrap();
+        assert_eq!(Session::read(&path).unwrap().landmarks[5], [12.0, 20.0]);
+        assert!(document.has_autosave_file());
+        assert!(document.look_for_autosave().is_none());
+        assert!(document.autosave_offer().is_some());
+        // Still unsaved: autosaving is not saving.
+        assert!(document.has_unsaved_changes());
     }
 }

@@ -213,10 +213,6 @@ pub struct FileDialogs {
 }
 
 impl FileDialogs {
-    pub fn is_open(&self) -> bool {
-        self.pending.is_some() || self.chooser.is_some()
-    }
-
     /// Sets the dialogs to use instead of looking for a backend.
     pub fn set_backend(&mut self, backend: DialogBackend) {
         self.backend = Some(backend);
@@ -264,7 +260,7 @@ impl FileDialogs {
         suggested_name: Option<String>,
         repaint: impl Fn() + Send + 'static,
     ) -> bool {
-        if self.is_open() {
+        if self.pending.is_some() || self.chooser.is_some() {
             return false;
         }
         if let DialogBackend::InWindow { reason } = self.backend().clone() {

@@ -19,8 +19,6 @@ pub struct LandmarkEditor {
     /// "reset".
     automatic: Landmarks,
     pub selection: BTreeSet<usize>,
-    /// Moving a point also moves its mirror partner, mirrored.
-    pub symmetry: bool,
     history: UndoStack<Vec<[f64; 2]>>,
     /// The state before the drag in progress.
     drag_before: Option<Vec<[f64; 2]>>,
@@ -34,7 +32,6 @@ impl LandmarkEditor {
             automatic: landmarks.clone(),
             landmarks,
             selection: BTreeSet::new(),
-            symmetry: false,
             history: UndoStack::new(500),
             drag_before: None,
             revision: 0,
@@ -91,10 +88,16 @@ impl LandmarkEditor {
         }
     }
 
-    /// Moves `indices` by `delta_in_image` (pixels); with the symmetry switch
-    /// each point's mirror partner, when not moved itself, moves by the
-    /// delta mirrored about the face's axis.
-    pub fn drag_by(&mut self, indices: &BTreeSet<usize>, delta_in_image: [f64; 2]) {
+    /// Moves `indices` by `delta_in_image` (pixels); with `symmetric` (the
+    /// symmetry switch, [`super::session::EditorSettings::symmetry`]) each
+    /// point's mirror partner, when not moved itself, moves by the delta
+    /// mirrored about the face's axis.
+    pub fn drag_by(
+        &mut self,
+        indices: &BTreeSet<usize>,
+        delta_in_image: [f64; 2],
+        symmetric: bool,
+    ) {
         if indices.is_empty() || (delta_in_image[0] == 0.0 && delta_in_image[1] == 0.0) {
             return;
         }
@@ -103,7 +106,7 @@ impl LandmarkEditor {
         for &k in indices.iter().filter(|&&k| k < LANDMARK_COUNT) {
             moves.push((k, delta_in_image));
             if let Some(partner) = mirror_partner(k)
-                && self.symmetry
+                && symmetric
                 && partner != k
                 && !indices.contains(&partner)
             {
@@ -127,10 +130,15 @@ impl LandmarkEditor {
         }
     }
 
-    /// Moves the points as one undoable edit.
-    pub fn move_points(&mut self, indices: &BTreeSet<usize>, delta_in_image: [f64; 2]) {
+    /// Moves the points as one undoable edit ([`Self::drag_by`]).
+    pub fn move_points(
+        &mut self,
+        indices: &BTreeSet<usize>,
+        delta_in_image: [f64; 2],
+        symmetric: bool,
+    ) {
         self.begin_drag();
-        self.drag_by(indices, delta_in_image);
+        self.drag_by(indices, delta_in_image, symmetric);
         self.end_drag();
     }
 
@@ -220,9 +228,8 @@ mod tests {
     #[test]
     fn symmetry_moves_the_partner_mirrored_and_undo_restores_both() {
         let mut editor = LandmarkEditor::new(upright_face());
-        editor.symmetry = true;
         let before = editor.landmarks().clone();
-        editor.move_points(&BTreeSet::from([36]), [5.0, -3.0]);
+        editor.move_points(&BTreeSet::from([36]), [5.0, -3.0], true);
         assert_eq!(editor.point(36), [105.0, 97.0]);
         assert_eq!(editor.point(45), [95.0, 97.0]);
         assert!(editor.is_modified());
@@ -235,10 +242,9 @@ mod tests {
     #[test]
     fn a_drag_is_one_undo_step_and_midline_points_move_plainly() {
         let mut editor = LandmarkEditor::new(upright_face());
-        editor.symmetry = true;
         editor.begin_drag();
         for _ in 0..10 {
-            editor.drag_by(&BTreeSet::from([30]), [1.0, 0.5]);
+            editor.drag_by(&BTreeSet::from([30]), [1.0, 0.5], true);
         }
         editor.end_drag();
         assert_eq!(editor.point(30), [110.0, 105.0]);
@@ -250,8 +256,7 @@ mod tests {
     #[test]
     fn selected_partners_move_together_and_reset_returns_to_the_automatic_placement() {
         let mut editor = LandmarkEditor::new(upright_face());
-        editor.symmetry = true;
-        editor.move_points(&BTreeSet::from([0, 16]), [2.0, 0.0]);
+        editor.move_points(&BTreeSet::from([0, 16]), [2.0, 0.0], true);
         assert_eq!(editor.point(0), [102.0, 100.0]);
         assert_eq!(editor.point(16), [102.0, 100.0]);
         editor.reset_to_automatic();

@@ -210,12 +210,8 @@ pub fn is_session_path(path: &Path) -> bool {
         .unwrap_or(false)
 }
 
-/// Where the editor autosaves by default: in the cache folder.
-pub fn default_autosave_path() -> PathBuf {
-    autosave_path_in(&crate::deformation::cache::default_cache_dir())
-}
-
-/// The autosave file in `cache_dir`.
+/// The autosave file in `cache_dir` (where `caricature3d edit` autosaves
+/// by default).
 pub fn autosave_path_in(cache_dir: &Path) -> PathBuf {
     cache_dir.join(format!("editor-autosave{SESSION_SUFFIX}"))
 }

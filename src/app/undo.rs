@@ -57,10 +57,6 @@ impl<T: Clone> UndoStack<T> {
         self.undo.last().map(|(l, _)| l.as_str())
     }
 
-    pub fn redo_label(&self) -> Option<&str> {
-        self.redo.last().map(|(l, _)| l.as_str())
-    }
-
     pub fn clear(&mut self) {
         self.undo.clear();
         self.redo.clear();

@@ -12,7 +12,9 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, TryRecvError};
 use std::time::Instant;
 
-use super::{Command, Events, SolveKind, SolvedExpressions, State, WorkerEvent};
+use super::Command;
+use super::messages::{SolveKind, SolvedExpressions, WorkerEvent};
+use super::worker_loop::{Events, OwedTargets, State};
 use crate::app::expression_pose::PoseTargets;
 use crate::expressions::{ExpressionNames, ExpressionTargets, Transfer, expression_targets_until};
 use crate::pipeline::head_positions;
@@ -25,7 +27,10 @@ pub(super) fn owe_targets(state: &mut State, id: u64, k: f64) {
         .last
         .as_ref()
         .is_some_and(|kept| kept.request.kind == SolveKind::Final);
-    state.targets_owed = (final_fit && state.expressions.is_some()).then_some((id, k));
+    state.targets_owed = (final_fit && state.expressions.is_some()).then_some(OwedTargets {
+        mesh_id: id,
+        exaggeration: k,
+    });
 }
 
 /// The next command. While targets are owed and no command waits, computes
@@ -36,7 +41,11 @@ pub(super) fn next_command(
     events: &Events,
 ) -> Option<Command> {
     loop {
-        let Some((id, k)) = state.targets_owed else {
+        let Some(OwedTargets {
+            mesh_id: id,
+            exaggeration: k,
+        }) = state.targets_owed
+        else {
             return commands.recv().ok();
         };
         match commands.try_recv() {

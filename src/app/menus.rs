@@ -1,0 +1,377 @@
+//! The menu bar, the toolbar, the status line, the keyboard shortcuts and
+//! the unsaved-changes prompt: each draws from an [`EditorView`] and
+//! returns what the user asked ([`EditorCommand`]s, done by
+//! [`super::EditorApp::apply`]), so that an action reached from two places
+//! (Undo in the menu, the toolbar and Ctrl+Z) is written once.
+
+use std::path::PathBuf;
+
+use egui::{Color32, Key, KeyboardShortcut, Modifiers, RichText};
+
+use super::EditorView;
+use super::commands::EditorCommand;
+use super::files::DialogPurpose;
+use super::unsaved::UnsavedAnswer;
+use crate::io::landmarks::landmark_name;
+
+/// Undo (Ctrl+Z), redo (Ctrl+Shift+Z, Ctrl+Y), Escape (clears the
+/// selection) and files dropped on the window.
+pub fn shortcut_commands(ctx: &egui::Context) -> Vec<EditorCommand> {
+    let mut commands = Vec::new();
+    let redo = ctx.input_mut(|i| {
+        i.consume_shortcut(&KeyboardShortcut::new(
+            Modifiers::COMMAND | Modifiers::SHIFT,
+            Key::Z,
+        )) || i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Y))
+    });
+    let undo =
+        ctx.input_mut(|i| i.consume_shortcut(&KeyboardShortcut::new(Modifiers::COMMAND, Key::Z)));
+    if redo {
+        commands.push(EditorCommand::Redo);
+    } else if undo {
+        commands.push(EditorCommand::Undo);
+    }
+    if ctx.input(|i| i.key_pressed(Key::Escape)) {
+        commands.push(EditorCommand::ClearSelection);
+    }
+    let dropped: Vec<PathBuf> = ctx.input(|i| {
+        i.raw
+            .dropped_files
+            .iter()
+            .map(|f| f.path().to_path_buf())
+            .collect()
+    });
+    commands.extend(dropped.into_iter().map(EditorCommand::OpenPath));
+    commands
+}
+
+/// Adds a button; `command` if it was clicked.
+fn button_ui(
+    ui: &mut egui::Ui,
+    enabled: bool,
+    button: egui::Button<'_>,
+    command: EditorCommand,
+    commands: &mut Vec<EditorCommand>,
+) {
+    if ui.add_enabled(enabled, button).clicked() {
+        commands.push(command);
+    }
+}
+
+/// The File and Edit menus.
+pub fn menu_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand> {
+    let mut commands = Vec::new();
+    let fitted = view.last_mesh().is_some();
+    let has_image = view.image_size().is_some();
+    let (can_undo, can_redo) = view
+        .landmark_editor()
+        .map(|e| (e.can_undo(), e.can_redo()))
+        .unwrap_or_default();
+    egui::MenuBar::new().ui(ui, |ui| {
+        ui.menu_button("File", |ui| {
+            let c = &mut commands;
+            let dialog = EditorCommand::OpenDialog;
+            button_ui(
+                ui,
+                true,
+                egui::Button::new("Open image…"),
+                dialog(DialogPurpose::OpenImage),
+                c,
+            );
+            let open_landmarks = dialog(DialogPurpose::OpenLandmarks);
+            button_ui(
+                ui,
+                has_image,
+                egui::Button::new("Open landmarks…"),
+                open_landmarks,
+                c,
+            );
+            let save_landmarks = dialog(DialogPurpose::SaveLandmarks);
+            button_ui(
+                ui,
+                has_image,
+                egui::Button::new("Save landmarks…"),
+                save_landmarks,
+                c,
+            );
+            ui.separator();
+            button_ui(
+                ui,
+                fitted,
+                egui::Button::new("Export OBJ…"),
+                dialog(DialogPurpose::ExportObj),
+                c,
+            );
+            button_ui(
+                ui,
+                fitted,
+                egui::Button::new("Export GLB…"),
+                dialog(DialogPurpose::ExportGlb),
+                c,
+            );
+            ui.separator();
+            let open_session = dialog(DialogPurpose::OpenSession);
+            button_ui(
+                ui,
+                true,
+                egui::Button::new("Open session…"),
+                open_session,
+                c,
+            );
+            // Save writes to the session's file; without one it asks.
+            let save = if view.session_path().is_some() {
+                "Save session"
+            } else {
+                "Save session…"
+            };
+            button_ui(
+                ui,
+                has_image,
+                egui::Button::new(save),
+                EditorCommand::SaveSession,
+                c,
+            );
+            let save_as = dialog(DialogPurpose::SaveSession);
+            button_ui(
+                ui,
+                has_image,
+                egui::Button::new("Save session as…"),
+                save_as,
+                c,
+            );
+            ui.separator();
+            let open_recording = dialog(DialogPurpose::OpenRecording);
+            button_ui(
+                ui,
+                true,
+                egui::Button::new("Open recording…"),
+                open_recording,
+                c,
+            );
+            if view.has_autosave_file() {
+                let restore = egui::Button::new("Restore the autosaved session");
+                button_ui(ui, true, restore, EditorCommand::RestoreAutosave, c);
+            }
+        });
+        ui.menu_button("Edit", |ui| {
+            let c = &mut commands;
+            let undo = egui::Button::new("Undo").shortcut_text("Ctrl+Z");
+            button_ui(ui, can_undo, undo, EditorCommand::Undo, c);
+            let redo = egui::Button::new("Redo").shortcut_text("Ctrl+Shift+Z / Ctrl+Y");
+            button_ui(ui, can_redo, redo, EditorCommand::Redo, c);
+            let reset = egui::Button::new("Reset landmarks");
+            button_ui(ui, true, reset, EditorCommand::ResetLandmarks, c);
+        });
+    });
+    commands
+}
+
+/// Undo, redo, symmetry, reset, detection, the face box and the fit's
+/// settings.
+pub fn toolbar_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand> {
+    let mut commands = Vec::new();
+    let editor = view.landmark_editor();
+    let (can_undo, can_redo) = editor
+        .map(|e| (e.can_undo(), e.can_redo()))
+        .unwrap_or_default();
+    let settings = view.settings();
+    ui.horizontal_wrapped(|ui| {
+        let c = &mut commands;
+        button_ui(
+            ui,
+            can_undo,
+            egui::Button::new("Undo"),
+            EditorCommand::Undo,
+            c,
+        );
+        button_ui(
+            ui,
+            can_redo,
+            egui::Button::new("Redo"),
+            EditorCommand::Redo,
+            c,
+        );
+        if editor.is_some() {
+            let mut symmetry = settings.symmetry;
+            if ui.checkbox(&mut symmetry, "Symmetry").changed() {
+                c.push(EditorCommand::SetSymmetry(symmetry));
+            }
+            let reset = egui::Button::new("Reset landmarks");
+            button_ui(ui, true, reset, EditorCommand::ResetLandmarks, c);
+        }
+        let detecting = view.is_detecting();
+        let can_detect = view.image_size().is_some() && !detecting;
+        let detect = if detecting {
+            "Detecting…"
+        } else {
+            "Detect landmarks"
+        };
+        button_ui(
+            ui,
+            can_detect,
+            egui::Button::new(detect),
+            EditorCommand::DetectLandmarks,
+            c,
+        );
+        let mut face_box_mode = view.image_panel().face_box_mode;
+        if ui
+            .toggle_value(&mut face_box_mode, "Drag a face box")
+            .changed()
+        {
+            c.push(EditorCommand::SetFaceBoxMode(face_box_mode));
+        }
+        button_ui(
+            ui,
+            true,
+            egui::Button::new("Fit image"),
+            EditorCommand::FitImage,
+            c,
+        );
+        // The fit's settings on a row of their own, each slider with its
+        // label on a new row when it would not fit (a slider and its label
+        // are one widget that the wrapping layout cannot break).
+        ui.end_row();
+        ui.label("Fit:");
+        let mut lambda = settings.lambda;
+        let slider = egui::Slider::new(&mut lambda, 1e-4..=1.0).logarithmic(true);
+        if wrapped_slider_ui(ui, slider, "lambda").changed() {
+            c.push(EditorCommand::SetLambda(lambda));
+        }
+        let mut iterations = settings.iterations;
+        let slider = egui::Slider::new(&mut iterations, 1..=10);
+        if wrapped_slider_ui(ui, slider, "iterations").changed() {
+            c.push(EditorCommand::SetIterations(iterations));
+        }
+        let mut exaggeration = settings.exaggeration;
+        let slider = egui::Slider::new(&mut exaggeration, 0.0..=3.0);
+        if wrapped_slider_ui(ui, slider, "exaggeration k").changed() {
+            c.push(EditorCommand::SetExaggeration(exaggeration));
+        }
+    });
+    commands
+}
+
+/// The solver's state and figures, the hovered point, the selection, the
+/// unsaved state, the notice; the autosave offered; the errors.
+pub fn status_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand> {
+    let mut commands = Vec::new();
+    ui.horizontal_wrapped(|ui| {
+        let state = if let Some(what) = view.loading() {
+            format!("loading: {what}")
+        } else if view.is_solving() {
+            "solving…".to_string()
+        } else {
+            "idle".to_string()
+        };
+        ui.label(state);
+        ui.separator();
+        if view.last_mesh().is_some() {
+            let status = view.status();
+            ui.label(format!("last solve {:.0} ms", status.solve_ms));
+            if let Some(rms) = status.rms_px {
+                ui.separator();
+                ui.label(format!(
+                    "landmark RMS {:.2} px (inner {:.2}, jaw {:.2})",
+                    rms.all, rms.inner, rms.jaw
+                ));
+            }
+        }
+        if let (Some(k), Some(editor)) = (view.image_panel().hovered, view.landmark_editor()) {
+            ui.separator();
+            let p = editor.point(k);
+            ui.label(format!(
+                "point {k}: {} ({:.1}, {:.1})",
+                landmark_name(k),
+                p[0],
+                p[1]
+            ));
+        }
+        if let Some(editor) = view.landmark_editor()
+            && !editor.selection.is_empty()
+        {
+            ui.separator();
+            ui.label(format!("{} selected", editor.selection.len()));
+        }
+        if view.has_unsaved_changes() {
+            ui.separator();
+            ui.label("unsaved changes");
+        }
+        if let Some(notice) = view.notice() {
+            ui.separator();
+            ui.label(notice);
+        }
+    });
+    if let Some(offer) = view.autosave_offer() {
+        ui.horizontal(|ui| {
+            ui.label(format!("{} is there", offer.describe()));
+            if ui.small_button("Restore").clicked() {
+                commands.push(EditorCommand::RestoreAutosave);
+            }
+            if ui.small_button("Ignore").clicked() {
+                commands.push(EditorCommand::IgnoreAutosave);
+            }
+        });
+    }
+    for (i, e) in view.errors().iter().enumerate() {
+        ui.horizontal(|ui| {
+            ui.label(RichText::new(format!("Error: {e}")).color(Color32::from_rgb(255, 110, 100)));
+            if ui.small_button("Dismiss").clicked() {
+                commands.push(EditorCommand::DismissError(i));
+            }
+        });
+    }
+    commands
+}
+
+/// "Unsaved changes" while an action waits on it; the answer, if given.
+pub fn unsaved_prompt_ui(ctx: &egui::Context, view: &EditorView<'_>) -> Option<UnsavedAnswer> {
+    if !view.is_asking_about_unsaved_changes() {
+        return None;
+    }
+    let mut answer = None;
+    egui::Modal::new(egui::Id::unique("unsaved changes")).show(ctx, |ui| {
+        ui.heading("Unsaved changes");
+        ui.label("The landmarks have changed since they were last saved.");
+        ui.horizontal(|ui| {
+            // Saved to the session's file; without one a dialog asks.
+            let save = if view.session_path().is_some() {
+                "Save session"
+            } else {
+                "Save session…"
+            };
+            for (label, choice) in [
+                (save, UnsavedAnswer::Save),
+                ("Discard changes", UnsavedAnswer::Discard),
+                ("Cancel", UnsavedAnswer::Cancel),
+            ] {
+                if ui.button(label).clicked() {
+                    answer = Some(choice);
+                }
+            }
+        });
+    });
+    answer
+}
+
+/// Adds `slider` labelled `label` in a wrapping layout, on a new row when
+/// the slider, its value and its label would not fit in this one.
+fn wrapped_slider_ui(ui: &mut egui::Ui, slider: egui::Slider<'_>, label: &str) -> egui::Response {
+    let label_width_pt = egui::WidgetText::from(label)
+        .into_galley(
+            ui,
+            Some(egui::TextWrapMode::Extend),
+            f32::INFINITY,
+            egui::TextStyle::Button,
+        )
+        .size()
+        .x;
+    let spacing = ui.spacing();
+    let needed_pt = spacing.slider_width
+        + 2.0 * spacing.interact_size.x
+        + label_width_pt
+        + 3.0 * spacing.item_spacing.x;
+    if ui.available_width() < needed_pt {
+        ui.end_row();
+    }
+    ui.add(slider.text(label))
+}
