@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use caricature3d::app::files::{DialogBackend, NO_DIALOG_BACKEND};
 use caricature3d::app::solver_worker::SpaceSource;
 use caricature3d::app::{EditorApp, EditorCommand, EditorOptions};
 use caricature3d::io::landmarks::{Landmarks, mirror_partner};
@@ -617,6 +618,117 @@ fn sessions_round_trip_exports_work_and_unsaved_changes_prompt() {
     let [w, h] = harness.state().view().image_size().unwrap();
     assert!(placed.validate(w, h).is_ok());
     wait_idle(&mut harness);
+}
+
+/// Asks the window to close; true if the editor held it back.
+fn request_close(harness: &mut Harness<'_, EditorApp>) -> bool {
+    harness
+        .input_mut()
+        .viewports
+        .entry(egui::ViewportId::ROOT)
+        .or_default()
+        .events
+        .push(egui::ViewportEvent::Close);
+    harness.step();
+    viewport_commands(harness).contains(&egui::ViewportCommand::CancelClose)
+}
+
+/// The commands the last frame sent to the window.
+fn viewport_commands(harness: &Harness<'_, EditorApp>) -> Vec<egui::ViewportCommand> {
+    harness
+        .output()
+        .viewport_output
+        .get(&egui::ViewportId::ROOT)
+        .map(|v| v.commands.clone())
+        .unwrap_or_default()
+}
+
+/// The same points to within serde_json's round trip (an ulp).
+fn same_points(a: &Landmarks, b: &Landmarks) -> bool {
+    a.points.len() == b.points.len()
+        && a.points
+            .iter()
+            .zip(&b.points)
+            .all(|(p, q)| (p[0] - q[0]).abs() < 1e-9 && (p[1] - q[1]).abs() < 1e-9)
+}
+
+#[test]
+fn save_in_the_unsaved_changes_prompt_saves_first_then_opens_or_closes() {
+    let mut harness = dev_harness();
+    harness
+        .state_mut()
+        .file_dialogs_mut()
+        .set_backend(DialogBackend::InWindow {
+            reason: NO_DIALOG_BACKEND.into(),
+        });
+    wait_idle(&mut harness);
+    let dir = tempfile::tempdir().unwrap();
+    let session = dir.path().join("work.session.json");
+    assert!(harness.state_mut().save_session(&session));
+    assert_eq!(
+        harness.state().view().session_path(),
+        Some(session.as_path())
+    );
+
+    // Opening another image over unsaved work: "Save session" writes the
+    // work to the session's own file (no dialog), then the image opens.
+    drag_point(&mut harness, 57, Vec2::new(0.0, 6.0));
+    let edited = harness.state().view().landmarks().unwrap().clone();
+    let (image2, _) = common::dev_caricature(10);
+    drop_file(&mut harness, &image2);
+    assert!(harness.query_by_label_contains("Unsaved changes").is_some());
+    harness.get_by_label("Save session").click();
+    harness.step();
+    harness.step();
+    let saved = caricature3d::app::session::Session::read(&session).unwrap();
+    assert!(same_points(&saved.landmarks(), &edited));
+    assert_eq!(harness.state().view().image_path(), Some(image2.as_path()));
+    assert!(!harness.state().view().has_unsaved_changes());
+    // The new image is not that session: Save asks for a file.
+    assert!(harness.state().view().session_path().is_none());
+    wait_idle(&mut harness);
+
+    // Closing with unsaved work and no session file: Save asks for one;
+    // cancelling that dialog asks again and nothing closes; Discard closes.
+    drag_point(&mut harness, 8, Vec2::new(0.0, 5.0));
+    let unsaved = harness.state().view().landmarks().unwrap().clone();
+    assert!(request_close(&mut harness), "closing was not held back");
+    harness.step();
+    harness.get_by_label("Save session…").click();
+    for _ in 0..4 {
+        harness.step();
+    }
+    assert!(
+        harness.query_by_label("File path:").is_some(),
+        "no dialog: {:?} {:?}",
+        harness.state().view().notice(),
+        harness.state().view().errors()
+    );
+    assert!(harness.query_by_label_contains("Unsaved changes").is_none());
+    harness.get_by_label("Cancel").click();
+    harness.step();
+    assert!(!viewport_commands(&harness).contains(&egui::ViewportCommand::Close));
+    harness.step();
+    assert!(harness.query_by_label_contains("Unsaved changes").is_some());
+    assert_eq!(harness.state().view().landmarks(), Some(&unsaved));
+    harness.get_by_label("Discard changes").click();
+    harness.step();
+    assert!(viewport_commands(&harness).contains(&egui::ViewportCommand::Close));
+
+    // A session file known: Save writes it, then the window closes.
+    let mut harness = dev_harness();
+    wait_idle(&mut harness);
+    let session2 = dir.path().join("second.session.json");
+    assert!(harness.state_mut().save_session(&session2));
+    drag_point(&mut harness, 30, Vec2::new(4.0, 0.0));
+    let edited = harness.state().view().landmarks().unwrap().clone();
+    assert!(request_close(&mut harness), "closing was not held back");
+    harness.step();
+    harness.get_by_label("Save session").click();
+    harness.step();
+    assert!(viewport_commands(&harness).contains(&egui::ViewportCommand::Close));
+    let saved = caricature3d::app::session::Session::read(&session2).unwrap();
+    assert!(same_points(&saved.landmarks(), &edited));
 }
 
 #[test]

@@ -108,21 +108,11 @@ impl ExpressionsPanel {
         self.weights.iter().all(|&w| w == 0.0)
     }
 
-    /// Whether targets have arrived (for any fit).
-    pub fn has_targets(&self) -> bool {
-        self.targets.is_some()
-    }
-
     /// Whether the targets in use were computed for `mesh`'s head.
     pub fn has_targets_for(&self, mesh: &SolvedMesh) -> bool {
         self.targets.as_ref().is_some_and(|t| {
             Arc::ptr_eq(&t.fit, &mesh.fit) && (t.exaggeration - mesh.exaggeration).abs() < 1e-12
         })
-    }
-
-    /// How long the solver thread took to compute the targets in use.
-    pub fn targets_compute_ms(&self) -> Option<f64> {
-        self.targets.as_ref().map(|t| t.compute_ms)
     }
 
     /// The loaded recording.

@@ -223,11 +223,6 @@ impl FileDialogs {
         self.backend.get_or_insert_with(detect_dialog_backend)
     }
 
-    /// The in-window chooser, while it is open.
-    pub fn chooser_mut(&mut self) -> Option<&mut FileChooser> {
-        self.chooser.as_mut()
-    }
-
     /// Why the in-window chooser opened instead of a system dialog (once).
     pub fn take_notice(&mut self) -> Option<String> {
         self.notice.take()

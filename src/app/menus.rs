@@ -45,21 +45,43 @@ pub fn shortcut_commands(ctx: &egui::Context) -> Vec<EditorCommand> {
     commands
 }
 
+/// A menu entry: its label, its shortcut's text (or ""), whether it is
+/// enabled and what it asks for; None: a separator.
+type MenuEntry = Option<(&'static str, &'static str, bool, EditorCommand)>;
+
+/// Draws `entries`; the commands of those clicked.
+fn entries_ui(ui: &mut egui::Ui, entries: Vec<MenuEntry>, commands: &mut Vec<EditorCommand>) {
+    for entry in entries {
+        let Some((label, shortcut, enabled, command)) = entry else {
+            ui.separator();
+            continue;
+        };
+        let mut button = egui::Button::new(label);
+        if !shortcut.is_empty() {
+            button = button.shortcut_text(shortcut);
+        }
+        if ui.add_enabled(enabled, button).clicked() {
+            commands.push(command);
+        }
+    }
+}
+
 /// Adds a button; `command` if it was clicked.
 fn button_ui(
     ui: &mut egui::Ui,
     enabled: bool,
-    button: egui::Button<'_>,
+    label: &str,
     command: EditorCommand,
     commands: &mut Vec<EditorCommand>,
 ) {
-    if ui.add_enabled(enabled, button).clicked() {
+    if ui.add_enabled(enabled, egui::Button::new(label)).clicked() {
         commands.push(command);
     }
 }
 
 /// The File and Edit menus.
 pub fn menu_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand> {
+    use DialogPurpose as D;
     let mut commands = Vec::new();
     let fitted = view.last_mesh().is_some();
     let has_image = view.image_size().is_some();
@@ -67,101 +89,44 @@ pub fn menu_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand> {
         .landmark_editor()
         .map(|e| (e.can_undo(), e.can_redo()))
         .unwrap_or_default();
+    // Save writes to the session's file; without one it asks for a file.
+    let save = if view.session_path().is_some() {
+        "Save session"
+    } else {
+        "Save session…"
+    };
+    let open = EditorCommand::OpenDialog;
+    let mut file: Vec<MenuEntry> = vec![
+        Some(("Open image…", "", true, open(D::OpenImage))),
+        Some(("Open landmarks…", "", has_image, open(D::OpenLandmarks))),
+        Some(("Save landmarks…", "", has_image, open(D::SaveLandmarks))),
+        None,
+        Some(("Export OBJ…", "", fitted, open(D::ExportObj))),
+        Some(("Export GLB…", "", fitted, open(D::ExportGlb))),
+        None,
+        Some(("Open session…", "", true, open(D::OpenSession))),
+        Some((save, "", has_image, EditorCommand::SaveSession)),
+        Some(("Save session as…", "", has_image, open(D::SaveSession))),
+        None,
+        Some(("Open recording…", "", true, open(D::OpenRecording))),
+    ];
+    if view.has_autosave_file() {
+        let restore = "Restore the autosaved session";
+        file.push(Some((restore, "", true, EditorCommand::RestoreAutosave)));
+    }
+    let edit: Vec<MenuEntry> = vec![
+        Some(("Undo", "Ctrl+Z", can_undo, EditorCommand::Undo)),
+        Some((
+            "Redo",
+            "Ctrl+Shift+Z / Ctrl+Y",
+            can_redo,
+            EditorCommand::Redo,
+        )),
+        Some(("Reset landmarks", "", true, EditorCommand::ResetLandmarks)),
+    ];
     egui::MenuBar::new().ui(ui, |ui| {
-        ui.menu_button("File", |ui| {
-            let c = &mut commands;
-            let dialog = EditorCommand::OpenDialog;
-            button_ui(
-                ui,
-                true,
-                egui::Button::new("Open image…"),
-                dialog(DialogPurpose::OpenImage),
-                c,
-            );
-            let open_landmarks = dialog(DialogPurpose::OpenLandmarks);
-            button_ui(
-                ui,
-                has_image,
-                egui::Button::new("Open landmarks…"),
-                open_landmarks,
-                c,
-            );
-            let save_landmarks = dialog(DialogPurpose::SaveLandmarks);
-            button_ui(
-                ui,
-                has_image,
-                egui::Button::new("Save landmarks…"),
-                save_landmarks,
-                c,
-            );
-            ui.separator();
-            button_ui(
-                ui,
-                fitted,
-                egui::Button::new("Export OBJ…"),
-                dialog(DialogPurpose::ExportObj),
-                c,
-            );
-            button_ui(
-                ui,
-                fitted,
-                egui::Button::new("Export GLB…"),
-                dialog(DialogPurpose::ExportGlb),
-                c,
-            );
-            ui.separator();
-            let open_session = dialog(DialogPurpose::OpenSession);
-            button_ui(
-                ui,
-                true,
-                egui::Button::new("Open session…"),
-                open_session,
-                c,
-            );
-            // Save writes to the session's file; without one it asks.
-            let save = if view.session_path().is_some() {
-                "Save session"
-            } else {
-                "Save session…"
-            };
-            button_ui(
-                ui,
-                has_image,
-                egui::Button::new(save),
-                EditorCommand::SaveSession,
-                c,
-            );
-            let save_as = dialog(DialogPurpose::SaveSession);
-            button_ui(
-                ui,
-                has_image,
-                egui::Button::new("Save session as…"),
-                save_as,
-                c,
-            );
-            ui.separator();
-            let open_recording = dialog(DialogPurpose::OpenRecording);
-            button_ui(
-                ui,
-                true,
-                egui::Button::new("Open recording…"),
-                open_recording,
-                c,
-            );
-            if view.has_autosave_file() {
-                let restore = egui::Button::new("Restore the autosaved session");
-                button_ui(ui, true, restore, EditorCommand::RestoreAutosave, c);
-            }
-        });
-        ui.menu_button("Edit", |ui| {
-            let c = &mut commands;
-            let undo = egui::Button::new("Undo").shortcut_text("Ctrl+Z");
-            button_ui(ui, can_undo, undo, EditorCommand::Undo, c);
-            let redo = egui::Button::new("Redo").shortcut_text("Ctrl+Shift+Z / Ctrl+Y");
-            button_ui(ui, can_redo, redo, EditorCommand::Redo, c);
-            let reset = egui::Button::new("Reset landmarks");
-            button_ui(ui, true, reset, EditorCommand::ResetLandmarks, c);
-        });
+        ui.menu_button("File", |ui| entries_ui(ui, file, &mut commands));
+        ui.menu_button("Edit", |ui| entries_ui(ui, edit, &mut commands));
     });
     commands
 }
@@ -177,27 +142,20 @@ pub fn toolbar_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand
     let settings = view.settings();
     ui.horizontal_wrapped(|ui| {
         let c = &mut commands;
-        button_ui(
-            ui,
-            can_undo,
-            egui::Button::new("Undo"),
-            EditorCommand::Undo,
-            c,
-        );
-        button_ui(
-            ui,
-            can_redo,
-            egui::Button::new("Redo"),
-            EditorCommand::Redo,
-            c,
-        );
+        button_ui(ui, can_undo, "Undo", EditorCommand::Undo, c);
+        button_ui(ui, can_redo, "Redo", EditorCommand::Redo, c);
         if editor.is_some() {
             let mut symmetry = settings.symmetry;
             if ui.checkbox(&mut symmetry, "Symmetry").changed() {
                 c.push(EditorCommand::SetSymmetry(symmetry));
             }
-            let reset = egui::Button::new("Reset landmarks");
-            button_ui(ui, true, reset, EditorCommand::ResetLandmarks, c);
+            button_ui(
+                ui,
+                true,
+                "Reset landmarks",
+                EditorCommand::ResetLandmarks,
+                c,
+            );
         }
         let detecting = view.is_detecting();
         let can_detect = view.image_size().is_some() && !detecting;
@@ -206,13 +164,7 @@ pub fn toolbar_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand
         } else {
             "Detect landmarks"
         };
-        button_ui(
-            ui,
-            can_detect,
-            egui::Button::new(detect),
-            EditorCommand::DetectLandmarks,
-            c,
-        );
+        button_ui(ui, can_detect, detect, EditorCommand::DetectLandmarks, c);
         let mut face_box_mode = view.image_panel().face_box_mode;
         if ui
             .toggle_value(&mut face_box_mode, "Drag a face box")
@@ -220,13 +172,7 @@ pub fn toolbar_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand
         {
             c.push(EditorCommand::SetFaceBoxMode(face_box_mode));
         }
-        button_ui(
-            ui,
-            true,
-            egui::Button::new("Fit image"),
-            EditorCommand::FitImage,
-            c,
-        );
+        button_ui(ui, true, "Fit image", EditorCommand::FitImage, c);
         // The fit's settings on a row of their own, each slider with its
         // label on a new row when it would not fit (a slider and its label
         // are one widget that the wrapping layout cannot break).

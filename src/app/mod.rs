@@ -3,23 +3,24 @@
 //! thread refits the mesh whenever the landmarks move (docs/editor.md).
 //!
 //! One concern per file. The window: [`image_panel`] (the image and the
-//! landmarks), [`viewport`] (the 3D view), [`menus`] (menu bar, toolbar,
+//! landmarks), [`viewport`] (the 3D view), `menus` (menu bar, toolbar,
 //! status line and the unsaved-changes prompt, drawn from an
 //! [`EditorView`] and returning [`EditorCommand`]s that
-//! [`EditorApp::apply`] does), [`expressions_panel`] and
-//! [`expression_pose`] (the fit's expressions posed on the preview). The
+//! [`EditorApp::apply`] does), [`expressions_panel`],
+//! [`expression_presets`] and [`expression_pose`] (the fit's expressions
+//! posed on the preview). The
 //! work: [`document`] (image, landmarks, unsaved state, autosave),
 //! [`landmark_edit`] and [`undo`] (editing), [`unsaved`] (what waits on
-//! "Unsaved changes"), [`open_save`] (opening, saving, exporting),
+//! "Unsaved changes"), `open_save` (opening, saving, exporting),
 //! [`session`] and [`autosave`] (the files, crash-safe). In the
 //! background: [`solver_worker`] (the solver thread), [`solve_sync`] (what
 //! it was sent and what came back), [`detection`] (automatic landmarks),
-//! [`background`] (their events). [`files`] and [`file_chooser`]: dialogs
+//! `background` (their events). [`files`] and [`file_chooser`]: dialogs
 //! and file kinds; [`notices`]: the status line's messages.
 
 pub mod autosave;
-pub mod background;
-pub mod commands;
+mod background;
+mod commands;
 pub mod detection;
 pub mod document;
 pub mod expression_pose;
@@ -29,15 +30,15 @@ pub mod file_chooser;
 pub mod files;
 pub mod image_panel;
 pub mod landmark_edit;
-pub mod menus;
+mod menus;
 pub mod notices;
-pub mod open_save;
+mod open_save;
 pub mod session;
 pub mod solve_sync;
 pub mod solver_worker;
 pub mod undo;
 pub mod unsaved;
-pub mod view;
+mod view;
 pub mod viewport;
 
 use std::collections::BTreeSet;

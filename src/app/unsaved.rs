@@ -119,8 +119,12 @@ impl UnsavedChanges {
 
     /// The user answered the prompt (ignored when none is shown).
     pub fn answer(&mut self, answer: UnsavedAnswer) -> AfterAnswer {
-        let FlowState::Asking(action) = std::mem::replace(&mut self.state, FlowState::Idle) else {
-            return AfterAnswer::Nothing;
+        let action = match std::mem::replace(&mut self.state, FlowState::Idle) {
+            FlowState::Asking(action) => action,
+            other => {
+                self.state = other;
+                return AfterAnswer::Nothing;
+            }
         };
         match answer {
             UnsavedAnswer::Save => {
@@ -132,17 +136,20 @@ impl UnsavedChanges {
         }
     }
 
-    /// The save the answer asked for ended: saved, the action to do now;
-    /// failed or cancelled, the user is asked again.
+    /// A session save ended: when the answer asked for it, the action to do
+    /// now (saved) or the user asked again (failed or cancelled); any other
+    /// save changes nothing here.
     pub fn save_finished(&mut self, saved: bool) -> Option<PendingAction> {
-        let FlowState::Saving(action) = std::mem::replace(&mut self.state, FlowState::Idle) else {
-            return None;
-        };
-        if saved {
-            Some(self.release(action))
-        } else {
-            self.state = FlowState::Asking(action);
-            None
+        match std::mem::replace(&mut self.state, FlowState::Idle) {
+            FlowState::Saving(action) if saved => Some(self.release(action)),
+            FlowState::Saving(action) => {
+                self.state = FlowState::Asking(action);
+                None
+            }
+            other => {
+                self.state = other;
+                None
+            }
         }
     }
 
@@ -265,6 +272,18 @@ mod tests {
             flow.save_finished(true),
             Some(PendingAction::Close)
         ));
+        assert!(flow.close_allowed());
+    }
+
+    #[test]
+    fn a_save_the_answer_did_not_ask_for_leaves_the_question_open() {
+        // A Save As from the menu that ends while the prompt is shown.
+        let mut flow = asking(PendingAction::Close);
+        assert!(flow.save_finished(true).is_none());
+        assert!(flow.is_asking() && !flow.close_allowed());
+        // A save of the work after the user agreed to close.
+        flow.answer(UnsavedAnswer::Discard);
+        assert!(flow.save_finished(false).is_none());
         assert!(flow.close_allowed());
     }
 
