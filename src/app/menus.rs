@@ -81,14 +81,23 @@ fn button_ui(
 
 /// The File and Edit menus.
 pub fn menu_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand> {
-    use DialogPurpose as D;
     let mut commands = Vec::new();
+    egui::MenuBar::new().ui(ui, |ui| {
+        ui.menu_button("File", |ui| {
+            entries_ui(ui, file_entries(view), &mut commands)
+        });
+        ui.menu_button("Edit", |ui| {
+            entries_ui(ui, edit_entries(view), &mut commands)
+        });
+    });
+    commands
+}
+
+/// The File menu (made while it is open: it looks for the autosave file).
+fn file_entries(view: &EditorView<'_>) -> Vec<MenuEntry> {
+    use DialogPurpose as D;
     let fitted = view.last_mesh().is_some();
     let has_image = view.image_size().is_some();
-    let (can_undo, can_redo) = view
-        .landmark_editor()
-        .map(|e| (e.can_undo(), e.can_redo()))
-        .unwrap_or_default();
     // Save writes to the session's file; without one it asks for a file.
     let save = if view.session_path().is_some() {
         "Save session"
@@ -96,7 +105,7 @@ pub fn menu_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand> {
         "Save session…"
     };
     let open = EditorCommand::OpenDialog;
-    let mut file: Vec<MenuEntry> = vec![
+    let mut entries = vec![
         Some(("Open image…", "", true, open(D::OpenImage))),
         Some(("Open landmarks…", "", has_image, open(D::OpenLandmarks))),
         Some(("Save landmarks…", "", has_image, open(D::SaveLandmarks))),
@@ -112,9 +121,17 @@ pub fn menu_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand> {
     ];
     if view.has_autosave_file() {
         let restore = "Restore the autosaved session";
-        file.push(Some((restore, "", true, EditorCommand::RestoreAutosave)));
+        entries.push(Some((restore, "", true, EditorCommand::RestoreAutosave)));
     }
-    let edit: Vec<MenuEntry> = vec![
+    entries
+}
+
+fn edit_entries(view: &EditorView<'_>) -> Vec<MenuEntry> {
+    let (can_undo, can_redo) = view
+        .landmark_editor()
+        .map(|e| (e.can_undo(), e.can_redo()))
+        .unwrap_or_default();
+    vec![
         Some(("Undo", "Ctrl+Z", can_undo, EditorCommand::Undo)),
         Some((
             "Redo",
@@ -123,12 +140,7 @@ pub fn menu_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand> {
             EditorCommand::Redo,
         )),
         Some(("Reset landmarks", "", true, EditorCommand::ResetLandmarks)),
-    ];
-    egui::MenuBar::new().ui(ui, |ui| {
-        ui.menu_button("File", |ui| entries_ui(ui, file, &mut commands));
-        ui.menu_button("Edit", |ui| entries_ui(ui, edit, &mut commands));
-    });
-    commands
+    ]
 }
 
 /// Undo, redo, symmetry, reset, detection, the face box and the fit's
