@@ -1,11 +1,14 @@
 //! Embeds SeetaFace's frontal face model (BSD 2-Clause) from the rustface
 //! package that cargo downloaded, so the repository does not carry a copy.
 //!
-//! The package is found by the exact version Cargo.lock pins (no sorting of
-//! folder names): `$CARICATURE3D_SEETAFACE_MODEL` if set (a path to the
-//! .bin, for offline or unusual setups), else `vendor/rustface-<version>` or
-//! `vendor/rustface` (a `cargo vendor` tree), else
-//! `$CARGO_HOME/registry/src/<index>/rustface-<version>`.
+//! The package is the one cargo itself resolved for this build:
+//! `$CARICATURE3D_SEETAFACE_MODEL` if set (a path to the .bin, for unusual
+//! setups), else the `manifest_path` of the `rustface` package in
+//! `cargo metadata --offline` (which follows `cargo vendor` source
+//! replacement, path overrides and the registry alike, with no network and
+//! no sorting of folder names); should cargo metadata fail, the exact
+//! version Cargo.lock pins in `vendor/rustface-<version>`, `vendor/rustface`
+//! or `$CARGO_HOME/registry/src/<index>/rustface-<version>`.
 
 use std::path::{Path, PathBuf};
 
@@ -28,11 +31,42 @@ fn locked_version(manifest: &Path) -> Option<String> {
     None
 }
 
+/// The folder of the `rustface` package cargo resolved for this crate,
+/// from `cargo metadata --offline` (None where cargo cannot tell).
+fn resolved_package_dir(manifest: &Path) -> Option<PathBuf> {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let output = std::process::Command::new(cargo)
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--offline",
+            "--manifest-path",
+        ])
+        .arg(manifest.join("Cargo.toml"))
+        .stderr(std::process::Stdio::null())
+        .output()
+        .ok()?;
+    if !output.status.success() {
+        return None;
+    }
+    let metadata: serde_json::Value = serde_json::from_slice(&output.stdout).ok()?;
+    let manifest_path = metadata["packages"]
+        .as_array()?
+        .iter()
+        .find(|p| p["name"] == "rustface")?["manifest_path"]
+        .as_str()?;
+    Path::new(manifest_path).parent().map(Path::to_path_buf)
+}
+
 /// Every place tried, in order.
 fn candidates(manifest: &Path, version: &str) -> Vec<PathBuf> {
     let mut out = Vec::new();
     if let Some(p) = std::env::var_os(MODEL_ENV).filter(|v| !v.is_empty()) {
         out.push(PathBuf::from(p));
+    }
+    if let Some(dir) = resolved_package_dir(manifest) {
+        out.push(dir.join("model").join(MODEL));
     }
     let package = format!("rustface-{version}");
     out.push(

@@ -9,19 +9,17 @@ fn eval_writes_a_table_where_ours_beats_the_baselines() {
     common::space();
     let out = tempfile::tempdir().unwrap();
     let mut eval = Command::new(env!("CARGO_BIN_EXE_caricature3d"));
-    eval.args(["eval", "--limit", "3", "--dir"]);
-    // A build without the renderer (`--no-default-features`) makes the
-    // tables only.
-    #[cfg(not(feature = "render"))]
-    eval.arg("--no-pictures");
-    let res = eval
+    eval.args(["eval", "--limit", "3", "--dir"])
         .arg(common::shared_dir().join("caricature-data/dev"))
         .arg("--out")
         .arg(out.path())
         .arg("--cache-dir")
-        .arg(common::test_cache_dir())
-        .output()
-        .unwrap();
+        .arg(common::test_cache_dir());
+    // A build without the renderer (`--no-default-features`) makes the
+    // tables only.
+    #[cfg(not(feature = "render"))]
+    eval.arg("--no-pictures");
+    let res = eval.output().unwrap();
     assert!(
         res.status.success(),
         "{}",

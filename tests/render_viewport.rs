@@ -65,15 +65,18 @@ fn the_face_renders_headless_in_every_mode_and_view() {
     let space = common::space();
     let gpu = GpuContext::headless().expect("a wgpu adapter (lavapipe in CI)");
     let mut renderer = MeshRenderer::new(&gpu);
-    renderer.set_topology(&gpu, &space.reference.triangles);
-    let mesh =
-        RenderMesh::from_positions(&space.reference.positions, &space.reference.triangles, None);
+    renderer.set_topology(&gpu, &space.reference().triangles);
+    let mesh = RenderMesh::from_positions(
+        &space.reference().positions,
+        &space.reference().triangles,
+        None,
+    );
     renderer.set_vertices(&gpu, &mesh).unwrap();
     let markers: Vec<[f32; 3]> = space
-        .landmark_sets
+        .landmark_sets()
         .landmarks
         .iter()
-        .map(|&v| space.reference.positions[v as usize].as_vec3().to_array())
+        .map(|&v| space.reference().positions[v as usize].as_vec3().to_array())
         .collect();
     renderer.set_markers(&gpu, &markers);
     let target = OffscreenTarget::new(&gpu, [320, 320]);
@@ -155,14 +158,14 @@ fn the_face_renders_headless_in_every_mode_and_view() {
     });
     renderer.set_texture(&gpu, &checker);
     let uv: Vec<[f32; 2]> = space
-        .reference
+        .reference()
         .positions
         .iter()
         .map(|p| [((p.x + 10.0) / 20.0) as f32, ((10.0 - p.y) / 20.0) as f32])
         .collect();
     let textured_mesh = RenderMesh::from_positions(
-        &space.reference.positions,
-        &space.reference.triangles,
+        &space.reference().positions,
+        &space.reference().triangles,
         Some(uv),
     );
     renderer.set_vertices(&gpu, &textured_mesh).unwrap();

@@ -10,7 +10,7 @@ use std::sync::mpsc::{self, Receiver, TryRecvError};
 use std::sync::{Arc, Mutex};
 
 use crate::detect::{DetectError, DetectOptions, LandmarkDetector};
-use crate::io::landmarks::Landmarks;
+use crate::landmarks::Landmarks;
 
 /// The detector (SeetaFace and dlib's model), loaded once, on the first
 /// detection's thread, and shared by every later detection. A failed load

@@ -213,10 +213,6 @@ pub struct FileDialogs {
 }
 
 impl FileDialogs {
-    pub fn is_open(&self) -> bool {
-        self.pending.is_some() || self.chooser.is_some()
-    }
-
     /// Sets the dialogs to use instead of looking for a backend.
     pub fn set_backend(&mut self, backend: DialogBackend) {
         self.backend = Some(backend);
@@ -225,11 +221,6 @@ impl FileDialogs {
     /// The dialogs in use (looked for on the first call).
     pub fn backend(&mut self) -> &DialogBackend {
         self.backend.get_or_insert_with(detect_dialog_backend)
-    }
-
-    /// The in-window chooser, while it is open.
-    pub fn chooser_mut(&mut self) -> Option<&mut FileChooser> {
-        self.chooser.as_mut()
     }
 
     /// Why the in-window chooser opened instead of a system dialog (once).
@@ -264,7 +255,7 @@ impl FileDialogs {
         suggested_name: Option<String>,
         repaint: impl Fn() + Send + 'static,
     ) -> bool {
-        if self.is_open() {
+        if self.pending.is_some() || self.chooser.is_some() {
             return false;
         }
         if let DialogBackend::InWindow { reason } = self.backend().clone() {

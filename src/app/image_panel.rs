@@ -11,7 +11,7 @@ use std::collections::BTreeSet;
 
 use egui::{Color32, Pos2, Rect, Sense, Stroke, Vec2};
 
-use crate::io::landmarks::{
+use crate::landmarks::{
     CORNER_OFFSET_PX, LANDMARK_CONTOURS, LANDMARK_COUNT, Landmarks, landmark_name,
 };
 
