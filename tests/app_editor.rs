@@ -1156,6 +1156,11 @@ fn after_a_chin_drag_the_viewport_shows_what_caricature3d_fit_writes() {
         shown.iter().map(|o| o.name.as_str()).collect::<Vec<_>>(),
         objects.iter().map(|o| o.name.as_str()).collect::<Vec<_>>()
     );
+    // The renderer draws those objects and nothing else (the reference face
+    // shown before the first fit is gone, not drawn through the head).
+    let mut exported: Vec<String> = objects.iter().map(|o| o.name.clone()).collect();
+    exported.sort();
+    assert_eq!(app.viewport().unwrap().drawn_object_names(), exported);
     let tolerance = 1e-4 * space.face_width();
     for (object, shown) in objects.iter().zip(shown) {
         assert_eq!(shown.mesh.vertex_count(), object.positions.len());

@@ -97,10 +97,17 @@ impl Viewport {
         markers_in_world: &[[f32; 3]],
     ) -> Result<(), String> {
         let previous = std::mem::take(&mut self.shown);
-        for old in &previous {
-            if !objects.iter().any(|o| o.name == old.name) {
-                self.renderer.remove_object(&old.name);
-            }
+        // Everything the renderer holds that is not in the list goes, the
+        // reference face shown before the first fit included.
+        let stale: Vec<String> = self
+            .renderer
+            .object_names()
+            .into_iter()
+            .filter(|name| !objects.iter().any(|o| o.name == *name))
+            .map(str::to_string)
+            .collect();
+        for name in &stale {
+            self.renderer.remove_object(name);
         }
         for object in objects {
             let before = previous.iter().find(|p| p.name == object.name);
@@ -133,6 +140,18 @@ impl Viewport {
         }
         self.dirty = true;
         Ok(())
+    }
+
+    /// The names of the objects the renderer draws now, sorted.
+    pub fn drawn_object_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self
+            .renderer
+            .object_names()
+            .into_iter()
+            .map(str::to_string)
+            .collect();
+        names.sort();
+        names
     }
 
     /// The objects shown now (after [`Viewport::set_objects`]).
