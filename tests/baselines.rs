@@ -2,11 +2,10 @@
 //! better than every linear model; ARAP then pulls a baseline onto them.
 mod common;
 
-use caricature3d::baselines::arap::{ArapConstraints, ArapPrecomputation};
 use caricature3d::baselines::linear_model::{LinearFitSettings, LinearModel, fit_linear};
-use caricature3d::fitting::{CameraLandmarks, FitPrecomputation, FitSettings, fit, landmark_rms};
+use caricature3d::eval::arap_onto_landmarks;
+use caricature3d::fitting::{CameraLandmarks, FitPrecomputation, FitSettings, fit};
 use caricature3d::landmarks::Landmarks;
-use glam::DVec2;
 
 #[test]
 fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
@@ -60,35 +59,20 @@ fn ours_beats_the_linear_baselines_and_arap_meets_the_landmarks() {
                 ours.rms_px.all
             );
             if name == "3DMM" {
-                // ARAP onto the landmarks (Fig. 7).
-                let targets: Vec<(u32, DVec2)> = base
-                    .landmark_vertices
-                    .iter()
-                    .zip(&landmarks.points)
-                    .map(|(&v, p)| (v, DVec2::new(p[0], -p[1])))
-                    .collect();
-                let c = ArapConstraints {
-                    handles: &[],
-                    landmarks: &targets,
-                    camera: Some(&base.camera),
-                    handle_weight: 0.0,
-                    landmark_weight: 1e4,
-                };
-                let arap =
-                    ArapPrecomputation::new(&base.positions, &space.reference().triangles, &c)
-                        .unwrap();
-                let moved = arap.solve(&base.positions, 10);
-                let projected: Vec<[f64; 2]> = base
-                    .landmark_vertices
-                    .iter()
-                    .map(|&v| base.camera.project(moved[v as usize]))
-                    .collect();
-                let rms = landmark_rms(&projected, &landmarks.points).unwrap();
-                eprintln!("{id} {name}+ARAP: RMS {:.3} px", rms.all);
+                // ARAP onto the landmarks (Fig. 7), as the evaluation runs it.
+                let (_, rms) = arap_onto_landmarks(
+                    &base.positions,
+                    &space.reference().triangles,
+                    &base.landmark_vertices,
+                    &base.camera,
+                    &landmarks,
+                )
+                .unwrap();
+                eprintln!("{id} {name}+ARAP: RMS {rms:.3} px");
                 assert!(
-                    rms.all < 0.1 * base.rms_px.all,
+                    rms < 0.1 * base.rms_px.all,
                     "ARAP left RMS {} of {}",
-                    rms.all,
+                    rms,
                     base.rms_px.all
                 );
             }

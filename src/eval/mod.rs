@@ -225,10 +225,11 @@ pub fn lip_triangles(space: &DeformationSpace) -> Vec<bool> {
         .collect()
 }
 
-/// ARAP (`baselines::arap`, 10 iterations) from `positions` onto the
-/// landmarks seen through `camera`: the moved mesh and its landmark RMS
-/// (pixels).
-fn arap_onto_landmarks(
+/// ARAP (`baselines::arap`, 10 iterations; Fig. 7) from `positions` (shape
+/// n, cm) onto the landmarks (image pixels) seen through `camera`, the 68
+/// `vertices` pulled to them: the moved mesh and its landmark RMS over all
+/// 68 (pixels).
+pub fn arap_onto_landmarks(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
     vertices: &[u32; 68],
