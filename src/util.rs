@@ -103,3 +103,54 @@ fn sync_parent_dir(path: &Path) {
 pub fn write_bytes_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     write_atomically(path, |w| w.write_all(bytes))
 }
+
+thread_local! {
+    /// Set inside [`on_one_thread`]: split passes run on the calling thread.
+    static PASSES_ON_ONE_THREAD: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` with every split pass it makes ([`map_parts`]: the compact
+/// basis's blend and pull-back, the space correction's halves) done part
+/// after part on this thread instead of one scoped thread per part. The
+/// parts and the order their results are combined in stay the same, so the
+/// results are bit-identical; what changes is only how many cores one fit
+/// uses (a batch runs several fits side by side, one core each).
+pub fn on_one_thread<R>(f: impl FnOnce() -> R) -> R {
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            PASSES_ON_ONE_THREAD.with(|c| c.set(self.0));
+        }
+    }
+    let _restore = Restore(PASSES_ON_ONE_THREAD.with(|c| c.replace(true)));
+    f()
+}
+
+/// `[f(p) for p in parts]`, in order: one named scoped thread per part after
+/// the first (which runs on the calling thread), or all on the calling
+/// thread inside [`on_one_thread`]. Each part's result depends on that part
+/// alone, so the result does not depend on the scheduling.
+pub fn map_parts<P: Send, R: Send>(parts: Vec<P>, f: impl Fn(P) -> R + Sync) -> Vec<R> {
+    if parts.len() <= 1 || PASSES_ON_ONE_THREAD.with(|c| c.get()) {
+        return parts.into_iter().map(f).collect();
+    }
+    let f = &f;
+    std::thread::scope(|scope| {
+        let mut parts = parts.into_iter();
+        let first = parts.next().expect("at least two parts");
+        let handles: Vec<_> = parts
+            .map(|p| {
+                std::thread::Builder::new()
+                    .name("fit-pass".into())
+                    .spawn_scoped(scope, move || f(p))
+                    .expect("spawn a fit-pass thread")
+            })
+            .collect();
+        let mut out = Vec::with_capacity(handles.len() + 1);
+        out.push(f(first));
+        for h in handles {
+            out.push(h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+        }
+        out
+    })
+}

@@ -16,7 +16,7 @@ use caricature3d::io::image_file::load_image;
 use caricature3d::landmarks::Landmarks;
 use caricature3d::parts::PartsModel;
 use caricature3d::pipeline::{
-    ExpressionOptions, fit_for_export, fit_report, write_expression_objs,
+    ExpressionOptions, batch, fit_for_export, fit_report, write_expression_objs,
     write_result_with_expressions,
 };
 
@@ -384,6 +384,11 @@ pub struct BatchArgs {
     /// Mesh format of the outputs
     #[arg(long, default_value = "glb", value_parser = ["glb", "obj", "gltf"])]
     format: String,
+    /// Images fitted at the same time, each on one thread (default: the
+    /// machine's cores, at most 4); 1 fits them one after another, each
+    /// using two threads. The files written are the same either way.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=64))]
+    jobs: Option<u32>,
     #[command(flatten)]
     options: FitOptions,
 }
@@ -472,14 +477,18 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
     let parts = args.options.parts_model(&model)?;
     let format = Format::from_path(Path::new(&format!("x.{}", args.format)))?;
     let basis = args.options.expression_basis(&space, &model, format)?;
+    let workers = args
+        .jobs
+        .map_or_else(|| batch::default_workers(pairs.len()), |n| n as usize);
+    let settings = batch::settings_for_workers(&settings, workers);
+    batch::limit_linear_algebra_for_workers(workers);
     let bar = super::progress::Progress::new("fitting", pairs.len() as u64);
     // One small row per image (the figures, or the error cut to a line), so
     // memory stays bounded however many images the folder holds; each
-    // failure is also reported as it happens.
+    // failure is also reported when its turn in the folder's order comes.
     let mut rows: Vec<BatchRow> = Vec::with_capacity(pairs.len());
     let mut failures = 0;
-    for (stem, image_path, landmarks_path) in &pairs {
-        bar.set_message(stem);
+    let fit_one = |(stem, image_path, landmarks_path): &(String, PathBuf, Option<PathBuf>)| {
         let outcome = (|| -> Result<FitResult> {
             if !std::fs::metadata(image_path)
                 .with_context(|| format!("{}: cannot read", image_path.display()))?
@@ -505,26 +514,29 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
             write_outputs(&space, &image, &landmarks, &result, &settings, &paths)?;
             Ok(result)
         })();
-        let outcome = match outcome {
-            Ok(r) => Ok([
-                r.rms_px.all,
-                r.rms_px.inner,
-                r.rms_px.jaw,
-                r.timing_ms.total_ms,
-            ]),
-            Err(e) => {
-                failures += 1;
-                let why = short_error(&super::one_line(&e));
-                bar.println(&format!("caricature3d: {stem}: failed: {why}"));
-                Err(why)
-            }
-        };
+        outcome
+            .map(|r| {
+                [
+                    r.rms_px.all,
+                    r.rms_px.inner,
+                    r.rms_px.jaw,
+                    r.timing_ms.total_ms,
+                ]
+            })
+            .map_err(|e| short_error(&super::one_line(&e)))
+    };
+    batch::run_in_order(&pairs, workers, fit_one, |(stem, _, _), outcome| {
+        bar.set_message(stem);
+        if let Err(why) = &outcome {
+            failures += 1;
+            bar.println(&format!("caricature3d: {stem}: failed: {why}"));
+        }
         rows.push(BatchRow {
             stem: stem.clone(),
             outcome,
         });
         bar.inc();
-    }
+    });
     bar.finish();
     let mut csv = String::from("image,status,rms_all_px,rms_inner_px,rms_jaw_px,time_ms,error\n");
     let mut md = String::from(

@@ -83,38 +83,27 @@ impl CompactBasis {
             ws[l] = theta[m + l] as f32;
         }
         let block = 9 * stride;
-        let parts: Vec<Blend> = std::thread::scope(|scope| {
-            let handles: Vec<_> = ranges(n)
-                .into_iter()
-                .map(|range| {
-                    let (wr, ws) = (&wr, &ws);
-                    scope.spawn(move || {
-                        let mut out = Blend {
-                            rotation_vectors: Vec::with_capacity(range.len()),
-                            rotations: Vec::with_capacity(range.len()),
-                            stretches: Vec::with_capacity(range.len()),
-                        };
-                        for i in range {
-                            let b = &self.data[i * block..(i + 1) * block];
-                            let row = |k: usize| &b[k * stride..(k + 1) * stride];
-                            let v = DVec3::new(
-                                dot(row(0), wr) as f64,
-                                dot(row(1), wr) as f64,
-                                dot(row(2), wr) as f64,
-                            );
-                            let six: [f64; 6] = std::array::from_fn(|k| dot(row(3 + k), ws) as f64);
-                            out.rotation_vectors.push(v);
-                            out.rotations.push(exp_rotation(v));
-                            out.stretches.push(glam::DMat3::IDENTITY + sym_from6(six));
-                        }
-                        out
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().expect("blend thread"))
-                .collect()
+        let (wr, ws) = (&wr, &ws);
+        let parts: Vec<Blend> = crate::util::map_parts(ranges(n), |range| {
+            let mut out = Blend {
+                rotation_vectors: Vec::with_capacity(range.len()),
+                rotations: Vec::with_capacity(range.len()),
+                stretches: Vec::with_capacity(range.len()),
+            };
+            for i in range {
+                let b = &self.data[i * block..(i + 1) * block];
+                let row = |k: usize| &b[k * stride..(k + 1) * stride];
+                let v = DVec3::new(
+                    dot(row(0), wr) as f64,
+                    dot(row(1), wr) as f64,
+                    dot(row(2), wr) as f64,
+                );
+                let six: [f64; 6] = std::array::from_fn(|k| dot(row(3 + k), ws) as f64);
+                out.rotation_vectors.push(v);
+                out.rotations.push(exp_rotation(v));
+                out.stretches.push(glam::DMat3::IDENTITY + sym_from6(six));
+            }
+            out
         });
         let mut all = Blend {
             rotation_vectors: Vec::with_capacity(n),
@@ -136,49 +125,35 @@ impl CompactBasis {
     pub fn pull_back(&self, g_phi: &[[f64; 3]], g_s: &[[f64; 6]]) -> Vec<f64> {
         let (n, m, stride) = (self.vertex_count, self.basis_len, self.stride);
         let block = 9 * stride;
-        let parts: Vec<Vec<f64>> = std::thread::scope(|scope| {
-            let handles: Vec<_> = ranges(n)
-                .into_iter()
-                .map(|range| {
-                    scope.spawn(move || {
-                        let mut total = vec![0.0f64; 2 * stride];
-                        let mut acc = vec![0.0f32; 2 * stride];
-                        for (count, i) in range.enumerate() {
-                            let b = &self.data[i * block..(i + 1) * block];
-                            let (acc_r, acc_s) = acc.split_at_mut(stride);
-                            for k in 0..3 {
-                                let g = g_phi[i][k] as f32;
-                                for (a, x) in acc_r.iter_mut().zip(&b[k * stride..(k + 1) * stride])
-                                {
-                                    *a += x * g;
-                                }
-                            }
-                            for k in 0..6 {
-                                let g = g_s[i][k] as f32;
-                                for (a, x) in
-                                    acc_s.iter_mut().zip(&b[(3 + k) * stride..(4 + k) * stride])
-                                {
-                                    *a += x * g;
-                                }
-                            }
-                            if count % 256 == 255 {
-                                for (t, a) in total.iter_mut().zip(acc.iter_mut()) {
-                                    *t += *a as f64;
-                                    *a = 0.0;
-                                }
-                            }
-                        }
-                        for (t, a) in total.iter_mut().zip(&acc) {
-                            *t += *a as f64;
-                        }
-                        total
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().expect("pull-back thread"))
-                .collect()
+        let parts: Vec<Vec<f64>> = crate::util::map_parts(ranges(n), |range| {
+            let mut total = vec![0.0f64; 2 * stride];
+            let mut acc = vec![0.0f32; 2 * stride];
+            for (count, i) in range.enumerate() {
+                let b = &self.data[i * block..(i + 1) * block];
+                let (acc_r, acc_s) = acc.split_at_mut(stride);
+                for k in 0..3 {
+                    let g = g_phi[i][k] as f32;
+                    for (a, x) in acc_r.iter_mut().zip(&b[k * stride..(k + 1) * stride]) {
+                        *a += x * g;
+                    }
+                }
+                for k in 0..6 {
+                    let g = g_s[i][k] as f32;
+                    for (a, x) in acc_s.iter_mut().zip(&b[(3 + k) * stride..(4 + k) * stride]) {
+                        *a += x * g;
+                    }
+                }
+                if count % 256 == 255 {
+                    for (t, a) in total.iter_mut().zip(acc.iter_mut()) {
+                        *t += *a as f64;
+                        *a = 0.0;
+                    }
+                }
+            }
+            for (t, a) in total.iter_mut().zip(&acc) {
+                *t += *a as f64;
+            }
+            total
         });
         let mut out = vec![0.0f64; 2 * m];
         for p in parts {

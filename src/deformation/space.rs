@@ -344,23 +344,37 @@ fn basis_shape_with(
     name: &str,
     rigid: &[usize],
 ) -> Result<Vec<DVec3>, SpaceError> {
-    let reference = &model.reference.positions;
     let raw = model.load_positions(name)?;
-    let shape: Vec<DVec3> = if name.starts_with("identity") {
-        reference
+    Ok(basis_shape_from(model, spec, name, &raw, rigid))
+}
+
+/// [`basis_shape`] of the shape `name` whose positions `raw` are already
+/// loaded ([`FaceModel::load_positions`]), aligned on `rigid`
+/// ([`rigid_vertices`]): for callers that need the raw positions too, so
+/// the file is read and parsed once.
+pub fn basis_shape_from(
+    model: &FaceModel,
+    spec: &BasisSpec,
+    name: &str,
+    raw: &[DVec3],
+    rigid: &[usize],
+) -> Vec<DVec3> {
+    let reference = &model.reference.positions;
+    if name.starts_with("identity") {
+        let shape: Vec<DVec3> = reference
             .iter()
-            .zip(&raw)
+            .zip(raw)
             .map(|(p, q)| *p + (*q - *p) * spec.identity_amplitude)
-            .collect()
+            .collect();
+        align_rigidly(&shape, reference, rigid)
     } else {
-        raw
-    };
-    Ok(align_rigidly(&shape, reference, rigid))
+        align_rigidly(raw, reference, rigid)
+    }
 }
 
 /// ICT's rigid vertices (`idx_to_rigid_verts`) inside the kept region, or all
 /// vertices when the list is missing.
-fn rigid_vertices(model: &FaceModel, n: usize) -> Vec<usize> {
+pub fn rigid_vertices(model: &FaceModel, n: usize) -> Vec<usize> {
     let list = model
         .source
         .read_model_file("vertex_indices.json")

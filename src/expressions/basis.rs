@@ -21,7 +21,7 @@ use glam::{DMat3, DVec3};
 use super::ExpressionError;
 use crate::deformation::deformation_gradient::deformation_gradients;
 use crate::deformation::extract_weights::extract_weights;
-use crate::deformation::space::basis_shape;
+use crate::deformation::space::{basis_shape_from, rigid_vertices};
 use crate::deformation::{DeformationSpace, Weights};
 use crate::face_model::FaceModel;
 use crate::geometry::polar::polar_decomposition;
@@ -73,9 +73,12 @@ impl ExpressionBasis {
             .map(|t| t.get())
             .unwrap_or(1)
             .clamp(1, names.len());
+        let rigid = rigid_vertices(model, model.reference.vertex_count());
         type One = (Option<Weights>, ExpressionField, Vec<DVec3>);
         let one = |name: &String| -> Result<One, ExpressionError> {
-            let aligned = basis_shape(model, space.spec(), name)?;
+            // Read and parsed once: aligned for the fields, raw for the offsets.
+            let raw = model.load_positions(name)?;
+            let aligned = basis_shape_from(model, space.spec(), name, &raw, &rigid);
             if aligned.len() != n || neutral.len() != n {
                 return Err(ExpressionError::HeadSize {
                     expected: n,
@@ -103,7 +106,6 @@ impl ExpressionBasis {
                     )
                 })
                 .unzip();
-            let raw = model.load_positions(name)?;
             let offsets = raw.iter().zip(neutral).map(|(e, p)| *e - *p).collect();
             Ok((
                 w,

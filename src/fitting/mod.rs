@@ -106,6 +106,12 @@ pub struct FitSettings {
     /// `gamma / W^2`: the w-step minimises `E_def + gamma |w|^2` (on the
     /// normalised energy); 0 is the paper's w-step.
     pub weight_ridge: f64,
+    /// Run the fit's split passes (blend, pull-back, space correction) on
+    /// the calling thread alone instead of two threads: for fits run side by
+    /// side (`batch`'s workers). The results are bit-identical either way, so
+    /// it is not written into reports.
+    #[serde(skip)]
+    pub single_thread: bool,
 }
 
 impl Default for FitSettings {
@@ -121,6 +127,7 @@ impl Default for FitSettings {
             w_step_iterations: 30,
             w_step_tolerance: 1e-4,
             weight_ridge: DEFAULT_WEIGHT_RIDGE,
+            single_thread: false,
         }
     }
 }
@@ -284,8 +291,30 @@ pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Result<Rms,
 /// `image_size`; `warm_start` starts from given weights instead of `w = 0`;
 /// `stop` is asked between steps, with the phase the fit is in (the result's
 /// `termination` says whether and where it stopped; a plain `&|| false`
-/// never stops).
+/// never stops). With `settings.single_thread` every pass runs on the
+/// calling thread ([`crate::util::on_one_thread`]), with the same result.
 pub fn fit(
+    space: &DeformationSpace,
+    pre: &FitPrecomputation,
+    landmarks: &Landmarks,
+    image_size: [u32; 2],
+    settings: &FitSettings,
+    warm_start: Option<&Weights>,
+    stop: &dyn StopCheck,
+) -> Result<FitResult, FitError> {
+    let run = || {
+        fit_on_threads(
+            space, pre, landmarks, image_size, settings, warm_start, stop,
+        )
+    };
+    if settings.single_thread {
+        crate::util::on_one_thread(run)
+    } else {
+        run()
+    }
+}
+
+fn fit_on_threads(
     space: &DeformationSpace,
     pre: &FitPrecomputation,
     landmarks: &Landmarks,

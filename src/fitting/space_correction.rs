@@ -290,21 +290,17 @@ fn min_determinant(basis: &SpaceCorrectionBasis, jacobians: &[glam::DMat3], t: f
         .fold(f64::INFINITY, f64::min)
 }
 
-/// `output[i] = f(&input[i])`, the two halves on two threads (each entry
-/// depends on its input alone, so the result does not depend on the
-/// scheduling).
+/// `output[i] = f(&input[i])`, the two halves on two threads, or one after
+/// the other inside [`crate::util::on_one_thread`] (each entry depends on
+/// its input alone, so the result does not depend on the scheduling).
 fn for_each_in_halves<A: Sync, B: Send>(input: &[A], output: &mut [B], f: impl Fn(&A) -> B + Sync) {
     let half = input.len() / 2;
     let (in_a, in_b) = input.split_at(half);
     let (out_a, out_b) = output.split_at_mut(half);
-    let fill = |i: &[A], o: &mut [B]| {
+    crate::util::map_parts(vec![(in_a, out_a), (in_b, out_b)], |(i, o)| {
         for (x, y) in i.iter().zip(o.iter_mut()) {
             *y = f(x);
         }
-    };
-    std::thread::scope(|scope| {
-        scope.spawn(|| fill(in_b, out_b));
-        fill(in_a, out_a);
     });
 }
 

@@ -9,6 +9,7 @@
 //! objects). Their items are re-exported here.
 
 pub mod assemble;
+pub mod batch;
 pub mod head_objects;
 pub mod write;
 
