@@ -18,7 +18,8 @@ use caricature3d::render::{
 };
 
 use super::Context;
-use super::fit::{find_pairs, read_inputs};
+use super::batch::find_pairs;
+use super::fit::read_inputs;
 
 #[derive(Args)]
 pub struct EvalArgs {

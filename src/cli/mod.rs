@@ -1,5 +1,6 @@
 //! Subcommands. Errors are `anyhow` here, at the binary's edge.
 
+mod batch;
 #[cfg(feature = "charts")]
 mod chart;
 mod detect;
@@ -45,7 +46,7 @@ enum Command {
     /// Fit a 3D caricature to an image's 68 landmarks (Algorithm 1) and write it textured
     Fit(fit::FitArgs),
     /// Fit every image + landmark pair in a folder, with a report each and a summary
-    Batch(fit::BatchArgs),
+    Batch(batch::BatchArgs),
     /// Our method and the Sec. 5.2 baselines (3DMM, 3DMM(-), FWH stand-in, each with ARAP) on a folder, as a table like Table 1
     Eval(eval::EvalArgs),
     /// The face model and the deformation space
@@ -77,7 +78,7 @@ pub fn run() -> Result<()> {
         #[cfg(feature = "editor")]
         Command::Edit(args) => edit::run(&ctx, args),
         Command::Fit(args) => fit::run(&ctx, args),
-        Command::Batch(args) => fit::batch(&ctx, args),
+        Command::Batch(args) => batch::batch(&ctx, args),
         Command::Eval(args) => eval::run(&ctx, args),
         Command::Model { command } => model::run(&ctx, command),
         Command::Morph(args) => model::morph(&ctx, args),
