@@ -1,10 +1,11 @@
-//! Building the space from the OBJ files, loading the cache, one
+//! Building the space from the OBJ files, loading the cache (and where its
+//! time goes), one
 //! reconstruction solve (Eq. 8) for the 11,248-vertex head.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
-use caricature3d::deformation::cache::{cache_key, load, load_or_build};
+use caricature3d::deformation::cache::{cache_key, load, load_or_build, space_from_payload};
 use caricature3d::deformation::reconstruct::{add_anchor, deformation_rhs};
 use caricature3d::deformation::{BasisSpec, DeformationSpace, Weights};
 use caricature3d::face_model::FaceModel;
@@ -30,6 +31,23 @@ fn benches(c: &mut Criterion) {
     let key = cache_key(&model, &spec).expect("key");
     let path = dir.path().join(format!("space-{key:016x}.bin"));
     group.bench_function("load_cache", |b| b.iter(|| load(&path, key).expect("load")));
+    // Where the load's time goes: the key (the model files' fingerprint),
+    // reading the file, its checksum, decoding and assembling the space
+    // (which derives the compact basis and factors the Laplacian).
+    group.bench_function("load_cache_key", |b| {
+        b.iter(|| cache_key(&model, &spec).expect("key"))
+    });
+    group.bench_function("load_cache_read", |b| {
+        b.iter(|| std::fs::read(&path).expect("read"))
+    });
+    let bytes = std::fs::read(&path).expect("read");
+    group.bench_function("load_cache_checksum", |b| {
+        b.iter(|| caricature3d::util::hash_bytes(&bytes[36..]))
+    });
+    group.bench_function("load_cache_decode_and_assemble", |b| {
+        b.iter(|| space_from_payload(&bytes[36..]).expect("space"))
+    });
+    drop(bytes);
     group.finish();
 
     let mut group = c.benchmark_group("reconstruction");
