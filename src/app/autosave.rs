@@ -23,16 +23,38 @@ pub fn previous_autosave_path(autosave: &Path) -> PathBuf {
 }
 
 /// Writes `session` as the autosave at `path`, keeping the current one (if
-/// whole) as [`previous_autosave_path`].
+/// whole) as [`previous_autosave_path`]. `path` never goes missing on the
+/// way, whenever the editor is killed: the current file is first kept as
+/// the previous one ([`keep_as_previous`]), then the new one, written and
+/// synced beside it, is renamed over it.
 pub fn write_autosave(path: &Path, session: &Session) -> Result<(), SessionError> {
     if Session::read(path).is_ok() {
         let previous = previous_autosave_path(path);
-        std::fs::rename(path, &previous).map_err(|source| SessionError::Write {
+        keep_as_previous(path, &previous).map_err(|source| SessionError::Write {
             path: previous.clone(),
             source,
         })?;
     }
     session.write(path)
+}
+
+/// Makes `previous` a copy of `path` while `path` stays where it is: a hard
+/// link to it (or, where the file system refuses links, a synced copy) is
+/// made under a temporary name and renamed over `previous`.
+pub fn keep_as_previous(path: &Path, previous: &Path) -> std::io::Result<()> {
+    let tmp = crate::util::temporary_sibling(previous)?;
+    let _ = std::fs::remove_file(&tmp);
+    let result = (|| {
+        if std::fs::hard_link(path, &tmp).is_err() {
+            std::fs::copy(path, &tmp)?;
+            std::fs::File::open(&tmp)?.sync_all()?;
+        }
+        std::fs::rename(&tmp, previous)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
 }
 
 /// Removes the temporary files ([`crate::util::temporary_sibling`]) that an
@@ -197,6 +219,28 @@ mod tests {
             points: (0..68).map(|k| [x + k as f64, 10.0]).collect(),
         };
         Session::new(None, &landmarks, EditorSettings::default())
+    }
+
+    #[test]
+    fn keeping_the_previous_autosave_leaves_the_current_one_in_place() {
+        // A kill right after this step (before the new autosave is renamed
+        // in) still finds the current autosave where it was.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.session.json");
+        let previous = previous_autosave_path(&path);
+        std::fs::write(&path, b"current").unwrap();
+        std::fs::write(&previous, b"older").unwrap();
+        keep_as_previous(&path, &previous).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"current");
+        assert_eq!(std::fs::read(&previous).unwrap(), b"current");
+        // Replacing the current one afterwards leaves the kept one as it was.
+        crate::util::write_bytes_atomically(&path, b"newer").unwrap();
+        assert_eq!(std::fs::read(&previous).unwrap(), b"current");
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        assert_eq!(names.len(), 2, "no temporary is left: {names:?}");
     }
 
     #[test]

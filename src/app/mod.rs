@@ -177,6 +177,7 @@ impl EditorApp {
             // What a killed editor left half-written goes; the newest whole
             // autosave is offered.
             autosave::remove_stale_temporaries(&path);
+            autosave::remove_stale_temporaries(&autosave::previous_autosave_path(&path));
             app.offer_autosave();
         }
         if app.viewport.is_none() {
