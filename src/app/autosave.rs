@@ -2,8 +2,10 @@
 //! written to a temporary file in the same folder, synced, and renamed over
 //! the old one ([`crate::util::write_atomically`]), so a kill at any moment
 //! leaves either the old file or the new one, whole. Each autosave first
-//! moves the previous one (if it reads back as a session) to
-//! `<autosave>.prev`, so a damaged autosave still leaves the one before. On
+//! keeps the current one (if it reads back as a session) as
+//! `<autosave>.prev` through a hard link renamed over it, the current one
+//! staying in place until the new one replaces it, so a damaged autosave
+//! still leaves the one before and no moment is without an autosave. On
 //! start the editor removes temporaries a killed editor left behind and
 //! offers the newest autosave that reads back whole.
 
