@@ -453,42 +453,6 @@ impl Drop for Killed {
     }
 }
 
-fn have(tool: &str) -> bool {
-    Command::new("sh")
-        .args(["-c", &format!("command -v {tool}")])
-        .stdout(Stdio::null())
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false)
-}
-
-/// An Xvfb display of its own.
-fn start_xvfb() -> (Killed, String) {
-    let mut number = 300 + std::process::id() % 200;
-    while PathBuf::from(format!("/tmp/.X11-unix/X{number}")).exists() {
-        number += 1;
-    }
-    let display = format!(":{number}");
-    let xvfb = Killed(
-        Command::new("Xvfb")
-            .args([&display, "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("Xvfb starts"),
-    );
-    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
-    let start = Instant::now();
-    while !socket.exists() {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "Xvfb did not start"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    (xvfb, display)
-}
-
 fn editor(
     display: &str,
     runtime: &Path,
@@ -546,7 +510,7 @@ fn files_in(dir: &Path) -> Vec<String> {
 
 #[test]
 fn a_killed_editor_leaves_whole_files_and_its_last_autosave_is_restored() {
-    if !have("Xvfb") {
+    if !common::xvfb::have("Xvfb") {
         assert!(
             std::env::var_os("CI").is_none(),
             "CI must have Xvfb (see .ci/run)"
@@ -554,7 +518,8 @@ fn a_killed_editor_leaves_whole_files_and_its_last_autosave_is_restored() {
         eprintln!("skipped: Xvfb is not installed");
         return;
     }
-    let (_xvfb, display) = start_xvfb();
+    let xvfb = common::xvfb::Xvfb::start();
+    let display = xvfb.display.clone();
     let runtime = tempfile::tempdir().unwrap();
     let work = tempfile::tempdir().unwrap();
     let (image, landmark_file, landmarks, _) = dev_landmarks();

@@ -19,15 +19,6 @@ impl Drop for Killed {
     }
 }
 
-fn have(tool: &str) -> bool {
-    Command::new("sh")
-        .args(["-c", &format!("command -v {tool}")])
-        .stdout(Stdio::null())
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false)
-}
-
 fn screenshot(display: &str, path: &Path) -> Option<image::RgbaImage> {
     let status = Command::new("import")
         .args(["-display", display, "-window", "root"])
@@ -58,7 +49,7 @@ fn variety(image: &image::RgbaImage, x0: u32, x1: u32) -> (usize, f64) {
 
 #[test]
 fn the_editor_window_opens_under_xvfb_and_is_not_blank() {
-    if !(have("Xvfb") && have("import")) {
+    if !(common::xvfb::have("Xvfb") && common::xvfb::have("import")) {
         assert!(
             std::env::var_os("CI").is_none(),
             "CI must have Xvfb and ImageMagick (see .ci/run)"
@@ -66,33 +57,9 @@ fn the_editor_window_opens_under_xvfb_and_is_not_blank() {
         eprintln!("skipped: Xvfb or ImageMagick's import is not installed");
         return;
     }
-    let number = 50 + std::process::id() % 200;
-    let display = format!(":{number}");
+    let xvfb = common::xvfb::Xvfb::start();
+    let display = xvfb.display.clone();
     let runtime = tempfile::tempdir().unwrap();
-    let _xvfb = Killed(
-        Command::new("Xvfb")
-            .args([
-                display.as_str(),
-                "-screen",
-                "0",
-                "1280x800x24",
-                "-nolisten",
-                "tcp",
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("Xvfb starts"),
-    );
-    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
-    let start = Instant::now();
-    while !socket.exists() {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "Xvfb did not start"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
 
     let (image, landmarks) = common::dev_caricature(1);
     // `caricature3d edit IMAGE --landmarks FILE`, then `caricature3d` alone

@@ -2,6 +2,8 @@
 //! per test binary (cached on disk under target/ so that later runs load it).
 #![allow(dead_code)]
 
+pub mod xvfb;
+
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
