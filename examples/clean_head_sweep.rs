@@ -201,15 +201,27 @@ fn main() -> anyhow::Result<()> {
         let r = fit_of(&landmarks)?;
         let q = measure.quality(&r.positions);
         println!(
-            "{n:>3}: crossing {:>4} folds {:>3} ({} away from the lips) rms inner {:.4} all {:.4} stretch {:.2} time {:.0} ms",
+            "{n:>3}: crossing {:>4} folds {:>3} ({} away from the lips) rms inner {:.4} all {:.4} stretch {:.2} time {:.0} ms (camera {:.0}, P' {:.0}, w {:.0})",
             q.crossing.len(),
             q.folds,
             q.folds_away,
             r.rms_px.inner,
             r.rms_px.all,
             q.stretch,
-            r.timing_ms.total_ms
+            r.timing_ms.total_ms,
+            r.timing_ms.camera_ms,
+            r.timing_ms.p_step_ms,
+            r.timing_ms.w_step_ms
         );
+        if std::env::var_os("WSTEPS").is_some() {
+            let its: Vec<String> = r
+                .iterations
+                .iter()
+                .filter_map(|i| i.w_step.as_ref())
+                .map(|w| format!("{}it/{}ev {:?}", w.iterations, w.evaluations, w.termination))
+                .collect();
+            println!("     w-steps: {}", its.join(", "));
+        }
         if diag {
             measure.diagnose(&r)?;
         }

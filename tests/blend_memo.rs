@@ -15,6 +15,7 @@ use caricature3d::lm::LeastSquaresProblem;
 fn energy_through_problem(space: &DeformationSpace, theta: &[f64]) -> (f64, f64) {
     let target = DeformationTarget::new(space, &space.reference().positions);
     let mut problem = WeightProblem {
+        gradient_memo: None,
         space,
         target: &target,
         method: WStepMethod::Bfgs,

@@ -111,3 +111,48 @@ fn the_fast_f32_path_matches_the_f64_blend_and_gradient() {
         .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
     assert!(diff < 1e-4 * scale, "gradient differs by {diff} of {scale}");
 }
+
+/// The w-step's one-pass blend and pull-back (used at every trial point)
+/// gives exactly what the two separate passes give: the fit's results do
+/// not depend on which path computed a gradient.
+#[test]
+fn the_one_pass_blend_and_gradient_equal_the_two_passes_bit_for_bit() {
+    let space = common::space();
+    let m = space.basis_len();
+    let target_w: Vec<f64> = (0..2 * m).map(|k| 0.4 * ((k as f64 * 1.3).cos())).collect();
+    let target = DeformationTarget::new(
+        space,
+        &space.reconstruct(&Weights::from_slice(&target_w)).unwrap(),
+    );
+    let theta = test_point(m);
+    let separate = space.compact().blend(&theta);
+    let (g_phi, g_s) = local_gradients(space, &separate, &target);
+    let g_separate = space.compact().pull_back(&g_phi, &g_s);
+    let local = |i: usize, v, r, s| local_gradient(space, &target, i, v, r, s);
+    let (fused, g_fused) = space.compact().blend_and_pull_back(&theta, &local);
+    assert_eq!(fused.gradients(), separate.gradients());
+    assert_eq!(fused.rotation_vectors, separate.rotation_vectors);
+    assert_eq!(g_fused, g_separate);
+    assert!(g_fused.iter().any(|g| g.abs() > 0.0));
+
+    // Through the problem: a trial energy leaves the gradient that the
+    // next linearisation uses, equal to the one it would compute.
+    let problem = |memo| WeightProblem {
+        gradient_memo: None,
+        space,
+        target: &target,
+        method: WStepMethod::Bfgs,
+        quasi_newton: QuasiNewton::new(space.weight_hessian()),
+        stop: None,
+        memo,
+        ridge: 0.0,
+    };
+    use caricature3d::lm::LeastSquaresProblem;
+    let mut after_trial = problem(BlendMemo::default());
+    let e_trial = after_trial.energy(&theta);
+    let (e1, g1, _) = after_trial.linearize(&theta);
+    let mut cold = problem(BlendMemo::default());
+    let (e2, g2, _) = cold.linearize(&theta);
+    assert_eq!((e1, &g1), (e2, &g2));
+    assert_eq!(e_trial, e1);
+}

@@ -34,7 +34,7 @@ fn ranges(n: usize) -> Vec<std::ops::Range<usize>> {
 }
 
 /// `sum_l a_l b_l` with eight independent lanes (vectorises without fast-math).
-#[inline]
+#[inline(always)]
 fn dot(a: &[f32], b: &[f32]) -> f32 {
     let mut acc = [0.0f32; 8];
     for (ca, cb) in a.chunks_exact(8).zip(b.chunks_exact(8)) {
@@ -75,35 +75,24 @@ impl CompactBasis {
 
     /// Eq. 5 for all vertices; `theta = (w_R, w_S)` (shape 2m).
     pub fn blend(&self, theta: &[f64]) -> Blend {
-        let (n, m, stride) = (self.vertex_count, self.basis_len, self.stride);
-        let mut wr = vec![0.0f32; stride];
-        let mut ws = vec![0.0f32; stride];
-        for l in 0..m {
-            wr[l] = theta[l] as f32;
-            ws[l] = theta[m + l] as f32;
-        }
-        let block = 9 * stride;
+        let n = self.vertex_count;
+        let (wr, ws) = self.weight_rows(theta);
         let (wr, ws) = (&wr, &ws);
         let parts: Vec<Blend> = crate::util::map_parts(ranges(n), |range| {
-            let mut out = Blend {
-                rotation_vectors: Vec::with_capacity(range.len()),
-                rotations: Vec::with_capacity(range.len()),
-                stretches: Vec::with_capacity(range.len()),
-            };
-            for i in range {
-                let b = &self.data[i * block..(i + 1) * block];
-                let row = |k: usize| &b[k * stride..(k + 1) * stride];
-                let v = DVec3::new(
-                    dot(row(0), wr) as f64,
-                    dot(row(1), wr) as f64,
-                    dot(row(2), wr) as f64,
-                );
-                let six: [f64; 6] = std::array::from_fn(|k| dot(row(3 + k), ws) as f64);
-                out.rotation_vectors.push(v);
-                out.rotations.push(exp_rotation(v));
-                out.stretches.push(glam::DMat3::IDENTITY + sym_from6(six));
-            }
-            out
+            crate::util::vectorised(|| {
+                let mut out = Blend {
+                    rotation_vectors: Vec::with_capacity(range.len()),
+                    rotations: Vec::with_capacity(range.len()),
+                    stretches: Vec::with_capacity(range.len()),
+                };
+                for i in range {
+                    let (v, r, s) = self.blend_vertex(i, wr, ws);
+                    out.rotation_vectors.push(v);
+                    out.rotations.push(r);
+                    out.stretches.push(s);
+                }
+                out
+            })
         });
         let mut all = Blend {
             rotation_vectors: Vec::with_capacity(n),
@@ -123,38 +112,128 @@ impl CompactBasis {
     /// (`g_phi` shape n x 3, `g_s` shape n x 6), returned stacked (shape 2m).
     /// Sums run in f32 over blocks of 256 vertices and in f64 across blocks.
     pub fn pull_back(&self, g_phi: &[[f64; 3]], g_s: &[[f64; 6]]) -> Vec<f64> {
-        let (n, m, stride) = (self.vertex_count, self.basis_len, self.stride);
-        let block = 9 * stride;
+        let (n, stride) = (self.vertex_count, self.stride);
         let parts: Vec<Vec<f64>> = crate::util::map_parts(ranges(n), |range| {
-            let mut total = vec![0.0f64; 2 * stride];
-            let mut acc = vec![0.0f32; 2 * stride];
-            for (count, i) in range.enumerate() {
-                let b = &self.data[i * block..(i + 1) * block];
-                let (acc_r, acc_s) = acc.split_at_mut(stride);
-                for k in 0..3 {
-                    let g = g_phi[i][k] as f32;
-                    for (a, x) in acc_r.iter_mut().zip(&b[k * stride..(k + 1) * stride]) {
-                        *a += x * g;
-                    }
+            crate::util::vectorised(|| {
+                let mut total = vec![0.0f64; 2 * stride];
+                let mut acc = vec![0.0f32; 2 * stride];
+                for (count, i) in range.enumerate() {
+                    self.accumulate_vertex(i, &g_phi[i], &g_s[i], &mut acc);
+                    flush_every_256(count, &mut acc, &mut total);
                 }
-                for k in 0..6 {
-                    let g = g_s[i][k] as f32;
-                    for (a, x) in acc_s.iter_mut().zip(&b[(3 + k) * stride..(4 + k) * stride]) {
-                        *a += x * g;
-                    }
-                }
-                if count % 256 == 255 {
-                    for (t, a) in total.iter_mut().zip(acc.iter_mut()) {
-                        *t += *a as f64;
-                        *a = 0.0;
-                    }
-                }
-            }
-            for (t, a) in total.iter_mut().zip(&acc) {
-                *t += *a as f64;
-            }
-            total
+                flush(&mut acc, &mut total);
+                total
+            })
         });
+        self.sum_parts(parts)
+    }
+
+    /// Eq. 5 and the pull-back in one pass over the basis: per vertex `i`
+    /// the blend `(v_i, R_i, S_i)`, then `local(i, v_i, R_i, S_i)` gives the
+    /// per-vertex gradients `(g_phi_i, g_s_i)` (as in [`Self::pull_back`]),
+    /// which are pulled back while the vertex's rows are still in cache. The
+    /// basis is streamed once instead of twice; the results are bit for bit
+    /// those of [`Self::blend`] followed by [`Self::pull_back`] (same
+    /// vertex ranges, same order of sums).
+    pub fn blend_and_pull_back(
+        &self,
+        theta: &[f64],
+        local: &(dyn Fn(usize, DVec3, glam::DMat3, glam::DMat3) -> ([f64; 3], [f64; 6]) + Sync),
+    ) -> (Blend, Vec<f64>) {
+        let (n, stride) = (self.vertex_count, self.stride);
+        let (wr, ws) = self.weight_rows(theta);
+        let (wr, ws) = (&wr, &ws);
+        let parts: Vec<(Blend, Vec<f64>)> = crate::util::map_parts(ranges(n), |range| {
+            crate::util::vectorised(|| {
+                let mut out = Blend {
+                    rotation_vectors: Vec::with_capacity(range.len()),
+                    rotations: Vec::with_capacity(range.len()),
+                    stretches: Vec::with_capacity(range.len()),
+                };
+                let mut total = vec![0.0f64; 2 * stride];
+                let mut acc = vec![0.0f32; 2 * stride];
+                for (count, i) in range.enumerate() {
+                    let (v, r, s) = self.blend_vertex(i, wr, ws);
+                    let (g_phi, g_s) = local(i, v, r, s);
+                    self.accumulate_vertex(i, &g_phi, &g_s, &mut acc);
+                    flush_every_256(count, &mut acc, &mut total);
+                    out.rotation_vectors.push(v);
+                    out.rotations.push(r);
+                    out.stretches.push(s);
+                }
+                flush(&mut acc, &mut total);
+                (out, total)
+            })
+        });
+        let mut all = Blend {
+            rotation_vectors: Vec::with_capacity(n),
+            rotations: Vec::with_capacity(n),
+            stretches: Vec::with_capacity(n),
+        };
+        let mut sums = Vec::with_capacity(parts.len());
+        for (p, total) in parts {
+            all.rotation_vectors.extend(p.rotation_vectors);
+            all.rotations.extend(p.rotations);
+            all.stretches.extend(p.stretches);
+            sums.push(total);
+        }
+        (all, self.sum_parts(sums))
+    }
+
+    /// `theta = (w_R, w_S)` (shape 2m) as two zero-padded f32 rows.
+    fn weight_rows(&self, theta: &[f64]) -> (Vec<f32>, Vec<f32>) {
+        let (m, stride) = (self.basis_len, self.stride);
+        let mut wr = vec![0.0f32; stride];
+        let mut ws = vec![0.0f32; stride];
+        for l in 0..m {
+            wr[l] = theta[l] as f32;
+            ws[l] = theta[m + l] as f32;
+        }
+        (wr, ws)
+    }
+
+    /// Eq. 5 at vertex `i`: the rotation vector, `R_i = exp(v_i)` and
+    /// `S_i = I + S'_i`.
+    #[inline(always)]
+    fn blend_vertex(&self, i: usize, wr: &[f32], ws: &[f32]) -> (DVec3, glam::DMat3, glam::DMat3) {
+        let stride = self.stride;
+        let block = 9 * stride;
+        let b = &self.data[i * block..(i + 1) * block];
+        let row = |k: usize| &b[k * stride..(k + 1) * stride];
+        let v = DVec3::new(
+            dot(row(0), wr) as f64,
+            dot(row(1), wr) as f64,
+            dot(row(2), wr) as f64,
+        );
+        let six: [f64; 6] = std::array::from_fn(|k| dot(row(3 + k), ws) as f64);
+        (v, exp_rotation(v), glam::DMat3::IDENTITY + sym_from6(six))
+    }
+
+    /// `acc += (log R_l,i . g_phi, S'_l,i . g_s)` over l (f32, shape 2 stride).
+    #[inline(always)]
+    fn accumulate_vertex(&self, i: usize, g_phi: &[f64; 3], g_s: &[f64; 6], acc: &mut [f32]) {
+        let stride = self.stride;
+        let block = 9 * stride;
+        let b = &self.data[i * block..(i + 1) * block];
+        let (acc_r, acc_s) = acc.split_at_mut(stride);
+        for k in 0..3 {
+            let g = g_phi[k] as f32;
+            for (a, x) in acc_r.iter_mut().zip(&b[k * stride..(k + 1) * stride]) {
+                *a += x * g;
+            }
+        }
+        for k in 0..6 {
+            let g = g_s[k] as f32;
+            for (a, x) in acc_s.iter_mut().zip(&b[(3 + k) * stride..(4 + k) * stride]) {
+                *a += x * g;
+            }
+        }
+    }
+
+    /// The per-range sums (each shape 2 stride) added in range order
+    /// (shape 2m).
+    fn sum_parts(&self, parts: Vec<Vec<f64>>) -> Vec<f64> {
+        let (m, stride) = (self.basis_len, self.stride);
         let mut out = vec![0.0f64; 2 * m];
         for p in parts {
             for l in 0..m {
@@ -163,5 +242,20 @@ impl CompactBasis {
             }
         }
         out
+    }
+}
+
+/// Moves the f32 sums into the f64 totals after every 256 vertices.
+#[inline]
+fn flush_every_256(count: usize, acc: &mut [f32], total: &mut [f64]) {
+    if count % 256 == 255 {
+        flush(acc, total);
+    }
+}
+
+fn flush(acc: &mut [f32], total: &mut [f64]) {
+    for (t, a) in total.iter_mut().zip(acc.iter_mut()) {
+        *t += *a as f64;
+        *a = 0.0;
     }
 }

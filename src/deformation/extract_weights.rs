@@ -85,24 +85,46 @@ pub fn local_gradients(
     let mut g_phi = Vec::with_capacity(n);
     let mut g_s = Vec::with_capacity(n);
     for i in 0..n {
-        let r = blend.rotations[i];
-        let s = blend.stretches[i];
-        let g_t = (r * s * space.edge_moments()[i] - target.cross_moments[i]) * 2.0;
-        let x = s * g_t.transpose() * r;
-        let g_u = crate::geometry::rotation::vee_antisymmetric(x) * -2.0;
-        let g = right_jacobian(blend.rotation_vectors[i]).transpose() * g_u;
-        g_phi.push(g.to_array());
-        let h = r.transpose() * g_t;
-        g_s.push([
+        let (a, b) = local_gradient(
+            space,
+            target,
+            i,
+            blend.rotation_vectors[i],
+            blend.rotations[i],
+            blend.stretches[i],
+        );
+        g_phi.push(a);
+        g_s.push(b);
+    }
+    (g_phi, g_s)
+}
+
+/// [`local_gradients`] at one vertex `i`, for its blend: rotation vector
+/// `v`, `R = exp(v)` and `S`.
+pub fn local_gradient(
+    space: &DeformationSpace,
+    target: &DeformationTarget,
+    i: usize,
+    v: DVec3,
+    r: DMat3,
+    s: DMat3,
+) -> ([f64; 3], [f64; 6]) {
+    let g_t = (r * s * space.edge_moments()[i] - target.cross_moments[i]) * 2.0;
+    let x = s * g_t.transpose() * r;
+    let g_u = crate::geometry::rotation::vee_antisymmetric(x) * -2.0;
+    let g = right_jacobian(v).transpose() * g_u;
+    let h = r.transpose() * g_t;
+    (
+        g.to_array(),
+        [
             h.x_axis.x,
             h.y_axis.y,
             h.z_axis.z,
             h.y_axis.x + h.x_axis.y,
             h.z_axis.x + h.x_axis.z,
             h.z_axis.y + h.y_axis.z,
-        ]);
-    }
-    (g_phi, g_s)
+        ],
+    )
 }
 
 /// Gradient of `E_def` with respect to `theta = (w_R, w_S)` (shape 2m).
@@ -153,6 +175,10 @@ pub struct WeightProblem<'a> {
     /// 0 for Eq. 9 as it stands). The fit's w-step uses it to keep the
     /// weights from extrapolating into folds (docs/fitting.md, "The clean head").
     pub ridge: f64,
+    /// The point of the last trial energy and `dE_def/dtheta` there (without
+    /// the ridge), computed in the same pass as its blend: for this
+    /// problem's `target` only, so start every problem with `None`.
+    pub gradient_memo: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 impl WeightProblem<'_> {
@@ -173,6 +199,21 @@ pub struct BlendMemo {
 
 /// The method, the point and the blend there.
 type MemoEntry = (WStepMethod, Vec<f64>, std::sync::Arc<Blend>);
+
+impl BlendMemo {
+    /// The kept blend, if it is `method`'s at `theta`.
+    fn blend(&self, method: WStepMethod, theta: &[f64]) -> Option<std::sync::Arc<Blend>> {
+        self.last
+            .borrow()
+            .as_ref()
+            .filter(|(m, t, _)| *m == method && t.as_slice() == theta)
+            .map(|(_, _, b)| b.clone())
+    }
+
+    fn keep(&self, method: WStepMethod, theta: &[f64], blend: std::sync::Arc<Blend>) {
+        *self.last.borrow_mut() = Some((method, theta.to_vec(), blend));
+    }
+}
 
 /// The quasi-Newton state of the fast w-step: the current model Hessian and
 /// the last point and gradient, for the BFGS update.
@@ -235,14 +276,7 @@ impl WeightProblem<'_> {
     /// matrices on the plain path; the last result is kept, since LM
     /// linearises at the very point whose energy accepted the step.
     pub fn blend_at(&self, theta: &[f64]) -> std::sync::Arc<Blend> {
-        let hit = self
-            .memo
-            .last
-            .borrow()
-            .as_ref()
-            .filter(|(method, t, _)| *method == self.method && t.as_slice() == theta)
-            .map(|(_, _, b)| b.clone());
-        if let Some(b) = hit {
+        if let Some(b) = self.memo.blend(self.method, theta) {
             return b;
         }
         let b = std::sync::Arc::new(match self.method {
@@ -253,7 +287,7 @@ impl WeightProblem<'_> {
                 &Weights::from_slice(theta),
             ),
         });
-        *self.memo.last.borrow_mut() = Some((self.method, theta.to_vec(), b.clone()));
+        self.memo.keep(self.method, theta, b.clone());
         b
     }
 }
@@ -263,7 +297,23 @@ impl LeastSquaresProblem for WeightProblem<'_> {
         2 * self.space.basis_len()
     }
     fn energy(&mut self, theta: &[f64]) -> f64 {
-        let b = self.blend_at(theta);
+        let b = match self.method {
+            // The trial point's gradient comes with its blend in one pass over
+            // the basis (most trials are accepted, and LM linearises there
+            // next).
+            WStepMethod::Bfgs if self.memo.blend(self.method, theta).is_none() => {
+                let (space, target) = (self.space, self.target);
+                let local = |i: usize, v: DVec3, r: DMat3, s: DMat3| {
+                    local_gradient(space, target, i, v, r, s)
+                };
+                let (b, g) = space.compact().blend_and_pull_back(theta, &local);
+                let b = std::sync::Arc::new(b);
+                self.memo.keep(self.method, theta, b.clone());
+                self.gradient_memo = Some((theta.to_vec(), g));
+                b
+            }
+            _ => self.blend_at(theta),
+        };
         deformation_energy(self.space, &b.gradients(), self.target) + self.ridge_energy(theta)
     }
     fn linearize(&mut self, theta: &[f64]) -> (f64, Vec<f64>, Mat<f64>) {
@@ -271,8 +321,13 @@ impl LeastSquaresProblem for WeightProblem<'_> {
         let e = deformation_energy(self.space, &b.gradients(), self.target);
         let (e, mut g, mut h) = match self.method {
             WStepMethod::Bfgs => {
-                let (g_phi, g_s) = local_gradients(self.space, &b, self.target);
-                let g = self.space.compact().pull_back(&g_phi, &g_s);
+                let g = match self.gradient_memo.take() {
+                    Some((t, g)) if t.as_slice() == theta => g,
+                    _ => {
+                        let (g_phi, g_s) = local_gradients(self.space, &b, self.target);
+                        self.space.compact().pull_back(&g_phi, &g_s)
+                    }
+                };
                 let h = self.quasi_newton.update(theta, &g);
                 (e, g, h)
             }
@@ -385,6 +440,7 @@ pub fn extract_weights(
 ) -> (Weights, LmReport) {
     let target = DeformationTarget::new(space, deformed);
     let mut problem = WeightProblem {
+        gradient_memo: None,
         ridge: 0.0,
         memo: BlendMemo::default(),
         space,

@@ -498,6 +498,7 @@ fn fit_on_threads(
             let w_step_stop = || should_stop(FitPhase::WStep { iteration });
             quasi_newton.forget_last_step();
             let mut problem = WeightProblem {
+                gradient_memo: None,
                 ridge: settings.weight_ridge * w_norm2,
                 space,
                 target: &target,

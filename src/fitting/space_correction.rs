@@ -133,13 +133,32 @@ impl SpaceCorrectionBasis {
         {
             return *v;
         }
-        let v: f64 = da.phi.iter().zip(&db.k_phi).map(|(x, y)| x * y).sum();
+        let v = dot_in_lanes(&da.phi, &db.k_phi);
         self.gram
             .write()
             .unwrap_or_else(|e| e.into_inner())
             .insert(key, v);
         v
     }
+}
+
+/// `sum_i a_i b_i` over four independent lanes (vectorises; the order of
+/// the sums is fixed, so the result does not depend on the machine).
+fn dot_in_lanes(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    acc.iter().sum::<f64>() + tail
 }
 
 /// `K x` for `K = 2L + mu e_a e_a^T` of Eq. 8 (x shape n, one coordinate).
