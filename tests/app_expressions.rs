@@ -620,3 +620,61 @@ fn play_follows_a_loaded_recording_over_frames_and_a_bad_recording_is_one_error(
     let end = times["max"][0].as_f64().unwrap();
     assert!((end - 2.0).abs() < 1e-6, "the animation ends at {end} s");
 }
+
+/// The pose is part of the session: Save session writes the panel's
+/// non-zero weights, and the reopened session poses the preview again once
+/// the refit's targets arrive, the same mesh as before saving.
+#[test]
+fn a_saved_session_keeps_the_expression_pose_and_reopening_it_poses_the_preview() {
+    let mut harness = harness();
+    wait_targets(&mut harness);
+    harness.get_by_label("Expressions").click();
+    harness.step();
+    drag_slider_to_one(&mut harness, "Jaw", "jawOpen");
+    harness.step();
+    let posed = shown_positions(&harness);
+    assert_ne!(
+        posed,
+        fitted_positions(&harness),
+        "the slider posed nothing"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("posed.session.json");
+    assert!(harness.state_mut().save_session(&path));
+    let saved = caricature3d::app::session::Session::read(&path).unwrap();
+    assert_eq!(
+        saved.expression_pose,
+        std::collections::BTreeMap::from([("jawOpen".to_string(), 1.0f32)])
+    );
+    drop(harness);
+
+    let options = EditorOptions {
+        image: Some(path),
+        landmarks: None,
+        space: SpaceSource::Open {
+            face_model: Some(common::face_model_path()),
+            cache_dir: common::test_cache_dir(),
+        },
+        autosave_path: None,
+    };
+    let mut harness = Harness::builder()
+        .with_size(Vec2::from(SIZE))
+        .wgpu()
+        .build_eframe(move |cc| EditorApp::new(cc, options));
+    wait_targets(&mut harness);
+    for _ in 0..3 {
+        harness.step();
+    }
+    let app = harness.state().view();
+    assert!(app.errors().is_empty(), "{:?}", app.errors());
+    assert_eq!(app.expressions().weight("jawOpen"), Some(1.0));
+    assert_eq!(
+        app.expressions()
+            .weights()
+            .iter()
+            .filter(|&&w| w != 0.0)
+            .count(),
+        1
+    );
+    assert_eq!(shown_positions(&harness), posed);
+}

@@ -4,6 +4,7 @@
 //! from, and the autosave of unsaved work (the files in
 //! [`super::autosave`]).
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -49,6 +50,9 @@ pub struct Document {
     /// writes there without a dialog).
     session_path: Option<PathBuf>,
     autosave: Autosave,
+    /// The Expressions panel's pose as sessions keep it (name to weight);
+    /// a view setting: changing it alone marks nothing unsaved.
+    expression_pose: BTreeMap<String, f32>,
 }
 
 impl Document {
@@ -67,7 +71,13 @@ impl Document {
                 interval,
                 offer: None,
             },
+            expression_pose: BTreeMap::new(),
         }
+    }
+
+    /// The pose that saved sessions (and autosaves) will carry.
+    pub fn set_expression_pose(&mut self, pose: BTreeMap<String, f32>) {
+        self.expression_pose = pose;
     }
 
     pub fn image(&self) -> Option<&Arc<image::RgbaImage>> {
@@ -140,11 +150,14 @@ impl Document {
     /// The session as it would be saved now.
     pub fn current_session(&self, settings: &EditorSettings) -> Option<Session> {
         let editor = self.editor.as_ref()?;
-        Some(Session::new(
-            self.image_path.clone(),
-            editor.landmarks(),
-            settings.clone(),
-        ))
+        Some(
+            Session::new(
+                self.image_path.clone(),
+                editor.landmarks(),
+                settings.clone(),
+            )
+            .with_pose(&self.expression_pose),
+        )
     }
 
     /// Saves the session to `path`, which becomes the session's file.

@@ -12,6 +12,7 @@
 //! draws. [`ExpressionsPanel::expressions_panel_ui`] draws and returns what
 //! the user did; [`ExpressionsPanel::apply`] does it.
 
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use egui::RichText;
@@ -84,6 +85,8 @@ pub struct ExpressionsPanel {
     /// The pose changed since the viewport last got it.
     pose_dirty: bool,
     playback: Option<Playback>,
+    /// A pose restored from a session before the targets it names arrived.
+    pending_pose: Option<BTreeMap<String, f32>>,
 }
 
 impl ExpressionsPanel {
@@ -154,6 +157,41 @@ impl ExpressionsPanel {
         }
     }
 
+    /// The pose by target name (non-zero weights only), as a session keeps
+    /// it; a restored pose still waiting for its targets is kept as it is.
+    pub fn pose_by_name(&self) -> BTreeMap<String, f32> {
+        if let Some(pending) = &self.pending_pose {
+            return pending.clone();
+        }
+        self.names()
+            .iter()
+            .zip(&self.weights)
+            .filter(|(_, w)| **w != 0.0)
+            .map(|(n, w)| (n.clone(), *w))
+            .collect()
+    }
+
+    /// Poses the preview as a session saved it: each named weight (clamped
+    /// to [0, 1]), every other target at 0; names this editor's targets
+    /// lack are ignored. Before the first targets arrive the pose waits
+    /// for them. Stops playback.
+    pub fn restore_pose(&mut self, pose: BTreeMap<String, f32>) {
+        if let Some(p) = &mut self.playback {
+            p.clock = None;
+        }
+        if self.targets.is_none() {
+            self.pending_pose = Some(pose);
+            return;
+        }
+        let names = self.names().to_vec();
+        self.weights = names
+            .iter()
+            .map(|n| pose.get(n).map_or(0.0, |w| w.clamp(0.0, 1.0)))
+            .collect();
+        self.pending_pose = None;
+        self.pose_dirty = true;
+    }
+
     /// New targets from the solver thread: the weights stay, by name.
     pub fn set_targets(&mut self, solved: &SolvedExpressions) {
         let pose = solved.pose.clone();
@@ -179,6 +217,9 @@ impl ExpressionsPanel {
         if old_names.is_empty() {
             // A recording loaded before the first targets: its frame.
             self.pose_recording();
+        }
+        if let Some(pose) = self.pending_pose.take() {
+            self.restore_pose(pose);
         }
         self.pose_dirty = true;
     }

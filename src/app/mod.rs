@@ -229,6 +229,8 @@ impl EditorApp {
     }
 
     fn autosave(&mut self, force: bool) {
+        self.document
+            .set_expression_pose(self.expressions.pose_by_name());
         if let Err(e) = self.document.autosave(&self.settings, force) {
             self.notices.error(format!("autosave failed: {e}"));
         }

@@ -97,6 +97,8 @@ impl EditorApp {
             } => {
                 let path = session.image_path.clone().unwrap_or_default();
                 self.settings = session.settings.clone();
+                self.expressions
+                    .restore_pose(session.expression_pose.clone());
                 self.show_image(path, image, Some(session.landmarks()));
                 self.document.set_session_path(session_path);
             }
@@ -197,6 +199,8 @@ impl EditorApp {
 
     /// Saves the session to `path` (which becomes its file).
     pub fn save_session(&mut self, path: &Path) -> bool {
+        self.document
+            .set_expression_pose(self.expressions.pose_by_name());
         match self.document.save_session(path, &self.settings) {
             Ok(()) => {
                 self.notices.notice(format!("saved {}", path.display()));

@@ -1,6 +1,7 @@
 //! The editor session as JSON: the image's path, the landmarks and the
 //! settings. Also the autosave file.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -77,7 +78,14 @@ pub struct Session {
     /// Image pixels (x right, y down).
     pub landmarks: Vec<[f64; 2]>,
     pub settings: EditorSettings,
+    /// The Expressions panel's pose: target name (as the panel shows it)
+    /// to weight in [0, 1], non-zero weights only. Older sessions have none.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub expression_pose: BTreeMap<String, f32>,
 }
+
+/// Most expression weights a session keeps (ICT has 53 targets).
+pub const MAX_POSE_ENTRIES: usize = 256;
 
 #[derive(Debug, thiserror::Error)]
 pub enum SessionError {
@@ -110,7 +118,19 @@ impl Session {
             image_path,
             landmarks: landmarks.points.clone(),
             settings,
+            expression_pose: BTreeMap::new(),
         }
+    }
+
+    /// The session with the Expressions panel's pose (zero weights left
+    /// out).
+    pub fn with_pose(mut self, pose: &BTreeMap<String, f32>) -> Self {
+        self.expression_pose = pose
+            .iter()
+            .filter(|(_, w)| **w != 0.0)
+            .map(|(n, w)| (n.clone(), *w))
+            .collect();
+        self
     }
 
     pub fn landmarks(&self) -> Landmarks {
@@ -172,6 +192,22 @@ impl Session {
             return Err(invalid("a landmark is not a finite number".into()));
         }
         session.settings.check().map_err(invalid)?;
+        if session.expression_pose.len() > MAX_POSE_ENTRIES {
+            return Err(invalid(format!(
+                "{} expression weights, at most {MAX_POSE_ENTRIES}",
+                session.expression_pose.len()
+            )));
+        }
+        if let Some((name, w)) = session
+            .expression_pose
+            .iter()
+            .find(|(_, w)| !(w.is_finite() && (0.0..=1.0).contains(*w)))
+        {
+            let name: String = name.chars().take(40).collect();
+            return Err(invalid(format!(
+                "the expression weight of {name:?} must be 0 to 1, got {w}"
+            )));
+        }
         if let Some(image) = &session.image_path
             && image.is_relative()
             && let Some(dir) = path.parent()
@@ -247,5 +283,53 @@ mod tests {
         short.landmarks.pop();
         short.write(&path).unwrap();
         assert!(Session::read(&path).is_err());
+    }
+
+    #[test]
+    fn the_expression_pose_round_trips_and_bad_weights_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(format!("a{SESSION_SUFFIX}"));
+        let landmarks = Landmarks {
+            points: (0..68).map(|k| [k as f64, 2.0 * k as f64]).collect(),
+        };
+        let plain = Session::new(None, &landmarks, EditorSettings::default());
+        // A session without a pose writes no pose (older editors read it).
+        plain.write(&path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(!text.contains("expression_pose"), "{text}");
+        assert!(Session::read(&path).unwrap().expression_pose.is_empty());
+
+        let pose = BTreeMap::from([
+            ("jawOpen".to_string(), 1.0f32),
+            ("mouthSmileLeft".to_string(), 0.25),
+            ("eyeBlinkLeft".to_string(), 0.0),
+        ]);
+        let posed = plain.clone().with_pose(&pose);
+        posed.write(&path).unwrap();
+        let back = Session::read(&path).unwrap();
+        assert_eq!(
+            back.expression_pose,
+            BTreeMap::from([
+                ("jawOpen".to_string(), 1.0f32),
+                ("mouthSmileLeft".to_string(), 0.25),
+            ]),
+            "zero weights are left out"
+        );
+
+        for (weight, what) in [("1.5", "must be 0 to 1"), ("-0.1", "must be 0 to 1")] {
+            let text = serde_json::to_string(&posed)
+                .unwrap()
+                .replace("\"jawOpen\":1.0", &format!("\"jawOpen\":{weight}"));
+            std::fs::write(&path, text).unwrap();
+            let e = Session::read(&path).unwrap_err().to_string();
+            assert!(e.contains(what) && e.contains("jawOpen"), "{e}");
+        }
+        let mut crowded = plain.clone();
+        crowded.expression_pose = (0..=MAX_POSE_ENTRIES)
+            .map(|k| (format!("t{k}"), 0.5))
+            .collect();
+        crowded.write(&path).unwrap();
+        let e = Session::read(&path).unwrap_err().to_string();
+        assert!(e.contains("expression weights"), "{e}");
     }
 }
