@@ -11,7 +11,9 @@
 //! `ITER`, `EPS` (the fit's settings), `IMAGES=1,13` (a subset),
 //! `DRAGS=1` with `DRAG_MAG` (face widths, default 0.25) and `DRAG_LMS`
 //! (landmarks, default jaw, chin, nose, mouth corners, eye corners, brows),
-//! `DIAG=1` (where the crossings are, on P' and on the weights' face).
+//! `DIAG=1` (where the crossings are, on P' and on the weights' face),
+//! `WSTEPS=1` (each w-step's iterations). Drag failures are also counted
+//! over the drags that keep the landmark drawing plausible.
 
 use std::path::PathBuf;
 
@@ -21,7 +23,7 @@ use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{
     DEFAULT_WEIGHT_RIDGE, FitPrecomputation, FitResult, FitSettings, PStepMethod, fit,
 };
-use caricature3d::landmarks::Landmarks;
+use caricature3d::landmarks::{LANDMARK_CONTOURS, Landmarks};
 use caricature3d::mesh::{
     align_similarity, count_folds, crossing_triangle_pairs, lip_triangles, max_edge_stretch,
     triangle_normal,
@@ -41,6 +43,65 @@ fn env_list<T: std::str::FromStr>(name: &str) -> Option<Vec<T>> {
     std::env::var(name)
         .ok()
         .map(|v| v.split(',').filter_map(|x| x.trim().parse().ok()).collect())
+}
+
+/// The segments of the landmark drawing (`LANDMARK_CONTOURS`, plus the
+/// nose tip to the nose base's middle).
+fn contour_segments() -> Vec<(usize, usize)> {
+    let mut segments = vec![(30, 33)];
+    for (first, last, closed) in LANDMARK_CONTOURS {
+        segments.extend((first..last).map(|k| (k, k + 1)));
+        if closed {
+            segments.push((last, first));
+        }
+    }
+    segments
+}
+
+/// Whether the open segments `a-b` and `c-d` cross.
+fn segments_cross(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let side = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    side(c, d, a) * side(c, d, b) < 0.0 && side(a, b, c) * side(a, b, d) < 0.0
+}
+
+/// Whether `p` lies inside the polygon `points[first..=last]`.
+fn inside(p: [f64; 2], points: &[[f64; 2]], first: usize, last: usize) -> bool {
+    let mut inside = false;
+    for k in first..=last {
+        let (a, b) = (points[k], points[if k == last { first } else { k + 1 }]);
+        if (a[1] > p[1]) != (b[1] > p[1])
+            && p[0] < (b[0] - a[0]) * (p[1] - a[1]) / (b[1] - a[1]) + a[0]
+        {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
+/// Whether landmark `k`, moved, keeps the drawing plausible: none of its
+/// segments crosses another segment of the drawing, and it has not entered
+/// an eye or the mouth it does not belong to. A drag that breaks this (a
+/// brow point past its neighbour, a lid point past the other lid) asks for
+/// skin folded over itself in the image, which no one-to-one map of the
+/// face meets exactly.
+fn keeps_drawing_plausible(points: &[[f64; 2]], k: usize) -> bool {
+    let segments = contour_segments();
+    for &(a, b) in segments.iter().filter(|(a, b)| *a == k || *b == k) {
+        for &(c, d) in &segments {
+            if [c, d].iter().any(|v| *v == a || *v == b) {
+                continue;
+            }
+            if segments_cross(points[a], points[b], points[c], points[d]) {
+                return false;
+            }
+        }
+    }
+    [(36, 41), (42, 47), (48, 59)]
+        .iter()
+        .filter(|(first, last)| !(*first..=*last).contains(&k))
+        .all(|&(first, last)| !inside(points[k], points, first, last))
 }
 
 /// The quality figures of one mesh (shape n, cm).
@@ -194,6 +255,8 @@ fn main() -> anyhow::Result<()> {
     let (mut crossing, mut folds, mut folds_away, mut inner, mut all, mut ms) =
         (0, 0, 0, 0.0, 0.0, 0.0);
     let (mut drag_count, mut drag_failures, mut drag_ms) = (0usize, 0usize, 0.0);
+    // Drags that keep the drawing plausible, and their failures.
+    let (mut plausible_count, mut plausible_failures) = (0usize, 0usize);
     for (n, txt) in &names {
         let landmarks = Landmarks::read(txt)?;
         let (w, h) = image::image_dimensions(dir.join(format!("{n}.jpg")))?;
@@ -248,17 +311,25 @@ fn main() -> anyhow::Result<()> {
                 }
                 let rd = fit_of(&moved)?;
                 let qd = measure.quality(&rd.positions);
+                let plausible = keeps_drawing_plausible(&moved.points, k);
                 drag_count += 1;
+                plausible_count += usize::from(plausible);
                 drag_ms += rd.timing_ms.total_ms;
                 if !qd.crossing.is_empty() || qd.stretch > 2.0 * q.stretch {
                     drag_failures += 1;
+                    plausible_failures += usize::from(plausible);
                     println!(
-                        "     drag {k:>2} ({dx:+.1},{dy:+.1}): crossing {:>4} folds {:>3} rms {:.3}/{:.3} stretch {:.2}",
+                        "     drag {k:>2} ({dx:+.1},{dy:+.1}): crossing {:>4} folds {:>3} rms {:.3}/{:.3} stretch {:.2}{}",
                         qd.crossing.len(),
                         qd.folds,
                         rd.rms_px.inner,
                         rd.rms_px.all,
-                        qd.stretch
+                        qd.stretch,
+                        if plausible {
+                            ""
+                        } else {
+                            " (crosses the drawing)"
+                        }
                     );
                     if diag && !qd.crossing.is_empty() {
                         measure.diagnose(&rd)?;
@@ -280,6 +351,9 @@ fn main() -> anyhow::Result<()> {
         println!(
             "drags: {drag_failures} of {drag_count} cross or stretch over twice the undragged; mean time {:.0} ms",
             drag_ms / drag_count.max(1) as f64
+        );
+        println!(
+            "  of them {plausible_failures} of the {plausible_count} drags that keep the drawing plausible (no landmark segment crossing another, no point entering another eye or the mouth)"
         );
     }
     Ok(())
