@@ -678,3 +678,103 @@ fn a_saved_session_keeps_the_expression_pose_and_reopening_it_poses_the_preview(
     );
     assert_eq!(shown_positions(&harness), posed);
 }
+
+/// A take with the head turned and the left eye looking aside (constant
+/// angles, no blendshape weight).
+const TURN_TAKE: &str =
+    "time,jawOpen,HeadYaw,HeadPitch,HeadRoll,LeftEyeYaw,LeftEyePitch,LeftEyeRoll
+0.0,0.0,0.4,0.1,0.05,0.3,-0.1,0.0
+5.0,0.0,0.4,0.1,0.05,0.3,-0.1,0.0
+";
+
+/// A recording's head and eye angles turn the preview as the exported
+/// animation turns its nodes: the whole head about the centre of its
+/// bounding box, the left eyeball about its own centre first; a slider
+/// takes the pose over and the turns go.
+#[test]
+fn a_recordings_head_and_eye_angles_turn_the_preview_as_the_export_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let take = dir.path().join("turn.csv");
+    std::fs::write(&take, TURN_TAKE).unwrap();
+    let mut harness = harness();
+    wait_targets(&mut harness);
+    let neutral = fitted_positions(&harness);
+    harness.state_mut().open_recording(&take);
+    harness.step();
+    harness.step();
+    assert!(harness.state().view().expressions().is_neutral());
+    let shown = shown_positions(&harness);
+
+    use glam::{EulerRot, Quat, Vec3};
+    let head_q = Quat::from_euler(EulerRot::YXZ, 0.4, 0.1, 0.05);
+    let eye_q = Quat::from_euler(EulerRot::YXZ, 0.3, -0.1, 0.0);
+    let face = &neutral[0].1;
+    let (lo, hi) = face.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(Vec3::from(*p)), hi.max(Vec3::from(*p))),
+    );
+    let pivot = 0.5 * (lo + hi);
+    let turned = |p: [f32; 3], centre: Option<(Quat, Vec3)>| {
+        let mut v = Vec3::from(p);
+        if let Some((q, c)) = centre {
+            v = c + q * (v - c);
+        }
+        pivot + head_q * (v - pivot)
+    };
+    let worst = |a: &[[f32; 3]], b: &[[f32; 3]]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| Vec3::from(*x).distance(Vec3::from(*y)))
+            .fold(0.0f32, f32::max)
+    };
+    for ((name, shown), (neutral_name, neutral)) in shown.iter().zip(&neutral) {
+        assert_eq!(name, neutral_name);
+        let eye = (name == "eye_left").then(|| {
+            let centre = caricature3d::parts::eyeball_centre(
+                &neutral
+                    .iter()
+                    .map(|p| Vec3::from(*p).as_dvec3())
+                    .collect::<Vec<_>>(),
+            );
+            (eye_q, centre.as_vec3())
+        });
+        let expected: Vec<[f32; 3]> = neutral.iter().map(|&p| turned(p, eye).to_array()).collect();
+        let error = worst(shown, &expected);
+        assert!(error < 1e-3, "{name}: {error} cm from the turned object");
+    }
+    // Positive yaw turns the face towards +x (the subject's left).
+    let lm = &harness
+        .state()
+        .view()
+        .last_mesh()
+        .unwrap()
+        .fit
+        .landmark_vertices;
+    let nose = lm[30] as usize;
+    assert!(shown[0].1[nose][0] > neutral[0].1[nose][0] + 1.0);
+    // The left eyeball turned within the head: its points moved relative to
+    // the face's, the right one's did not.
+    let relative = |objects: &[(String, Vec<[f32; 3]>)], name: &str| {
+        let o = &objects.iter().find(|(n, _)| n == name).unwrap().1;
+        Vec3::from(o[0]).distance(Vec3::from(objects[0].1[nose]))
+    };
+    assert!((relative(&shown, "eye_left") - relative(&neutral, "eye_left")).abs() > 0.05);
+    assert!((relative(&shown, "eye_right") - relative(&neutral, "eye_right")).abs() < 1e-3);
+
+    // A slider takes the pose over (the panel opened with the recording):
+    // no turns.
+    assert!(harness.state().view().expressions().open);
+    drag_slider_to_one(&mut harness, "Jaw", "jawOpen");
+    harness.step();
+    assert_eq!(
+        harness.state().view().expressions().weight("jawOpen"),
+        Some(1.0)
+    );
+    let posed = shown_positions(&harness);
+    // (jawOpen itself moves the nose tip by about 2 mm; the turn moved it
+    // by centimetres.)
+    assert!(
+        (posed[0].1[nose][0] - neutral[0].1[nose][0]).abs() < 0.5,
+        "the head is still turned"
+    );
+}

@@ -12,10 +12,12 @@
 //! computed) are applied to the shown one as they are, on every object whose
 //! name and vertex count match.
 
-use glam::Vec3;
+use glam::{Quat, Vec3};
 
 use super::solver_worker::ViewObject;
-use crate::expressions::ExpressionTargets;
+use crate::expressions::animation::rotation_at;
+use crate::expressions::{ExpressionTargets, Recording};
+use crate::parts::PartKind;
 use crate::pipeline::FACE_OBJECT;
 use crate::render::RenderMesh;
 
@@ -80,7 +82,26 @@ impl PoseTargets {
         weights: &[f32],
         landmark_vertices: &[u32],
     ) -> (Vec<ViewObject>, Vec<[f32; 3]>) {
-        let posed: Vec<ViewObject> = objects.iter().map(|o| self.pose_one(o, weights)).collect();
+        self.pose_with_eyeballs(objects, weights, None, landmark_vertices)
+    }
+
+    /// [`Self::pose`], the eyeballs posed with `eyeball_weights` where
+    /// given (a recording's eye angles turn them instead of their eyeLook
+    /// targets, as the export keys those 0 on the eyeballs).
+    pub fn pose_with_eyeballs(
+        &self,
+        objects: &[ViewObject],
+        weights: &[f32],
+        eyeball_weights: Option<&[f32]>,
+        landmark_vertices: &[u32],
+    ) -> (Vec<ViewObject>, Vec<[f32; 3]>) {
+        let posed: Vec<ViewObject> = objects
+            .iter()
+            .map(|o| match eyeball_weights {
+                Some(w) if eyeball_side(&o.name).is_some() => self.pose_one(o, w),
+                _ => self.pose_one(o, weights),
+            })
+            .collect();
         let markers = match posed.first() {
             Some(face) => landmark_vertices
                 .iter()
@@ -130,6 +151,106 @@ impl PoseTargets {
             triangles: object.triangles.clone(),
             texture: object.texture.clone(),
         }
+    }
+}
+
+/// 0 for the left eyeball, 1 for the right, by object name.
+fn eyeball_side(name: &str) -> Option<usize> {
+    [PartKind::EyeLeft, PartKind::EyeRight]
+        .iter()
+        .position(|k| k.name() == name)
+}
+
+/// A recording's turns at one time, as the exported animation's nodes turn
+/// (`pipeline::write::recording_animation`): the head about the centre of
+/// its bounding box, each eyeball about its own centre, relative to the
+/// head (a child node), each as a unit quaternion in the world frame's
+/// axes ([`crate::expressions::animation::ypr_rotation`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Turns {
+    pub head: Option<Quat>,
+    /// [left, right].
+    pub eyes: [Option<Quat>; 2],
+}
+
+impl Turns {
+    /// The turns of `recording` at `t_s` (the export's LINEAR sampling);
+    /// `None` when it has no angles.
+    pub fn at(recording: &Recording, t_s: f32) -> Option<Self> {
+        let at = |ypr: &Option<Vec<[f32; 3]>>| {
+            ypr.as_ref()
+                .map(|ypr| Quat::from_array(rotation_at(recording, ypr, t_s)))
+        };
+        let turns = Self {
+            head: at(&recording.head_ypr_rad),
+            eyes: [
+                at(&recording.eye_left_ypr_rad),
+                at(&recording.eye_right_ypr_rad),
+            ],
+        };
+        (turns.head.is_some() || turns.turns_eyes()).then_some(turns)
+    }
+
+    /// Whether the eyes' angles turn the eyeballs.
+    pub fn turns_eyes(&self) -> bool {
+        self.eyes.iter().any(Option::is_some)
+    }
+
+    /// Turns `posed` (and the face's landmark `markers`) as the export's
+    /// nodes do: each eyeball about its centre on `neutral` (the shown
+    /// objects before any pose), then every object about the centre of
+    /// `neutral`'s head bounding box. Positions and normals both turn.
+    pub fn apply(
+        &self,
+        posed: &mut [ViewObject],
+        neutral: &[ViewObject],
+        markers: &mut [[f32; 3]],
+    ) {
+        let Some(head) = neutral.first() else {
+            return;
+        };
+        let (lo, hi) = head.mesh.positions_in_world.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(Vec3::from(*p)), hi.max(Vec3::from(*p))),
+        );
+        let pivot = 0.5 * (lo + hi);
+        for object in posed.iter_mut() {
+            let eye = eyeball_side(&object.name).and_then(|side| {
+                let q = self.eyes[side]?;
+                let neutral = neutral.iter().find(|o| o.name == object.name)?;
+                let centre = crate::parts::eyeball_centre(
+                    &neutral
+                        .mesh
+                        .positions_in_world
+                        .iter()
+                        .map(|p| Vec3::from(*p).as_dvec3())
+                        .collect::<Vec<_>>(),
+                )
+                .as_vec3();
+                Some((q, centre))
+            });
+            if let Some((q, centre)) = eye {
+                turn(&mut object.mesh, q, centre);
+            }
+            if let Some(q) = self.head {
+                turn(&mut object.mesh, q, pivot);
+            }
+        }
+        if let Some(q) = self.head {
+            for m in markers.iter_mut() {
+                *m = (pivot + q * (Vec3::from(*m) - pivot)).to_array();
+            }
+        }
+    }
+}
+
+/// `mesh` turned by `q` about `centre` (positions and normals).
+fn turn(mesh: &mut RenderMesh, q: Quat, centre: Vec3) {
+    for p in &mut mesh.positions_in_world {
+        *p = (centre + q * (Vec3::from(*p) - centre)).to_array();
+    }
+    for n in &mut mesh.normals_in_world {
+        *n = (q * Vec3::from(*n)).to_array();
     }
 }
 

@@ -17,11 +17,12 @@ use std::sync::Arc;
 
 use egui::RichText;
 
-use super::expression_pose::PoseTargets;
+use super::expression_pose::{PoseTargets, Turns};
 use super::expression_presets::{GROUPS, OTHER_GROUP, PRESETS, group_of};
 use super::solver_worker::{SolvedExpressions, SolvedMesh};
 use super::viewport::Viewport;
 use crate::expressions::Recording;
+use crate::expressions::animation::is_eye_look;
 use crate::fitting::FitResult;
 
 /// The frame rate of a Live Link Face recording's timecodes (the app's
@@ -87,6 +88,10 @@ pub struct ExpressionsPanel {
     playback: Option<Playback>,
     /// A pose restored from a session before the targets it names arrived.
     pending_pose: Option<BTreeMap<String, f32>>,
+    /// The pose is the recording's frame (Play, Seek, a loaded recording),
+    /// so its head and eye angles turn the preview too; a slider, preset
+    /// or reset takes the pose over.
+    pose_from_recording: bool,
 }
 
 impl ExpressionsPanel {
@@ -153,8 +158,19 @@ impl ExpressionsPanel {
         };
         if self.targets.is_some() {
             self.weights = p.recording.weights_at(p.time_s, self.names());
+            self.pose_from_recording = true;
             self.pose_dirty = true;
         }
+    }
+
+    /// The recording's head and eye turns at the playback time while the
+    /// pose is its frame.
+    pub fn turns(&self) -> Option<Turns> {
+        let p = self
+            .playback
+            .as_ref()
+            .filter(|_| self.pose_from_recording)?;
+        Turns::at(&p.recording, p.time_s)
     }
 
     /// The pose by target name (non-zero weights only), as a session keeps
@@ -189,6 +205,7 @@ impl ExpressionsPanel {
             .map(|n| pose.get(n).map_or(0.0, |w| w.clamp(0.0, 1.0)))
             .collect();
         self.pending_pose = None;
+        self.pose_from_recording = false;
         self.pose_dirty = true;
     }
 
@@ -234,6 +251,7 @@ impl ExpressionsPanel {
         ) {
             // The user takes the pose over.
             self.apply(ExpressionAction::Pause, now_s);
+            self.pose_from_recording = false;
         }
         match action {
             ExpressionAction::Play => {
@@ -335,11 +353,27 @@ impl ExpressionsPanel {
     /// its objects moved by the weighted sum of the targets' deltas.
     pub fn show_on(&mut self, viewport: &mut Viewport, mesh: &SolvedMesh) -> Result<(), String> {
         self.pose_dirty = false;
+        let turns = self.turns();
         match &self.targets {
-            Some(t) if !self.is_neutral() => {
-                let (objects, markers) =
-                    t.pose
-                        .pose(&mesh.objects, &self.weights, &mesh.fit.landmark_vertices);
+            Some(t) if !self.is_neutral() || turns.is_some() => {
+                // Where the eyes' angles turn the eyeballs, their eyeLook
+                // targets stay 0 on them (the export keys them so).
+                let eyeball_weights: Option<Vec<f32>> = turns.filter(Turns::turns_eyes).map(|_| {
+                    self.names()
+                        .iter()
+                        .zip(&self.weights)
+                        .map(|(n, &w)| if is_eye_look(n) { 0.0 } else { w })
+                        .collect()
+                });
+                let (mut objects, mut markers) = t.pose.pose_with_eyeballs(
+                    &mesh.objects,
+                    &self.weights,
+                    eyeball_weights.as_deref(),
+                    &mesh.fit.landmark_vertices,
+                );
+                if let Some(turns) = turns {
+                    turns.apply(&mut objects, &mesh.objects, &mut markers);
+                }
                 viewport.set_objects(&objects, &markers)
             }
             _ => viewport.set_objects(&mesh.objects, &mesh.markers_in_world),

@@ -92,6 +92,34 @@ impl Keyframes {
     }
 }
 
+/// The rotation (a unit quaternion `[x, y, z, w]`) that the exported
+/// animation's LINEAR sampler gives at `t_s` for the angles `ypr` (one per
+/// recording row): the spherical interpolation between the keyframes
+/// around `t_s` (glTF's rule for rotations), clamped to the recording.
+pub fn rotation_at(recording: &Recording, ypr: &[[f32; 3]], t_s: f32) -> [f32; 4] {
+    let (i, j, f) = recording.bracket(t_s);
+    let (Some(&a), Some(&b)) = (ypr.get(i), ypr.get(j)) else {
+        return [0.0, 0.0, 0.0, 1.0];
+    };
+    let (a, b) = (
+        glam::Quat::from_array(ypr_rotation(a)),
+        glam::Quat::from_array(ypr_rotation(b)),
+    );
+    a.slerp(b, f).normalize().to_array()
+}
+
+/// Whether target `name` is an eyeLook target (ARKit's `eyeLookUpLeft` or
+/// ICT's `eyeLookUp_L`): where a recording has the eyes' angles, they turn
+/// the eyeballs and these targets are keyed 0 on the eyeballs.
+pub fn is_eye_look(name: &str) -> bool {
+    crate::expressions::eye_look_rotation(name).is_some()
+        || name
+            .strip_suffix("Left")
+            .map(|b| format!("{b}_L"))
+            .or_else(|| name.strip_suffix("Right").map(|b| format!("{b}_R")))
+            .is_some_and(|ict| crate::expressions::eye_look_rotation(&ict).is_some())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,6 +148,31 @@ mod tests {
         let up = turn([y as f32, p as f32, 0.0], DVec3::Y);
         let expected = DQuat::from_rotation_y(y) * (DQuat::from_rotation_x(p) * DVec3::Y);
         assert!((up - expected).length() < 1e-6);
+    }
+
+    #[test]
+    fn rotations_between_keyframes_are_the_samplers_slerp() {
+        let r = parse_recording(
+            "time,jawOpen,HeadYaw,HeadPitch,HeadRoll\n0,0,0,0,0\n0,0,0.9,0,0\n1,0,0.4,0,0\n2,0,0.8,0,0\n",
+            30.0,
+        )
+        .unwrap();
+        let ypr = r.head_ypr_rad.clone().unwrap();
+        let yaw_at = |t: f32| {
+            let q = glam::Quat::from_array(rotation_at(&r, &ypr, t));
+            let (yaw, pitch, roll) = q.to_euler(glam::EulerRot::YXZ);
+            assert!(pitch.abs() < 1e-5 && roll.abs() < 1e-5);
+            yaw
+        };
+        // Rows sharing a time: the last of them, as the keyframes keep it.
+        assert!((yaw_at(0.0) - 0.9).abs() < 1e-5);
+        assert!((yaw_at(0.5) - 0.65).abs() < 1e-5);
+        assert!((yaw_at(1.0) - 0.4).abs() < 1e-5);
+        assert!((yaw_at(1.25) - 0.5).abs() < 1e-5);
+        // Clamped to the recording.
+        assert!((yaw_at(9.0) - 0.8).abs() < 1e-5);
+        assert!(is_eye_look("eyeLookOutLeft") && is_eye_look("eyeLookUp_R"));
+        assert!(!is_eye_look("eyeBlinkLeft") && !is_eye_look("jawOpen"));
     }
 
     #[test]

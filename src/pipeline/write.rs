@@ -13,10 +13,9 @@ use crate::export::{
     AnimationChannel, ChannelValues, ExportAnimation, ExportError, ExportMesh, ExportObject,
     MorphTarget, Texture, export_mesh, export_objects, export_objects_animated,
 };
-use crate::expressions::animation::Keyframes;
+use crate::expressions::animation::{Keyframes, is_eye_look};
 use crate::expressions::{
     ExpressionBasis, ExpressionNames, ExpressionTargets, Recording, Transfer, expression_targets,
-    eye_look_rotation,
 };
 use crate::fitting::FitResult;
 use crate::parts::{PartKind, PartsModel, place_parts};
@@ -215,17 +214,6 @@ pub fn recording_animation(
         times_s: frames.times_s,
         channels,
     }
-}
-
-/// Whether target `name` is an eyeLook target (ARKit's `eyeLookUpLeft` or
-/// ICT's `eyeLookUp_L`).
-fn is_eye_look(name: &str) -> bool {
-    eye_look_rotation(name).is_some()
-        || name
-            .strip_suffix("Left")
-            .map(|b| format!("{b}_L"))
-            .or_else(|| name.strip_suffix("Right").map(|b| format!("{b}_R")))
-            .is_some_and(|ict| eye_look_rotation(&ict).is_some())
 }
 
 /// Writes the fitted head, textured from `image`, and (unless `parts` is

@@ -177,8 +177,10 @@ impl Recording {
             .collect()
     }
 
-    /// The frames around `t_s` and the fraction between them.
-    fn bracket(&self, t_s: f32) -> (usize, usize, f32) {
+    /// The frames around `t_s` and the fraction between them (rows sharing
+    /// a time resolve to the last of them, as [`Keyframes`](super::animation::Keyframes)
+    /// collapses them).
+    pub(crate) fn bracket(&self, t_s: f32) -> (usize, usize, f32) {
         let n = self.times_s.len();
         if n == 0 {
             return (0, 0, 0.0);
