@@ -117,19 +117,15 @@ impl ExpressionBasis {
             ))
         };
         let chunk = names.len().div_ceil(threads);
-        let results: Vec<Result<One, ExpressionError>> = std::thread::scope(|scope| {
-            let handles: Vec<_> = names
-                .chunks(chunk)
-                .map(|part| scope.spawn(move || part.iter().map(one).collect::<Vec<_>>()))
-                .collect();
-            handles
-                .into_iter()
-                .flat_map(|h| h.join().unwrap_or_default())
-                .collect()
-        });
-        if results.len() != names.len() {
-            return Err(ExpressionError::NoExpressions);
-        }
+        // One part per core on named threads (or all on this thread inside
+        // `util::on_one_thread`, as batch's workers run), in order.
+        let results: Vec<Result<One, ExpressionError>> =
+            crate::util::map_parts(names.chunks(chunk).collect(), |part| {
+                part.iter().map(one).collect::<Vec<_>>()
+            })
+            .into_iter()
+            .flatten()
+            .collect();
         let mut weights = Vec::with_capacity(names.len());
         let mut fields = Vec::with_capacity(names.len());
         let mut offsets = Vec::with_capacity(names.len());
