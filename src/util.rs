@@ -154,24 +154,3 @@ pub fn map_parts<P: Send, R: Send>(parts: Vec<P>, f: impl Fn(P) -> R + Sync) -> 
         out
     })
 }
-
-/// Runs `f` compiled for AVX2 where the CPU has it (x86-64), else as it is.
-/// Only AVX2 is enabled, not FMA, so every float operation rounds exactly as
-/// in the baseline build and the results are bit for bit the same on every
-/// machine; loops over f32/f64 arrays inside `f` (inlined into it) just run
-/// in wider registers.
-#[inline]
-pub fn vectorised<R>(f: impl FnOnce() -> R) -> R {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2")]
-        fn run<R>(f: impl FnOnce() -> R) -> R {
-            f()
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { run(f) };
-        }
-    }
-    f()
-}

@@ -79,20 +79,18 @@ impl CompactBasis {
         let (wr, ws) = self.weight_rows(theta);
         let (wr, ws) = (&wr, &ws);
         let parts: Vec<Blend> = crate::util::map_parts(ranges(n), |range| {
-            crate::util::vectorised(|| {
-                let mut out = Blend {
-                    rotation_vectors: Vec::with_capacity(range.len()),
-                    rotations: Vec::with_capacity(range.len()),
-                    stretches: Vec::with_capacity(range.len()),
-                };
-                for i in range {
-                    let (v, r, s) = self.blend_vertex(i, wr, ws);
-                    out.rotation_vectors.push(v);
-                    out.rotations.push(r);
-                    out.stretches.push(s);
-                }
-                out
-            })
+            let mut out = Blend {
+                rotation_vectors: Vec::with_capacity(range.len()),
+                rotations: Vec::with_capacity(range.len()),
+                stretches: Vec::with_capacity(range.len()),
+            };
+            for i in range {
+                let (v, r, s) = self.blend_vertex(i, wr, ws);
+                out.rotation_vectors.push(v);
+                out.rotations.push(r);
+                out.stretches.push(s);
+            }
+            out
         });
         let mut all = Blend {
             rotation_vectors: Vec::with_capacity(n),
@@ -114,16 +112,14 @@ impl CompactBasis {
     pub fn pull_back(&self, g_phi: &[[f64; 3]], g_s: &[[f64; 6]]) -> Vec<f64> {
         let (n, stride) = (self.vertex_count, self.stride);
         let parts: Vec<Vec<f64>> = crate::util::map_parts(ranges(n), |range| {
-            crate::util::vectorised(|| {
-                let mut total = vec![0.0f64; 2 * stride];
-                let mut acc = vec![0.0f32; 2 * stride];
-                for (count, i) in range.enumerate() {
-                    self.accumulate_vertex(i, &g_phi[i], &g_s[i], &mut acc);
-                    flush_every_256(count, &mut acc, &mut total);
-                }
-                flush(&mut acc, &mut total);
-                total
-            })
+            let mut total = vec![0.0f64; 2 * stride];
+            let mut acc = vec![0.0f32; 2 * stride];
+            for (count, i) in range.enumerate() {
+                self.accumulate_vertex(i, &g_phi[i], &g_s[i], &mut acc);
+                flush_every_256(count, &mut acc, &mut total);
+            }
+            flush(&mut acc, &mut total);
+            total
         });
         self.sum_parts(parts)
     }
@@ -144,26 +140,24 @@ impl CompactBasis {
         let (wr, ws) = self.weight_rows(theta);
         let (wr, ws) = (&wr, &ws);
         let parts: Vec<(Blend, Vec<f64>)> = crate::util::map_parts(ranges(n), |range| {
-            crate::util::vectorised(|| {
-                let mut out = Blend {
-                    rotation_vectors: Vec::with_capacity(range.len()),
-                    rotations: Vec::with_capacity(range.len()),
-                    stretches: Vec::with_capacity(range.len()),
-                };
-                let mut total = vec![0.0f64; 2 * stride];
-                let mut acc = vec![0.0f32; 2 * stride];
-                for (count, i) in range.enumerate() {
-                    let (v, r, s) = self.blend_vertex(i, wr, ws);
-                    let (g_phi, g_s) = local(i, v, r, s);
-                    self.accumulate_vertex(i, &g_phi, &g_s, &mut acc);
-                    flush_every_256(count, &mut acc, &mut total);
-                    out.rotation_vectors.push(v);
-                    out.rotations.push(r);
-                    out.stretches.push(s);
-                }
-                flush(&mut acc, &mut total);
-                (out, total)
-            })
+            let mut out = Blend {
+                rotation_vectors: Vec::with_capacity(range.len()),
+                rotations: Vec::with_capacity(range.len()),
+                stretches: Vec::with_capacity(range.len()),
+            };
+            let mut total = vec![0.0f64; 2 * stride];
+            let mut acc = vec![0.0f32; 2 * stride];
+            for (count, i) in range.enumerate() {
+                let (v, r, s) = self.blend_vertex(i, wr, ws);
+                let (g_phi, g_s) = local(i, v, r, s);
+                self.accumulate_vertex(i, &g_phi, &g_s, &mut acc);
+                flush_every_256(count, &mut acc, &mut total);
+                out.rotation_vectors.push(v);
+                out.rotations.push(r);
+                out.stretches.push(s);
+            }
+            flush(&mut acc, &mut total);
+            (out, total)
         });
         let mut all = Blend {
             rotation_vectors: Vec::with_capacity(n),
@@ -196,38 +190,36 @@ impl CompactBasis {
     /// `S_i = I + S'_i`.
     #[inline(always)]
     fn blend_vertex(&self, i: usize, wr: &[f32], ws: &[f32]) -> (DVec3, glam::DMat3, glam::DMat3) {
-        let stride = self.stride;
-        let block = 9 * stride;
-        let b = &self.data[i * block..(i + 1) * block];
-        let row = |k: usize| &b[k * stride..(k + 1) * stride];
-        let v = DVec3::new(
-            dot(row(0), wr) as f64,
-            dot(row(1), wr) as f64,
-            dot(row(2), wr) as f64,
-        );
-        let six: [f64; 6] = std::array::from_fn(|k| dot(row(3 + k), ws) as f64);
+        let block = 9 * self.stride;
+        let d = dots9(&self.data[i * block..(i + 1) * block], self.stride, wr, ws);
+        let v = DVec3::new(d[0] as f64, d[1] as f64, d[2] as f64);
+        let six: [f64; 6] = [
+            d[3] as f64,
+            d[4] as f64,
+            d[5] as f64,
+            d[6] as f64,
+            d[7] as f64,
+            d[8] as f64,
+        ];
         (v, exp_rotation(v), glam::DMat3::IDENTITY + sym_from6(six))
     }
 
     /// `acc += (log R_l,i . g_phi, S'_l,i . g_s)` over l (f32, shape 2 stride).
     #[inline(always)]
     fn accumulate_vertex(&self, i: usize, g_phi: &[f64; 3], g_s: &[f64; 6], acc: &mut [f32]) {
-        let stride = self.stride;
-        let block = 9 * stride;
-        let b = &self.data[i * block..(i + 1) * block];
-        let (acc_r, acc_s) = acc.split_at_mut(stride);
-        for k in 0..3 {
-            let g = g_phi[k] as f32;
-            for (a, x) in acc_r.iter_mut().zip(&b[k * stride..(k + 1) * stride]) {
-                *a += x * g;
-            }
-        }
-        for k in 0..6 {
-            let g = g_s[k] as f32;
-            for (a, x) in acc_s.iter_mut().zip(&b[(3 + k) * stride..(4 + k) * stride]) {
-                *a += x * g;
-            }
-        }
+        let block = 9 * self.stride;
+        let g = [
+            g_phi[0] as f32,
+            g_phi[1] as f32,
+            g_phi[2] as f32,
+            g_s[0] as f32,
+            g_s[1] as f32,
+            g_s[2] as f32,
+            g_s[3] as f32,
+            g_s[4] as f32,
+            g_s[5] as f32,
+        ];
+        accumulate9(&self.data[i * block..(i + 1) * block], self.stride, &g, acc);
     }
 
     /// The per-range sums (each shape 2 stride) added in range order
@@ -245,6 +237,73 @@ impl CompactBasis {
     }
 }
 
+/// The nine dot products of one vertex's block `b` (nine rows of `stride`):
+/// rows 0-2 with `wr`, rows 3-8 with `ws`. Runs compiled for AVX2 where the
+/// CPU has it: only AVX2, not FMA, so every operation rounds as in the
+/// baseline build and the results are bit for bit the same on every
+/// machine, eight f32 lanes per instruction instead of four.
+#[inline(always)]
+fn dots9(b: &[f32], stride: usize, wr: &[f32], ws: &[f32]) -> [f32; 9] {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { dots9_avx2(b, stride, wr, ws) };
+    }
+    dots9_baseline(b, stride, wr, ws)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn dots9_avx2(b: &[f32], stride: usize, wr: &[f32], ws: &[f32]) -> [f32; 9] {
+    dots9_baseline(b, stride, wr, ws)
+}
+
+#[inline(always)]
+fn dots9_baseline(b: &[f32], stride: usize, wr: &[f32], ws: &[f32]) -> [f32; 9] {
+    let row = |k: usize| &b[k * stride..(k + 1) * stride];
+    [
+        dot(row(0), wr),
+        dot(row(1), wr),
+        dot(row(2), wr),
+        dot(row(3), ws),
+        dot(row(4), ws),
+        dot(row(5), ws),
+        dot(row(6), ws),
+        dot(row(7), ws),
+        dot(row(8), ws),
+    ]
+}
+
+/// `acc[..stride] += sum_k<3 g_k row_k`, `acc[stride..] += sum_k>=3 g_k
+/// row_k` for one vertex's block `b` (the pull-back's nine axpys; AVX2 as
+/// [`dots9`] says).
+#[inline(always)]
+fn accumulate9(b: &[f32], stride: usize, g: &[f32; 9], acc: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { accumulate9_avx2(b, stride, g, acc) };
+    }
+    accumulate9_baseline(b, stride, g, acc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn accumulate9_avx2(b: &[f32], stride: usize, g: &[f32; 9], acc: &mut [f32]) {
+    accumulate9_baseline(b, stride, g, acc)
+}
+
+#[inline(always)]
+fn accumulate9_baseline(b: &[f32], stride: usize, g: &[f32; 9], acc: &mut [f32]) {
+    let (acc_r, acc_s) = acc.split_at_mut(stride);
+    for (k, &gk) in g.iter().enumerate() {
+        let target: &mut [f32] = if k < 3 { &mut *acc_r } else { &mut *acc_s };
+        for (a, x) in target.iter_mut().zip(&b[k * stride..(k + 1) * stride]) {
+            *a += x * gk;
+        }
+    }
+}
+
 /// Moves the f32 sums into the f64 totals after every 256 vertices.
 #[inline]
 fn flush_every_256(count: usize, acc: &mut [f32], total: &mut [f64]) {
@@ -257,5 +316,34 @@ fn flush(acc: &mut [f32], total: &mut [f64]) {
     for (t, a) in total.iter_mut().zip(acc.iter_mut()) {
         *t += *a as f64;
         *a = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 build of the basis passes (taken where the CPU has it)
+    /// rounds exactly as the baseline build: no FMA, the same lanes.
+    #[test]
+    fn the_vectorised_passes_equal_the_baseline_bit_for_bit() {
+        let stride = 104;
+        let value = |k: usize| ((k as f32 * 0.618_034).fract() - 0.5) * 1e-2;
+        let b: Vec<f32> = (0..9 * stride).map(value).collect();
+        let wr: Vec<f32> = (0..stride).map(|k| value(k + 7) * 30.0).collect();
+        let ws: Vec<f32> = (0..stride).map(|k| value(k + 11) * 30.0).collect();
+        assert_eq!(
+            dots9(&b, stride, &wr, &ws),
+            dots9_baseline(&b, stride, &wr, &ws)
+        );
+        let g: [f32; 9] = std::array::from_fn(|k| value(3 * k + 1) * 1e3);
+        let mut fast = vec![0.25f32; 2 * stride];
+        let mut plain = fast.clone();
+        for _ in 0..3 {
+            accumulate9(&b, stride, &g, &mut fast);
+            accumulate9_baseline(&b, stride, &g, &mut plain);
+        }
+        assert_eq!(fast, plain);
+        assert!(fast.iter().any(|a| *a != 0.25));
     }
 }
