@@ -73,16 +73,23 @@ fn gradient_and_jacobian_match_finite_differences() {
     }
 }
 
-#[test]
-fn the_fast_f32_path_matches_the_f64_blend_and_gradient() {
-    let space = common::space();
+/// The face of a fixed weight vector as the target, and another point.
+fn target_and_point(
+    space: &caricature3d::deformation::DeformationSpace,
+) -> (DeformationTarget, Vec<f64>) {
     let m = space.basis_len();
     let target_w: Vec<f64> = (0..2 * m).map(|k| 0.4 * ((k as f64 * 1.3).cos())).collect();
     let target = DeformationTarget::new(
         space,
         &space.reconstruct(&Weights::from_slice(&target_w)).unwrap(),
     );
-    let theta = test_point(m);
+    (target, test_point(m))
+}
+
+#[test]
+fn the_fast_f32_path_matches_the_f64_blend_and_gradient() {
+    let space = common::space();
+    let (target, theta) = target_and_point(space);
     let exact = blend(
         space.log_rotations(),
         space.stretches(),
@@ -118,13 +125,7 @@ fn the_fast_f32_path_matches_the_f64_blend_and_gradient() {
 #[test]
 fn the_one_pass_blend_and_gradient_equal_the_two_passes_bit_for_bit() {
     let space = common::space();
-    let m = space.basis_len();
-    let target_w: Vec<f64> = (0..2 * m).map(|k| 0.4 * ((k as f64 * 1.3).cos())).collect();
-    let target = DeformationTarget::new(
-        space,
-        &space.reconstruct(&Weights::from_slice(&target_w)).unwrap(),
-    );
-    let theta = test_point(m);
+    let (target, theta) = target_and_point(space);
     let separate = space.compact().blend(&theta);
     let (g_phi, g_s) = local_gradients(space, &separate, &target);
     let g_separate = space.compact().pull_back(&g_phi, &g_s);

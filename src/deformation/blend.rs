@@ -82,6 +82,33 @@ pub struct Blend {
 }
 
 impl Blend {
+    /// An empty blend with room for `n` vertices.
+    pub(crate) fn with_capacity(n: usize) -> Self {
+        Self {
+            rotation_vectors: Vec::with_capacity(n),
+            rotations: Vec::with_capacity(n),
+            stretches: Vec::with_capacity(n),
+        }
+    }
+
+    /// Appends one vertex's rotation vector, rotation and stretch.
+    pub(crate) fn push(&mut self, v: DVec3, r: DMat3, s: DMat3) {
+        self.rotation_vectors.push(v);
+        self.rotations.push(r);
+        self.stretches.push(s);
+    }
+
+    /// The vertex ranges' blends, one after the other.
+    pub(crate) fn concat(parts: impl IntoIterator<Item = Blend>, n: usize) -> Self {
+        let mut all = Self::with_capacity(n);
+        for p in parts {
+            all.rotation_vectors.extend(p.rotation_vectors);
+            all.rotations.extend(p.rotations);
+            all.stretches.extend(p.stretches);
+        }
+        all
+    }
+
     /// `T_i(w) = R_i S_i` (shape n).
     pub fn gradients(&self) -> Vec<DMat3> {
         self.rotations

@@ -79,30 +79,14 @@ impl CompactBasis {
         let (wr, ws) = self.weight_rows(theta);
         let (wr, ws) = (&wr, &ws);
         let parts: Vec<Blend> = crate::util::map_parts(ranges(n), |range| {
-            let mut out = Blend {
-                rotation_vectors: Vec::with_capacity(range.len()),
-                rotations: Vec::with_capacity(range.len()),
-                stretches: Vec::with_capacity(range.len()),
-            };
+            let mut out = Blend::with_capacity(range.len());
             for i in range {
                 let (v, r, s) = self.blend_vertex(i, wr, ws);
-                out.rotation_vectors.push(v);
-                out.rotations.push(r);
-                out.stretches.push(s);
+                out.push(v, r, s);
             }
             out
         });
-        let mut all = Blend {
-            rotation_vectors: Vec::with_capacity(n),
-            rotations: Vec::with_capacity(n),
-            stretches: Vec::with_capacity(n),
-        };
-        for p in parts {
-            all.rotation_vectors.extend(p.rotation_vectors);
-            all.rotations.extend(p.rotations);
-            all.stretches.extend(p.stretches);
-        }
-        all
+        Blend::concat(parts, n)
     }
 
     /// Pulls per-vertex gradients back to the weights:
@@ -140,11 +124,7 @@ impl CompactBasis {
         let (wr, ws) = self.weight_rows(theta);
         let (wr, ws) = (&wr, &ws);
         let parts: Vec<(Blend, Vec<f64>)> = crate::util::map_parts(ranges(n), |range| {
-            let mut out = Blend {
-                rotation_vectors: Vec::with_capacity(range.len()),
-                rotations: Vec::with_capacity(range.len()),
-                stretches: Vec::with_capacity(range.len()),
-            };
+            let mut out = Blend::with_capacity(range.len());
             let mut total = vec![0.0f64; 2 * stride];
             let mut acc = vec![0.0f32; 2 * stride];
             for (count, i) in range.enumerate() {
@@ -152,26 +132,13 @@ impl CompactBasis {
                 let (g_phi, g_s) = local(i, v, r, s);
                 self.accumulate_vertex(i, &g_phi, &g_s, &mut acc);
                 flush_every_256(count, &mut acc, &mut total);
-                out.rotation_vectors.push(v);
-                out.rotations.push(r);
-                out.stretches.push(s);
+                out.push(v, r, s);
             }
             flush(&mut acc, &mut total);
             (out, total)
         });
-        let mut all = Blend {
-            rotation_vectors: Vec::with_capacity(n),
-            rotations: Vec::with_capacity(n),
-            stretches: Vec::with_capacity(n),
-        };
-        let mut sums = Vec::with_capacity(parts.len());
-        for (p, total) in parts {
-            all.rotation_vectors.extend(p.rotation_vectors);
-            all.rotations.extend(p.rotations);
-            all.stretches.extend(p.stretches);
-            sums.push(total);
-        }
-        (all, self.sum_parts(sums))
+        let (blends, sums): (Vec<Blend>, Vec<Vec<f64>>) = parts.into_iter().unzip();
+        (Blend::concat(blends, n), self.sum_parts(sums))
     }
 
     /// `theta = (w_R, w_S)` (shape 2m) as two zero-padded f32 rows.
