@@ -294,3 +294,66 @@ pub fn max_edge_stretch(reference: &[DVec3], deformed: &[DVec3], triangles: &[[u
     }
     worst
 }
+
+/// Vertex pairs `(u, v)`, `u < v`, across an air gap: `v` is the nearest
+/// vertex to `u` within `radius` (the positions' units) such that each
+/// one's outward normal points at the other by at least `min_cos`
+/// (`n_u . (x_v - x_u) >= min_cos |x_v - x_u|` and the same from `v`), as
+/// the two sides of a crease or a closed eye do. Neighbours on a smooth
+/// surface see each other at about 90 degrees, so they are not paired.
+/// Sorted; each unordered pair once.
+pub fn facing_vertex_pairs(
+    positions: &[DVec3],
+    triangles: &[[u32; 3]],
+    radius: f64,
+    min_cos: f64,
+) -> Vec<(u32, u32)> {
+    use std::collections::HashMap;
+    let normals = vertex_normals(positions, triangles);
+    let cell = radius.max(1e-9);
+    let key = |v: DVec3| {
+        (
+            (v.x / cell).floor() as i64,
+            (v.y / cell).floor() as i64,
+            (v.z / cell).floor() as i64,
+        )
+    };
+    let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+    for (i, (p, n)) in positions.iter().zip(&normals).enumerate() {
+        if *n != DVec3::ZERO {
+            grid.entry(key(*p)).or_default().push(i as u32);
+        }
+    }
+    let mut pairs = Vec::new();
+    for (u, (pu, nu)) in positions.iter().zip(&normals).enumerate() {
+        if *nu == DVec3::ZERO {
+            continue;
+        }
+        let (x, y, z) = key(*pu);
+        let mut best: Option<(f64, u32)> = None;
+        for cx in x - 1..=x + 1 {
+            for cy in y - 1..=y + 1 {
+                for cz in z - 1..=z + 1 {
+                    for &v in grid.get(&(cx, cy, cz)).into_iter().flatten() {
+                        let d = positions[v as usize] - *pu;
+                        let len = d.length();
+                        if v as usize == u || len >= radius || len <= 0.0 {
+                            continue;
+                        }
+                        let facing = nu.dot(d) >= min_cos * len
+                            && normals[v as usize].dot(-d) >= min_cos * len;
+                        if facing && best.is_none_or(|(b, _)| len < b) {
+                            best = Some((len, v));
+                        }
+                    }
+                }
+            }
+        }
+        if let Some((_, v)) = best {
+            pairs.push((u.min(v as usize) as u32, u.max(v as usize) as u32));
+        }
+    }
+    pairs.sort_unstable();
+    pairs.dedup();
+    pairs
+}

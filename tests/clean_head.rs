@@ -12,7 +12,7 @@ use caricature3d::mesh::{
     count_crossing_triangle_pairs, count_folds, lip_triangles, max_edge_stretch,
 };
 
-const DEV: [u32; 10] = [1, 3, 6, 10, 13, 21, 23, 30, 36, 44];
+const DEV: [u32; 10] = common::DEV_IDS;
 
 struct Quality {
     crossing: usize,

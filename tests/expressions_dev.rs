@@ -129,6 +129,20 @@ fn sides() -> (usize, usize) {
 }
 
 fn figures(r: &FitResult, t: &ExpressionTargets) -> Figures {
+    let p = &r.positions;
+    let all_crossings = t
+        .names
+        .iter()
+        .map(|n| crossings(&t.head_at(p, n, 1.0).expect(n)))
+        .sum::<usize>();
+    Figures {
+        all_crossings,
+        ..figures_without_all(r, t)
+    }
+}
+
+/// [`figures`] without the sum over all targets (`all_crossings` 0).
+fn figures_without_all(r: &FitResult, t: &ExpressionTargets) -> Figures {
     let (left_eye, left_corner) = sides();
     let right_eye = 78 - left_eye; // 36 <-> 42
     let right_corner = 102 - left_corner; // 48 <-> 54
@@ -143,7 +157,6 @@ fn figures(r: &FitResult, t: &ExpressionTargets) -> Figures {
         |q: &[DVec3], k: usize| r.camera.project_up(q[lm(k)]).y - r.camera.project_up(p[lm(k)]).y;
     let smile_left_up = up(&at("mouthSmileLeft"), left_corner);
     let smile_right_up = up(&at("mouthSmileRight"), right_corner);
-    let all_crossings = t.names.iter().map(|n| crossings(&at(n))).sum::<usize>();
     Figures {
         mouth_gain,
         blink_left,
@@ -151,7 +164,7 @@ fn figures(r: &FitResult, t: &ExpressionTargets) -> Figures {
         smile_left_up,
         smile_right_up,
         jaw_crossings: crossings(&jaw),
-        all_crossings,
+        all_crossings: 0,
     }
 }
 
@@ -171,20 +184,40 @@ fn arkit_names_cover_ict() {
     assert!(!names.iter().any(|m| m == "tongueOut"));
 }
 
+/// Crossing pairs away from the lips of each named target at weight 1.
+fn target_crossings(r: &FitResult, t: &ExpressionTargets, names: &[&str]) -> Vec<usize> {
+    names
+        .iter()
+        .map(|n| crossings(&t.head_at(&r.positions, n, 1.0).expect(n)))
+        .collect()
+}
+
+/// Targets that must add no crossing triangle pairs away from the lips.
+const CLEAN_TARGETS: [&str; 5] = [
+    "jawOpen",
+    "mouthSmileLeft",
+    "mouthSmileRight",
+    "browInnerUp",
+    "mouthPucker",
+];
+
 #[test]
 fn expressions_move_the_dev_caricatures_as_named() {
-    for n in [1u32, 6, 30] {
+    let model = common::face_model();
+    let ict_blinks: Vec<usize> = ["eyeBlink_L", "eyeBlink_R"]
+        .iter()
+        .map(|n| crossings(&model.load_positions(n).expect(n)))
+        .collect();
+    let mut blinks = Vec::new();
+    for n in common::DEV_IDS {
         let r = fit_dev(n);
         let t = targets(&r, Transfer::Composed);
-        let f = figures(&r, &t);
+        let f = figures_without_all(&r, &t);
+        let clean = target_crossings(&r, &t, &CLEAN_TARGETS);
+        let blink = target_crossings(&r, &t, &["eyeBlinkLeft", "eyeBlinkRight"]);
         eprintln!(
-            "dev {n}: mouth +{:.2} eye dist, blink L {:.2} R {:.2}, smile up L {:.1} R {:.1} px, jaw crossings {}",
-            f.mouth_gain,
-            f.blink_left,
-            f.blink_right,
-            f.smile_left_up,
-            f.smile_right_up,
-            f.jaw_crossings
+            "dev {n}: mouth +{:.2} eye dist, blink L {:.2} R {:.2}, smile up L {:.1} R {:.1} px, crossings {clean:?}, blinks {blink:?}",
+            f.mouth_gain, f.blink_left, f.blink_right, f.smile_left_up, f.smile_right_up,
         );
         assert!(
             f.mouth_gain >= 0.25,
@@ -204,7 +237,20 @@ fn expressions_move_the_dev_caricatures_as_named() {
         assert!(f.smile_left_up > 0.0, "dev {n}: mouthSmileLeft");
         assert!(f.smile_right_up > 0.0, "dev {n}: mouthSmileRight");
         assert_eq!(crossings(&r.positions), 0, "dev {n}: the fit");
-        assert_eq!(f.jaw_crossings, 0, "dev {n}: jawOpen crossings");
+        for (name, c) in CLEAN_TARGETS.iter().zip(&clean) {
+            assert_eq!(*c, 0, "dev {n}: {name} crosses {c} pairs");
+        }
+        blinks.push(blink);
+    }
+    // Closed lids touch, in ICT's own blinks too (38 and 36 pairs): on
+    // average over the dev set, the caricature's blinks cross no more.
+    for side in 0..2 {
+        let mean = blinks.iter().map(|b| b[side] as f64).sum::<f64>() / blinks.len() as f64;
+        assert!(
+            mean <= ict_blinks[side] as f64,
+            "blink {side}: mean {mean} pairs against ICT's {}",
+            ict_blinks[side]
+        );
     }
 }
 
@@ -346,7 +392,7 @@ fn expressions_table() {
     );
     let dev: Vec<u32> = std::env::var("DEV")
         .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
-        .unwrap_or(vec![1, 3, 6, 10, 13, 21, 23, 30, 36, 44]);
+        .unwrap_or(common::DEV_IDS.to_vec());
     for n in dev {
         let r = fit_dev(n);
         for (name, tr) in [

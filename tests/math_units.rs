@@ -292,6 +292,30 @@ fn crossing_triangle_pairs_are_counted() {
     assert_eq!(count_crossing_triangle_pairs(&gp, &gt, &|_| false), 0);
 }
 
+/// Two sheets facing each other across a 0.5 gap pair each vertex with the
+/// one across; one sheet alone, or two sheets that face the same way (one
+/// above the other's back), pair nothing.
+#[test]
+fn facing_vertex_pairs_find_the_two_sides_of_a_gap() {
+    use caricature3d::mesh::facing_vertex_pairs;
+    let n = 6;
+    let (a, ta) = grid(n);
+    assert!(facing_vertex_pairs(&a, &ta, 1.0, 0.5).is_empty());
+    let k = a.len() as u32;
+    let mut p = a.clone();
+    p.extend(a.iter().map(|v| *v + DVec3::new(0.0, 0.0, 0.5)));
+    let mut facing = ta.clone();
+    facing.extend(ta.iter().map(|t| [t[0] + k, t[2] + k, t[1] + k]));
+    let pairs = facing_vertex_pairs(&p, &facing, 1.0, 0.5);
+    let expected: Vec<(u32, u32)> = (0..k).map(|i| (i, i + k)).collect();
+    assert_eq!(pairs, expected);
+    let mut same_way = ta.clone();
+    same_way.extend(ta.iter().map(|t| [t[0] + k, t[1] + k, t[2] + k]));
+    assert!(facing_vertex_pairs(&p, &same_way, 1.0, 0.5).is_empty());
+    // Beyond the radius, nothing.
+    assert!(facing_vertex_pairs(&p, &facing, 0.4, 0.5).is_empty());
+}
+
 /// Bad input to public functions is an error, never a panic: a polygon
 /// with fewer than three vertices (an empty `f` line's polygon underflowed
 /// `len() - 1`), and landmark RMS of fewer than 68 points (an index panic).

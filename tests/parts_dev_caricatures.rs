@@ -17,7 +17,7 @@ use caricature3d::parts::{
 use caricature3d::pipeline::{AssembledHead, assemble_head};
 use glam::DVec2;
 
-const DEV: [u32; 10] = [1, 3, 6, 10, 13, 21, 23, 30, 36, 44];
+const DEV: [u32; 10] = common::DEV_IDS;
 
 fn polygon_area(p: &[DVec2]) -> f64 {
     let mut a = 0.0;

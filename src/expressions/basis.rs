@@ -27,6 +27,7 @@ use crate::face_model::FaceModel;
 use crate::geometry::polar::polar_decomposition;
 use crate::geometry::rotation::log_rotation;
 use crate::lm::LmSettings;
+use crate::mesh::{facing_vertex_pairs, near_lips};
 
 /// One expression's deformation against the reference, per vertex.
 #[derive(Clone, Debug, PartialEq)]
@@ -52,7 +53,39 @@ pub struct ExpressionBasis {
     pub offsets: Vec<Vec<DVec3>>,
     /// ICT's neutral head (shape 11248, cm), the offsets' base.
     pub neutral: Vec<DVec3>,
+    /// Vertex pairs of the space's reference across an air gap (the crease
+    /// under the chin, the lids' margins, the lips: [`facing_vertex_pairs`]
+    /// within [`FACING_RADIUS_CM`]), whose gaps the composed transfer keeps
+    /// from closing further than ICT's own expression closes them.
+    pub facing_pairs: Vec<(u32, u32)>,
 }
+
+/// [`facing_vertex_pairs`] of the space's reference, less those near the
+/// lips (within a quarter of the mouth width of a lip landmark vertex, as
+/// "away from the lips" is measured): the lips' own contact is the
+/// expression's, and the mouth's parts fill it.
+fn gap_pairs(space: &DeformationSpace) -> Vec<(u32, u32)> {
+    let reference = space.reference();
+    let l = space.landmark_sets().landmarks;
+    let near = near_lips(&reference.positions, &l[48..68], [l[48], l[54]], 0.25);
+    facing_vertex_pairs(
+        &reference.positions,
+        &reference.triangles,
+        FACING_RADIUS_CM,
+        FACING_MIN_COS,
+    )
+    .into_iter()
+    .filter(|&(u, v)| !near[u as usize] && !near[v as usize])
+    .collect()
+}
+
+/// How far apart (cm, on the reference) two sides of a gap may be to be
+/// watched by the composed transfer.
+pub const FACING_RADIUS_CM: f64 = 4.0;
+
+/// How squarely two sides of a gap must face each other (cosine of the
+/// angle between each one's normal and the line to the other: 60 degrees).
+pub const FACING_MIN_COS: f64 = 0.25;
 
 impl ExpressionBasis {
     /// The fields (and with `project`, `e_k`) of every expression of
@@ -141,6 +174,7 @@ impl ExpressionBasis {
             weights: project.then_some(weights),
             offsets,
             neutral: neutral.clone(),
+            facing_pairs: gap_pairs(space),
         })
     }
 }

@@ -67,6 +67,25 @@ pub struct FittedFrame {
     pub lid_green: Vec<Vec<f64>>,
 }
 
+/// A gap held by [`FittedFrame::keep_gaps`]: `p_u - p_v` on the head
+/// becomes `want` (cm), through `green = K^-1 (e_u - e_v)` (shape 11248).
+struct HeldGap {
+    u: usize,
+    v: usize,
+    want: DVec3,
+    green: Vec<f64>,
+}
+
+/// Rounds of [`FittedFrame::keep_gaps`] that look for closed gaps.
+pub const GAP_ROUNDS: usize = 6;
+
+/// The most gaps one expression holds (each costs one solve with `K`).
+pub const GAP_MAX_HELD: usize = 400;
+
+/// A facing pair is held once the transfer has closed it to less than this
+/// fraction of the gap ICT's expression leaves (measured along that gap).
+pub const GAP_CLOSED_FRACTION: f64 = 0.5;
+
 /// Landmark pairs (upper lid, lower lid) of the 68-point scheme.
 pub const LID_PAIRS: [(usize, usize); 4] = [(37, 41), (38, 40), (43, 47), (44, 46)];
 
@@ -149,52 +168,177 @@ impl FittedFrame {
         )
     }
 
-    /// Makes each lid pair's gap in `p` (a reconstruction, to be added to the
-    /// head as `p - head_rebuilt`) what ICT's expression `k` does to it in
-    /// proportion: `gap = (|gap_k| / |gap_0|) gap_head` on ICT's meshes and
-    /// the head, by the least change of Eq. 8's energy (Lagrange multipliers
-    /// on the pair differences, solved per coordinate). Poisson
-    /// reconstruction alone spreads a lid's travel over the face, so a
-    /// caricature's larger eyes would stay partly open.
-    fn keep_lid_ratios(&self, basis: &ExpressionBasis, k: usize, p: &mut [DVec3]) {
-        let c = self.lid_pairs.len();
-        if c == 0 || basis.neutral.len() != p.len() {
+    /// Holds gaps of `p` (a reconstruction, to be added to the head as
+    /// `p - head_rebuilt`) where ICT's expression `k` says they should be.
+    ///
+    /// - Each lid pair's gap becomes `(|gap_k| / |gap_0|) gap_head` (on
+    ///   ICT's meshes and the head): Poisson reconstruction alone spreads a
+    ///   lid's travel over the face, so a caricature's larger eyes would
+    ///   stay partly open.
+    /// - Each of the basis's facing pairs (two sides of an air gap) that the
+    ///   transfer has closed to less than half of what ICT's expression
+    ///   leaves of it, `want = (|gap_k| / |gap_0|) R R_k R^T gap_head` with
+    ///   `R_k` the turn of ICT's gap and `R` the head's rotation, is held at
+    ///   `want` too, pairs found round by round (at most [`GAP_ROUNDS`]):
+    ///   a caricature's chin drawn close to its neck would otherwise fold
+    ///   into the neck when the jaw opens.
+    ///
+    /// Every held gap is met by the least change of Eq. 8's energy:
+    /// Lagrange multipliers on the pair differences, through `K^-1 (e_u -
+    /// e_v)` with `K` the anchored Poisson matrix, solved per coordinate
+    /// from the unheld `p`.
+    fn keep_gaps(
+        &self,
+        space: &DeformationSpace,
+        basis: &ExpressionBasis,
+        k: usize,
+        p: &mut [DVec3],
+    ) {
+        if basis.neutral.len() != p.len() {
             return;
         }
         let neutral = &basis.neutral;
         let offsets = &basis.offsets[k];
+        let ict_gaps = |u: usize, v: usize| {
+            let g0 = neutral[u] - neutral[v];
+            (g0, g0 + offsets[u] - offsets[v])
+        };
+        let mut held: Vec<HeldGap> = self
+            .lid_pairs
+            .iter()
+            .zip(&self.lid_green)
+            .map(|(&(u, v), green)| {
+                let (g0, gk) = ict_gaps(u, v);
+                let ratio = if g0.length() > 1e-9 {
+                    gk.length() / g0.length()
+                } else {
+                    1.0
+                };
+                HeldGap {
+                    u,
+                    v,
+                    want: ratio * (self.head[u] - self.head[v]),
+                    green: green.clone(),
+                }
+            })
+            .collect();
+        let unheld = p.to_vec();
+        let mut q = self.hold(&held, &unheld).unwrap_or_else(|| unheld.clone());
+        // One held gap per vertex: two gaps sharing a vertex can ask for
+        // contradicting moves. The bound on how far holding may move a
+        // vertex guards against a near-singular set of gaps.
+        let mut held_vertex = vec![false; p.len()];
+        for g in &held {
+            held_vertex[g.u] = true;
+            held_vertex[g.v] = true;
+        }
+        let reach =
+            2.0 * offsets.iter().map(|d| d.length()).fold(0.0, f64::max) * self.scale.max(1.0);
+        for _ in 0..GAP_ROUNDS {
+            let closed: Vec<(usize, usize, DVec3)> = basis
+                .facing_pairs
+                .iter()
+                .map(|&(u, v)| (u as usize, v as usize))
+                .filter(|&(u, v)| !held_vertex[u] && !held_vertex[v])
+                .filter_map(|(u, v)| {
+                    let (g0, gk) = ict_gaps(u, v);
+                    let (l0, lk) = (g0.length(), gk.length());
+                    // Only gaps ICT's expression does not open: an opening
+                    // (the lips under jawOpen) is the caricature's own.
+                    if l0 <= 1e-9 || lk <= 1e-9 || lk > l0 {
+                        return None;
+                    }
+                    let turn =
+                        glam::DMat3::from_quat(glam::DQuat::from_rotation_arc(g0 / l0, gk / lk));
+                    let head_gap = self.head[u] - self.head[v];
+                    let want =
+                        (lk / l0) * (self.rotation * turn * self.rotation.transpose() * head_gap);
+                    let now =
+                        head_gap + (q[u] - q[v]) - (self.head_rebuilt[u] - self.head_rebuilt[v]);
+                    let len = want.length();
+                    (len > 1e-9 && now.dot(want / len) < GAP_CLOSED_FRACTION * len)
+                        .then_some((u, v, want))
+                })
+                .collect();
+            let mut closed_once = Vec::with_capacity(closed.len());
+            for (u, v, want) in closed {
+                if closed_once.len() + held.len() < GAP_MAX_HELD
+                    && !held_vertex[u]
+                    && !held_vertex[v]
+                {
+                    held_vertex[u] = true;
+                    held_vertex[v] = true;
+                    closed_once.push((u, v, want));
+                }
+            }
+            let closed = closed_once;
+            if closed.is_empty() {
+                break;
+            }
+            let n = p.len();
+            let mut rhs = faer::Mat::<f64>::zeros(n, closed.len());
+            for (c, &(u, v, _)) in closed.iter().enumerate() {
+                rhs[(u, c)] += 1.0;
+                rhs[(v, c)] -= 1.0;
+            }
+            space.precomputation().solve_in_place(rhs.as_mut());
+            for (c, &(u, v, want)) in closed.iter().enumerate() {
+                held.push(HeldGap {
+                    u,
+                    v,
+                    want,
+                    green: (0..n).map(|i| rhs[(i, c)]).collect(),
+                });
+            }
+            match self.hold(&held, &unheld) {
+                Some(next)
+                    if next
+                        .iter()
+                        .zip(&unheld)
+                        .all(|(a, b)| a.distance(*b) <= reach) =>
+                {
+                    q = next
+                }
+                _ => break,
+            }
+        }
+        p.copy_from_slice(&q);
+    }
+
+    /// `p` changed by the least Eq. 8 energy so that every gap in `held`
+    /// is its `want` on the head; `None` where the multipliers' system is
+    /// singular.
+    fn hold(&self, held: &[HeldGap], p: &[DVec3]) -> Option<Vec<DVec3>> {
+        let c = held.len();
+        if c == 0 {
+            return Some(p.to_vec());
+        }
         let mut m = faer::Mat::<f64>::zeros(c, c);
         let mut r = faer::Mat::<f64>::zeros(c, 3);
-        for (i, &(u, l)) in self.lid_pairs.iter().enumerate() {
-            let g0 = neutral[u] - neutral[l];
-            let gk = (neutral[u] + offsets[u]) - (neutral[l] + offsets[l]);
-            let ratio = if g0.length() > 1e-9 {
-                gk.length() / g0.length()
-            } else {
-                1.0
-            };
-            let head_gap = self.head[u] - self.head[l];
-            let now = head_gap + (p[u] - p[l]) - (self.head_rebuilt[u] - self.head_rebuilt[l]);
-            let want = ratio * head_gap;
-            let need = want - now;
+        for (i, g) in held.iter().enumerate() {
+            let now = (self.head[g.u] - self.head[g.v]) + (p[g.u] - p[g.v])
+                - (self.head_rebuilt[g.u] - self.head_rebuilt[g.v]);
+            let need = g.want - now;
             for a in 0..3 {
                 r[(i, a)] = need[a];
             }
-            for (j, g) in self.lid_green.iter().enumerate() {
-                m[(i, j)] = g[u] - g[l];
+            for (j, h) in held.iter().enumerate() {
+                m[(i, j)] = h.green[g.u] - h.green[g.v];
             }
         }
         use faer::linalg::solvers::Solve as _;
-        let lu = m.as_ref().partial_piv_lu().solve(r.as_ref());
-        if (0..c).any(|j| (0..3).any(|a| !lu[(j, a)].is_finite())) {
-            return;
+        let lambda = m.as_ref().partial_piv_lu().solve(r.as_ref());
+        if (0..c).any(|j| (0..3).any(|a| !lambda[(j, a)].is_finite())) {
+            return None;
         }
-        for (j, g) in self.lid_green.iter().enumerate() {
-            let lambda = DVec3::new(lu[(j, 0)], lu[(j, 1)], lu[(j, 2)]);
-            for (q, gi) in p.iter_mut().zip(g) {
-                *q += *gi * lambda;
+        let mut q = p.to_vec();
+        for (j, h) in held.iter().enumerate() {
+            let l = DVec3::new(lambda[(j, 0)], lambda[(j, 1)], lambda[(j, 2)]);
+            for (qi, gi) in q.iter_mut().zip(&h.green) {
+                *qi += *gi * l;
             }
         }
+        Some(q)
     }
 
     /// `s R p + t + correction` (shape 11248, cm).
@@ -244,7 +388,7 @@ impl FittedFrame {
                     })
                     .collect();
                 let mut p = self.rebuild(space, &t);
-                self.keep_lid_ratios(basis, k, &mut p);
+                self.keep_gaps(space, basis, k, &mut p);
                 Ok(self
                     .head
                     .iter()

@@ -60,6 +60,9 @@ pub fn shared_space() -> std::sync::Arc<DeformationSpace> {
         .clone()
 }
 
+/// The ten development caricatures of ../shared/caricature-data/dev.
+pub const DEV_IDS: [u32; 10] = [1, 3, 6, 10, 13, 21, 23, 30, 36, 44];
+
 /// A development caricature in ../shared (image, landmarks), read in place.
 pub fn dev_caricature(n: u32) -> (PathBuf, PathBuf) {
     let dir = shared_dir().join("caricature-data/dev");
