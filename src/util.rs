@@ -104,6 +104,18 @@ pub fn write_bytes_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> 
     write_atomically(path, |w| w.write_all(bytes))
 }
 
+/// Turns faer's own (rayon) parallelism off for the process, as the binary
+/// does first thing. faer's parallel kernels round differently from its
+/// sequential ones (one f32 ulp in a blink target of dev 3 between `fit`
+/// and a two-worker `batch`, which ran faer sequentially), and the
+/// project's own passes split their work themselves ([`map_parts`],
+/// [`join`]), so the written files never depend on how faer schedules.
+/// The fit's time did not change (dev 3, release, interleaved: 74-94 ms
+/// against 75-82 ms).
+pub fn sequential_linear_algebra() {
+    faer::set_global_parallelism(faer::Par::Seq);
+}
+
 thread_local! {
     /// Set inside [`on_one_thread`]: split passes run on the calling thread.
     static PASSES_ON_ONE_THREAD: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
@@ -124,6 +136,30 @@ pub fn on_one_thread<R>(f: impl FnOnce() -> R) -> R {
     }
     let _restore = Restore(PASSES_ON_ONE_THREAD.with(|c| c.replace(true)));
     f()
+}
+
+/// `(a(), b())`: `b` on a scoped thread named `name` while `a` runs on the
+/// calling thread, or both on the calling thread inside [`on_one_thread`].
+/// A panic in either is propagated.
+pub fn join<A: Send, B: Send>(
+    name: &str,
+    a: impl FnOnce() -> A,
+    b: impl FnOnce() -> B + Send,
+) -> (A, B) {
+    if PASSES_ON_ONE_THREAD.with(|c| c.get()) {
+        return (a(), b());
+    }
+    std::thread::scope(|scope| {
+        let handle = std::thread::Builder::new()
+            .name(name.into())
+            .spawn_scoped(scope, b)
+            .expect("spawn a scoped thread");
+        let ra = a();
+        let rb = handle
+            .join()
+            .unwrap_or_else(|e| std::panic::resume_unwind(e));
+        (ra, rb)
+    })
 }
 
 /// `[f(p) for p in parts]`, in order: one named scoped thread per part after

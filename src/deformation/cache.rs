@@ -146,16 +146,43 @@ pub fn save(space: &DeformationSpace, path: &Path, key: u64) -> std::io::Result<
 }
 
 /// Reads and verifies the cache at `path`, expecting `key`.
+///
+/// The file is mapped into memory rather than read (an 80 MB copy and its
+/// page faults were a third of the load). The cache is only ever replaced
+/// by renaming a new file over it (`write_bytes_atomically`), never
+/// rewritten in place, so the mapped file does not change while it is
+/// decoded; another program truncating it meanwhile would end the process
+/// (SIGBUS). Where mapping fails, the file is read.
 pub fn load(path: &Path, key: u64) -> Result<DeformationSpace, LoadError> {
-    let bytes = std::fs::read(path).map_err(|e| LoadError::Unusable(e.to_string()))?;
-    load_bytes(&bytes, key)
+    let file = std::fs::File::open(path).map_err(|e| LoadError::Unusable(e.to_string()))?;
+    // SAFETY: see above; the map is read only and dropped before returning.
+    match unsafe { memmap2::MmapOptions::new().populate().map(&file) } {
+        Ok(map) => load_bytes(&map, key),
+        Err(_) => {
+            let bytes = std::fs::read(path).map_err(|e| LoadError::Unusable(e.to_string()))?;
+            load_bytes(&bytes, key)
+        }
+    }
 }
 
-/// Verifies a whole cache file's bytes (header, key, checksum) and decodes it.
+/// Verifies a whole cache file's bytes (header, key, checksum) and decodes
+/// it: the checksum on a second thread while the payload is decoded (the
+/// decoder checks every count and index, so a corrupt payload decodes to an
+/// error or to a space that is then thrown away).
 pub fn load_bytes(bytes: &[u8], key: u64) -> Result<DeformationSpace, LoadError> {
-    let payload = verify(bytes, key).map_err(LoadError::Unusable)?;
-    space_from_payload(payload)
+    let (payload, sum) = verify_header(bytes, key).map_err(LoadError::Unusable)?;
+    let (space, sum_ok) = crate::util::join(
+        "cache-checksum",
+        || space_from_payload(payload),
+        || hash_bytes(payload) == sum,
+    );
+    if !sum_ok {
+        return Err(LoadError::Unusable(CHECKSUM_MISMATCH.into()));
+    }
+    space
 }
+
+const CHECKSUM_MISMATCH: &str = "checksum mismatch (corrupt)";
 
 /// Decodes a payload (the bytes after the header, already verified) into a
 /// space. The entry point of the cache fuzz target, which skips the checksum
@@ -175,6 +202,16 @@ pub fn space_from_payload(payload: &[u8]) -> Result<DeformationSpace, LoadError>
 }
 
 fn verify(bytes: &[u8], key: u64) -> Result<&[u8], String> {
+    let (payload, sum) = verify_header(bytes, key)?;
+    if hash_bytes(payload) != sum {
+        return Err(CHECKSUM_MISMATCH.into());
+    }
+    Ok(payload)
+}
+
+/// The header's checks (magic, version, key, length); the payload and the
+/// checksum it announces.
+fn verify_header(bytes: &[u8], key: u64) -> Result<(&[u8], u64), String> {
     if bytes.len() < 36 || &bytes[..8] != MAGIC {
         return Err("not a caricature3d cache file".into());
     }
@@ -197,10 +234,7 @@ fn verify(bytes: &[u8], key: u64) -> Result<&[u8], String> {
             payload.len()
         ));
     }
-    if hash_bytes(payload) != sum {
-        return Err("checksum mismatch (corrupt)".into());
-    }
-    Ok(payload)
+    Ok((payload, sum))
 }
 
 struct Parts {

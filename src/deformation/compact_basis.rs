@@ -53,15 +53,23 @@ impl CompactBasis {
         let stride = m.div_ceil(8) * 8;
         let block = 9 * stride;
         let mut data = vec![0.0f32; n * block];
-        for l in 0..m {
-            let cr = log_rotations.col(l);
-            let cs = stretches.col(l);
-            for i in 0..n {
-                for k in 0..3 {
-                    data[i * block + k * stride + l] = cr[3 * i + k] as f32;
-                }
-                for k in 0..6 {
-                    data[i * block + (3 + k) * stride + l] = cs[6 * i + k] as f32;
+        // Tiles of vertices, so that the scattered writes of all m columns
+        // stay in cache (one pass over the whole layout per column was 4 GB
+        // of memory traffic).
+        const TILE: usize = 64;
+        for start in (0..n).step_by(TILE) {
+            let tile = start..(start + TILE).min(n);
+            for l in 0..m {
+                let cr = log_rotations.col(l);
+                let cs = stretches.col(l);
+                for i in tile.clone() {
+                    let out = &mut data[i * block..(i + 1) * block];
+                    for k in 0..3 {
+                        out[k * stride + l] = cr[3 * i + k] as f32;
+                    }
+                    for k in 0..6 {
+                        out[(3 + k) * stride + l] = cs[6 * i + k] as f32;
+                    }
                 }
             }
         }

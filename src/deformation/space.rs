@@ -247,8 +247,6 @@ impl DeformationSpace {
         weight_hessian: Option<Mat<f64>>,
     ) -> Result<Self, SpaceError> {
         let n = reference.vertex_count();
-        let edge_weights = cotangent_weights(&reference.positions, &reference.triangles);
-        let edge_moments = edge_second_moments(&reference.positions, &edge_weights);
         let face_width = crate::mesh::x_extent(
             &reference.positions,
             0..crate::face_model::FACE_AREA_VERTICES.min(n),
@@ -260,14 +258,27 @@ impl DeformationSpace {
                     .total_cmp(&reference.positions[b].z)
             })
             .unwrap_or(0);
-        let precomputation = ReconstructionPrecomputation::new(n, &edge_weights, anchor)?;
-        let compact = super::compact_basis::CompactBasis::new(&log_rotations, &stretches);
-        let weight_hessian = match weight_hessian {
-            Some(h) => h,
-            None => {
-                super::weight_hessian::hessian_at_zero(&log_rotations, &stretches, &edge_moments)
-            }
-        };
+        // The f32 layout on a second thread while the Poisson system is
+        // factored: they were most of the decode time of a cache load.
+        let (rest, compact) = crate::util::join(
+            "space-compact-basis",
+            || {
+                let edge_weights = cotangent_weights(&reference.positions, &reference.triangles);
+                let edge_moments = edge_second_moments(&reference.positions, &edge_weights);
+                let precomputation = ReconstructionPrecomputation::new(n, &edge_weights, anchor)?;
+                let weight_hessian = match weight_hessian {
+                    Some(h) => h,
+                    None => super::weight_hessian::hessian_at_zero(
+                        &log_rotations,
+                        &stretches,
+                        &edge_moments,
+                    ),
+                };
+                Ok::<_, SpaceError>((edge_weights, edge_moments, precomputation, weight_hessian))
+            },
+            || super::compact_basis::CompactBasis::new(&log_rotations, &stretches),
+        );
+        let (edge_weights, edge_moments, precomputation, weight_hessian) = rest?;
         let landmark_template =
             LandmarkTemplate::from_reference(&reference.positions, &landmark_sets.landmarks);
         Ok(Self {

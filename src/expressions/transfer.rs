@@ -326,8 +326,10 @@ impl FittedFrame {
                 m[(i, j)] = h.green[g.u] - h.green[g.v];
             }
         }
+        // `m` is `D K^-1 D^T` (D the pair differences): symmetric positive
+        // definite while the pairs are independent.
         use faer::linalg::solvers::Solve as _;
-        let lambda = m.as_ref().partial_piv_lu().solve(r.as_ref());
+        let lambda = m.as_ref().llt(faer::Side::Lower).ok()?.solve(r.as_ref());
         if (0..c).any(|j| (0..3).any(|a| !lambda[(j, a)].is_finite())) {
             return None;
         }

@@ -60,8 +60,19 @@ pub fn face_outline(landmarks_px: &[[f64; 2]]) -> Vec<DVec2> {
 /// Signed distance-like weight of `q` inside `polygon`: 1 well inside,
 /// 0 outside, ramping over `feather` pixels at the edge.
 fn inside_weight(polygon: &[DVec2], q: DVec2, feather: f64) -> f64 {
+    match inside_and_distance(polygon, q) {
+        (true, nearest) => (nearest / feather.max(1e-9)).min(1.0),
+        (false, _) => 0.0,
+    }
+}
+
+/// Whether `q` is inside `polygon` (even-odd) and its distance to the
+/// polygon's boundary.
+fn inside_and_distance(polygon: &[DVec2], q: DVec2) -> (bool, f64) {
     let mut inside = false;
-    let mut nearest = f64::INFINITY;
+    // Squared distances, one square root at the end: the texture bake needs
+    // this per visible texel, and a root per edge was a third of its time.
+    let mut nearest2 = f64::INFINITY;
     for i in 0..polygon.len() {
         let (a, b) = (polygon[i], polygon[(i + 1) % polygon.len()]);
         if (a.y > q.y) != (b.y > q.y) && q.x < a.x + (q.y - a.y) / (b.y - a.y) * (b.x - a.x) {
@@ -69,12 +80,69 @@ fn inside_weight(polygon: &[DVec2], q: DVec2, feather: f64) -> f64 {
         }
         let d = b - a;
         let t = ((q - a).dot(d) / d.length_squared().max(1e-12)).clamp(0.0, 1.0);
-        nearest = nearest.min((a + d * t - q).length());
+        nearest2 = nearest2.min((a + d * t - q).length_squared());
     }
-    if inside {
-        (nearest / feather.max(1e-9)).min(1.0)
-    } else {
-        0.0
+    (inside, nearest2.sqrt())
+}
+
+/// [`inside_weight`] of one outline, looked up through a grid of cells of
+/// `feather` pixels over the image: a cell whose centre lies at least
+/// `feather` plus half the cell's diagonal from the outline is wholly
+/// inside (weight 1) or wholly outside (weight 0), so only the cells along
+/// the outline compute the weight. Exact: the same values as
+/// [`inside_weight`] everywhere.
+struct OutlineWeight<'a> {
+    polygon: &'a [DVec2],
+    feather: f64,
+    cell: f64,
+    columns: usize,
+    rows: usize,
+    /// Per cell: `None` to compute, or the weight of the whole cell.
+    known: Vec<Option<f64>>,
+}
+
+impl<'a> OutlineWeight<'a> {
+    /// For `polygon` in an image of `size` pixels (width, height).
+    fn new(polygon: &'a [DVec2], feather: f64, size: [usize; 2]) -> Self {
+        let cell = feather.max(1.0);
+        let columns = (size[0] as f64 / cell).ceil() as usize + 1;
+        let rows = (size[1] as f64 / cell).ceil() as usize + 1;
+        let half_diagonal = 0.5 * cell * std::f64::consts::SQRT_2;
+        let mut known = Vec::with_capacity(columns * rows);
+        for j in 0..rows {
+            for i in 0..columns {
+                let centre = DVec2::new((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
+                let (inside, distance) = inside_and_distance(polygon, centre);
+                known.push(if inside && distance >= feather + half_diagonal {
+                    Some(1.0)
+                } else if !inside && distance > half_diagonal {
+                    Some(0.0)
+                } else {
+                    None
+                });
+            }
+        }
+        Self {
+            polygon,
+            feather,
+            cell,
+            columns,
+            rows,
+            known,
+        }
+    }
+
+    fn at(&self, q: DVec2) -> f64 {
+        let (i, j) = ((q.x / self.cell).floor(), (q.y / self.cell).floor());
+        if i >= 0.0
+            && j >= 0.0
+            && (i as usize) < self.columns
+            && (j as usize) < self.rows
+            && let Some(w) = self.known[j as usize * self.columns + i as usize]
+        {
+            return w;
+        }
+        inside_weight(self.polygon, q, self.feather)
     }
 }
 
@@ -139,79 +207,104 @@ pub fn bake_texture(
     let sample = |p: DVec2| sample_bilinear(image, [p.x, p.y]);
     let outline = face_outline(&result.projected_px);
     let feather = 0.03 * result.camera.scale * 18.0;
+    let outline_weight = OutlineWeight::new(&outline, feather, [iw, ih]);
     let size = TEXTURE_SIZE as usize;
     let tol = 0.01 * result.camera.scale.recip().max(0.0) + 1e-3;
     let depth_tol = 0.3; // cm: surface points this close behind the front surface count as seen
-    // Rasterise in texture space: per texel the visibility weight and colour.
-    let mut colour = vec![[0.0f64; 3]; size * size];
-    let mut weight = vec![-1.0f64; size * size];
+    // Rasterise in texture space: per texel the visibility weight and colour,
+    // in bands of rows on named threads (`util::map_parts`). Each texel's
+    // result depends on the triangles alone, taken in order, so the texture
+    // does not depend on the number of bands.
     let to_tex = |k: usize| {
         DVec2::new(
             uv[k][0] as f64 * size as f64,
             (1.0 - uv[k][1] as f64) * size as f64,
         )
     };
-    let (mut sum, mut count) = ([0.0f64; 3], 0.0f64);
-    for t in triangles {
-        let [a, b, c] = t.map(|i| i as usize);
-        let (ta, tb, tc) = (to_tex(a), to_tex(b), to_tex(c));
-        // Triangles across the seam at the back wrap around the texture: they
-        // stay uniform fill.
-        if (ta.x - tb.x)
-            .abs()
-            .max((tb.x - tc.x).abs())
-            .max((ta.x - tc.x).abs())
-            > 0.5 * size as f64
-        {
-            continue;
-        }
-        let area = edge(ta, tb, tc);
-        if area.abs() < 1e-12 {
-            continue;
-        }
-        let x0 = ta.x.min(tb.x).min(tc.x).floor().max(0.0) as usize;
-        let x1 = (ta.x.max(tb.x).max(tc.x).ceil() as usize).min(size - 1);
-        let y0 = ta.y.min(tb.y).min(tc.y).floor().max(0.0) as usize;
-        let y1 = (ta.y.max(tb.y).max(tc.y).ceil() as usize).min(size - 1);
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
-                let (wa, wb, wc) = (
-                    edge(tb, tc, p) / area,
-                    edge(tc, ta, p) / area,
-                    edge(ta, tb, p) / area,
-                );
-                if wa < -tol || wb < -tol || wc < -tol {
-                    continue;
-                }
-                let point = positions[a] * wa + positions[b] * wb + positions[c] * wc;
-                let normal =
-                    (normals[a] * wa + normals[b] * wb + normals[c] * wc).normalize_or_zero();
-                let facing = normal.dot(towards);
-                let q = DVec2::from(cam.project(point));
-                let [qi, qj] = pixel_containing([q.x, q.y]);
-                let inside = qi >= 0 && qj >= 0 && qi < iw as i64 && qj < ih as i64;
-                let mut w = 0.0;
-                if facing > 0.0 && inside {
-                    let zi = qj as usize * iw + qi as usize;
-                    if point.dot(towards) >= zbuf[zi] - depth_tol {
-                        w = ((facing - 0.05) / 0.25).clamp(0.0, 1.0)
-                            * inside_weight(&outline, q, feather);
-                    }
-                }
-                let k = y * size + x;
-                if w > 0.0 {
-                    let s = sample(q);
-                    colour[k] = [s[0], s[1], s[2]];
-                    if w >= 1.0 {
-                        for (acc, v) in sum.iter_mut().zip(&colour[k]) {
-                            *acc += v;
-                        }
-                        count += 1.0;
-                    }
-                }
-                weight[k] = weight[k].max(w);
+    let bands = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .clamp(1, 8);
+    let rows_per_band = size.div_ceil(bands);
+    let band_rows: Vec<std::ops::Range<usize>> = (0..bands)
+        .map(|b| (b * rows_per_band).min(size)..((b + 1) * rows_per_band).min(size))
+        .filter(|rows| !rows.is_empty())
+        .collect();
+    let baked = crate::util::map_parts(band_rows, |rows| {
+        let mut colour = vec![[0.0f64; 3]; rows.len() * size];
+        let mut weight = vec![-1.0f64; rows.len() * size];
+        for t in triangles {
+            let [a, b, c] = t.map(|i| i as usize);
+            let (ta, tb, tc) = (to_tex(a), to_tex(b), to_tex(c));
+            // Triangles across the seam at the back wrap around the texture:
+            // they stay uniform fill.
+            if (ta.x - tb.x)
+                .abs()
+                .max((tb.x - tc.x).abs())
+                .max((ta.x - tc.x).abs())
+                > 0.5 * size as f64
+            {
+                continue;
             }
+            let area = edge(ta, tb, tc);
+            if area.abs() < 1e-12 {
+                continue;
+            }
+            let x0 = ta.x.min(tb.x).min(tc.x).floor().max(0.0) as usize;
+            let x1 = (ta.x.max(tb.x).max(tc.x).ceil() as usize).min(size - 1);
+            let y0 = (ta.y.min(tb.y).min(tc.y).floor().max(0.0) as usize).max(rows.start);
+            let y1 = (ta.y.max(tb.y).max(tc.y).ceil() as usize).min(rows.end - 1);
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                    let (wa, wb, wc) = (
+                        edge(tb, tc, p) / area,
+                        edge(tc, ta, p) / area,
+                        edge(ta, tb, p) / area,
+                    );
+                    if wa < -tol || wb < -tol || wc < -tol {
+                        continue;
+                    }
+                    let point = positions[a] * wa + positions[b] * wb + positions[c] * wc;
+                    let normal =
+                        (normals[a] * wa + normals[b] * wb + normals[c] * wc).normalize_or_zero();
+                    let facing = normal.dot(towards);
+                    let q = DVec2::from(cam.project(point));
+                    let [qi, qj] = pixel_containing([q.x, q.y]);
+                    let inside = qi >= 0 && qj >= 0 && qi < iw as i64 && qj < ih as i64;
+                    let mut w = 0.0;
+                    let facing_weight = ((facing - 0.05) / 0.25).clamp(0.0, 1.0);
+                    if facing_weight > 0.0 && inside {
+                        let zi = qj as usize * iw + qi as usize;
+                        if point.dot(towards) >= zbuf[zi] - depth_tol {
+                            w = facing_weight * outline_weight.at(q);
+                        }
+                    }
+                    let k = (y - rows.start) * size + x;
+                    if w > 0.0 {
+                        let s = sample(q);
+                        colour[k] = [s[0], s[1], s[2]];
+                    }
+                    weight[k] = weight[k].max(w);
+                }
+            }
+        }
+        (colour, weight)
+    });
+    let mut colour = Vec::with_capacity(size * size);
+    let mut weight = Vec::with_capacity(size * size);
+    for (c, w) in baked {
+        colour.extend(c);
+        weight.extend(w);
+    }
+    // The fill: the mean colour of the fully seen texels, in texel order.
+    let (mut sum, mut count) = ([0.0f64; 3], 0.0f64);
+    for (c, w) in colour.iter().zip(&weight) {
+        if *w >= 1.0 {
+            for (acc, v) in sum.iter_mut().zip(c) {
+                *acc += v;
+            }
+            count += 1.0;
         }
     }
     let fill = if count > 0.0 {

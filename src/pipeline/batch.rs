@@ -36,9 +36,10 @@ pub fn settings_for_workers(settings: &FitSettings, workers: usize) -> FitSettin
 }
 
 /// With more than one worker, turns faer's own (rayon) parallelism off for
-/// the process, so each worker's linear algebra stays on its thread. faer's
-/// kernels give the same bits either way (tests/determinism.rs checks the
-/// written files).
+/// the process, so each worker's linear algebra stays on its thread (the
+/// binary has it off from the start: [`crate::util::sequential_linear_algebra`],
+/// as faer's parallel kernels do not give the same bits as its sequential
+/// ones; tests/determinism.rs checks the written files).
 pub fn limit_linear_algebra_for_workers(workers: usize) {
     if workers > 1 {
         faer::set_global_parallelism(faer::Par::Seq);
