@@ -39,6 +39,20 @@ pub fn vertex_normals(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<DVec3>
     normals
 }
 
+/// The centre of the axis-aligned bounding box of `positions` (the point
+/// the head turns about in a recording's animation and in the editor's
+/// preview of it); the origin for no positions.
+pub fn bounding_box_centre(positions: &[DVec3]) -> DVec3 {
+    if positions.is_empty() {
+        return DVec3::ZERO;
+    }
+    let (lo, hi) = positions.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    0.5 * (lo + hi)
+}
+
 /// Unnormalised triangle normal (twice the area, along the normal).
 pub fn triangle_normal(positions: &[DVec3], t: &[u32; 3]) -> DVec3 {
     let [a, b, c] = t.map(|i| positions[i as usize]);

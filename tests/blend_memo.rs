@@ -7,23 +7,14 @@ mod common;
 
 use caricature3d::deformation::cache::load_or_build;
 use caricature3d::deformation::extract_weights::{
-    BlendMemo, DeformationTarget, QuasiNewton, WStepMethod, WeightProblem, deformation_energy,
+    DeformationTarget, WStepMethod, WeightProblem, deformation_energy,
 };
 use caricature3d::deformation::{BasisSpec, DeformationSpace};
 use caricature3d::lm::LeastSquaresProblem;
 
 fn energy_through_problem(space: &DeformationSpace, theta: &[f64]) -> (f64, f64) {
     let target = DeformationTarget::new(space, &space.reference().positions);
-    let mut problem = WeightProblem {
-        gradient_memo: None,
-        space,
-        target: &target,
-        method: WStepMethod::Bfgs,
-        quasi_newton: QuasiNewton::new(space.weight_hessian()),
-        stop: None,
-        memo: BlendMemo::default(),
-        ridge: 0.0,
-    };
+    let mut problem = WeightProblem::new(space, &target, WStepMethod::Bfgs);
     let through = problem.energy(theta);
     let direct = deformation_energy(space, &space.compact().blend(theta).gradients(), &target);
     (through, direct)

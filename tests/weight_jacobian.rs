@@ -139,14 +139,8 @@ fn the_one_pass_blend_and_gradient_equal_the_two_passes_bit_for_bit() {
     // Through the problem: a trial energy leaves the gradient that the
     // next linearisation uses, equal to the one it would compute.
     let problem = |memo| WeightProblem {
-        gradient_memo: None,
-        space,
-        target: &target,
-        method: WStepMethod::Bfgs,
-        quasi_newton: QuasiNewton::new(space.weight_hessian()),
-        stop: None,
         memo,
-        ridge: 0.0,
+        ..WeightProblem::new(space, &target, WStepMethod::Bfgs)
     };
     use caricature3d::lm::LeastSquaresProblem;
     let mut after_trial = problem(BlendMemo::default());

@@ -209,24 +209,19 @@ impl Turns {
         let Some(head) = neutral.first() else {
             return;
         };
-        let (lo, hi) = head.mesh.positions_in_world.iter().fold(
-            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-            |(lo, hi), p| (lo.min(Vec3::from(*p)), hi.max(Vec3::from(*p))),
-        );
-        let pivot = 0.5 * (lo + hi);
+        let in_cm = |o: &ViewObject| -> Vec<glam::DVec3> {
+            o.mesh
+                .positions_in_world
+                .iter()
+                .map(|p| Vec3::from(*p).as_dvec3())
+                .collect()
+        };
+        let pivot = crate::mesh::bounding_box_centre(&in_cm(head)).as_vec3();
         for object in posed.iter_mut() {
             let eye = eyeball_side(&object.name).and_then(|side| {
                 let q = self.eyes[side]?;
                 let neutral = neutral.iter().find(|o| o.name == object.name)?;
-                let centre = crate::parts::eyeball_centre(
-                    &neutral
-                        .mesh
-                        .positions_in_world
-                        .iter()
-                        .map(|p| Vec3::from(*p).as_dvec3())
-                        .collect::<Vec<_>>(),
-                )
-                .as_vec3();
+                let centre = crate::parts::eyeball_centre(&in_cm(neutral)).as_vec3();
                 Some((q, centre))
             });
             if let Some((q, centre)) = eye {

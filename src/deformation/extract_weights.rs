@@ -181,7 +181,28 @@ pub struct WeightProblem<'a> {
     pub gradient_memo: Option<(Vec<f64>, Vec<f64>)>,
 }
 
-impl WeightProblem<'_> {
+impl<'a> WeightProblem<'a> {
+    /// Eq. 9 for `target` in `space`, from a fresh state: the quasi-Newton
+    /// model Hessian started at the space's `H(0)`, an empty blend memo, no
+    /// ridge and no stop. Change fields with struct update syntax, e.g.
+    /// `WeightProblem { ridge, ..WeightProblem::new(space, &target, method) }`.
+    pub fn new(
+        space: &'a DeformationSpace,
+        target: &'a DeformationTarget,
+        method: WStepMethod,
+    ) -> Self {
+        Self {
+            space,
+            target,
+            method,
+            quasi_newton: QuasiNewton::new(space.weight_hessian()),
+            stop: None,
+            memo: BlendMemo::default(),
+            ridge: 0.0,
+            gradient_memo: None,
+        }
+    }
+
     fn ridge_energy(&self, theta: &[f64]) -> f64 {
         self.ridge * theta.iter().map(|t| t * t).sum::<f64>()
     }
@@ -440,14 +461,8 @@ pub fn extract_weights(
 ) -> (Weights, LmReport) {
     let target = DeformationTarget::new(space, deformed);
     let mut problem = WeightProblem {
-        gradient_memo: None,
-        ridge: 0.0,
-        memo: BlendMemo::default(),
-        space,
-        target: &target,
-        method: WStepMethod::Bfgs,
         quasi_newton: QuasiNewton::new(initial_hessian),
-        stop: None,
+        ..WeightProblem::new(space, &target, WStepMethod::Bfgs)
     };
     let mut theta = vec![0.0; 2 * space.basis_len()];
     let report = levenberg_marquardt(&mut problem, &mut theta, settings);

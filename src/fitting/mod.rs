@@ -498,14 +498,11 @@ fn fit_on_threads(
             let w_step_stop = || should_stop(FitPhase::WStep { iteration });
             quasi_newton.forget_last_step();
             let mut problem = WeightProblem {
-                gradient_memo: None,
                 ridge: settings.weight_ridge * w_norm2,
-                space,
-                target: &target,
-                method: settings.w_step,
                 quasi_newton: std::mem::take(&mut quasi_newton),
                 memo: std::mem::take(&mut blend_memo),
                 stop: Some(&w_step_stop as &dyn Fn() -> bool),
+                ..WeightProblem::new(space, &target, settings.w_step)
             };
             let lm = LmSettings {
                 max_iterations: settings.w_step_iterations,

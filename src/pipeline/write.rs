@@ -138,14 +138,7 @@ pub fn recording_animation(
     recording: &Recording,
 ) -> ExportAnimation<'static> {
     let objects = &assembled.objects;
-    let (lo, hi) = objects[0].positions.iter().fold(
-        (
-            glam::DVec3::splat(f64::INFINITY),
-            glam::DVec3::splat(f64::NEG_INFINITY),
-        ),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
-    let pivot = 0.5 * (lo + hi);
+    let pivot = crate::mesh::bounding_box_centre(&objects[0].positions);
     let eyeball_of = |o: &NamedObject| {
         PartKind::ALL
             .iter()
