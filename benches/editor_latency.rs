@@ -25,7 +25,7 @@ use caricature3d::app::solver_worker::{
 use caricature3d::deformation::BasisSpec;
 use caricature3d::deformation::cache::load_or_build;
 use caricature3d::face_model::FaceModel;
-use caricature3d::fitting::{FitPrecomputation, FitSettings, fit};
+use caricature3d::fitting::{FitPrecomputation, FitSettings, FitStart, fit, fit_from};
 use caricature3d::landmarks::Landmarks;
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -198,7 +198,7 @@ fn main() {
         percentile(&v, 0.5)
     };
     println!(
-        "warm-start setup inside fit: blend {:.1} ms, reconstruct {:.1} ms",
+        "warm-start setup (FitStart::warm; the solver makes it while it waits): blend {:.1} ms, reconstruct {:.1} ms",
         time_ms(&|| {
             space_for_fits.blend(&cold.weights).expect("blend");
         }),
@@ -217,15 +217,16 @@ fn main() {
         };
         let mut totals = Vec::new();
         let mut last = None;
+        let start = FitStart::warm(&space_for_fits, &cold.weights).expect("warm start");
         for _ in 0..5 {
             let t = Instant::now();
-            let r = fit(
+            let r = fit_from(
                 &space_for_fits,
                 &pre,
                 &moved,
                 image_size,
                 &settings,
-                Some(&cold.weights),
+                Some(&start),
                 &|| false,
             )
             .expect("fit");
@@ -237,7 +238,7 @@ fn main() {
         totals.sort_by(f64::total_cmp);
         let t = last.unwrap();
         println!(
-            "warm fit, {iterations} iteration(s), + viewport mesh: median {:.1} ms (fit total {:.1}: camera {:.1}, P'-step {:.1}, w-step {:.1})",
+            "warm fit from a prepared start, {iterations} iteration(s), + viewport mesh: median {:.1} ms (fit total {:.1}: camera {:.1}, P'-step {:.1}, w-step {:.1})",
             percentile(&totals, 0.5),
             t.total_ms,
             t.camera_ms,

@@ -287,6 +287,43 @@ pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Result<Rms,
     })
 }
 
+/// Where a warm-started fit begins: the weights, their blended deformation
+/// gradients (Eq. 5; shape n) and the face they describe (Eq. 7-8, anchored
+/// at the reference's anchor; shape n, cm). Preparing it is the warm
+/// start's whole setup (a blend and a reconstruction), so the editor's
+/// solver makes it while it waits for the next drag ([`fit_from`]).
+#[derive(Clone, Debug)]
+pub struct FitStart {
+    weights: Weights,
+    gradients: Vec<glam::DMat3>,
+    positions: Vec<DVec3>,
+}
+
+impl FitStart {
+    /// The start at `weights` in `space`.
+    pub fn warm(space: &DeformationSpace, weights: &Weights) -> Result<Self, FitError> {
+        space.check_weights(weights)?;
+        let gradients = space.blend(weights)?.gradients();
+        let positions = crate::deformation::reconstruct::reconstruct_from_gradients(
+            space.precomputation(),
+            &space.reference().positions,
+            space.edge_weights(),
+            &gradients,
+            space.reference().positions[space.anchor()],
+        );
+        Ok(Self {
+            weights: weights.clone(),
+            gradients,
+            positions,
+        })
+    }
+
+    /// The weights it starts from.
+    pub fn weights(&self) -> &Weights {
+        &self.weights
+    }
+}
+
 /// Runs Algorithm 1. `landmarks` are image pixels (y down) of an image of
 /// `image_size`; `warm_start` starts from given weights instead of `w = 0`;
 /// `stop` is asked between steps, with the phase the fit is in (the result's
@@ -302,11 +339,39 @@ pub fn fit(
     warm_start: Option<&Weights>,
     stop: &dyn StopCheck,
 ) -> Result<FitResult, FitError> {
-    let run = || {
-        fit_on_threads(
-            space, pre, landmarks, image_size, settings, warm_start, stop,
-        )
-    };
+    let start = warm_start
+        .map(|w| {
+            if settings.single_thread {
+                crate::util::on_one_thread(|| FitStart::warm(space, w))
+            } else {
+                FitStart::warm(space, w)
+            }
+        })
+        .transpose()?;
+    fit_from(
+        space,
+        pre,
+        landmarks,
+        image_size,
+        settings,
+        start.as_ref(),
+        stop,
+    )
+}
+
+/// [`fit`] from a prepared warm start (`None`: from `w = 0`), with the
+/// same result as `fit` from `start`'s weights; `start` must come from
+/// this `space`.
+pub fn fit_from(
+    space: &DeformationSpace,
+    pre: &FitPrecomputation,
+    landmarks: &Landmarks,
+    image_size: [u32; 2],
+    settings: &FitSettings,
+    start: Option<&FitStart>,
+    stop: &dyn StopCheck,
+) -> Result<FitResult, FitError> {
+    let run = || fit_on_threads(space, pre, landmarks, image_size, settings, start, stop);
     if settings.single_thread {
         crate::util::on_one_thread(run)
     } else {
@@ -320,7 +385,7 @@ fn fit_on_threads(
     landmarks: &Landmarks,
     image_size: [u32; 2],
     settings: &FitSettings,
-    warm_start: Option<&Weights>,
+    from: Option<&FitStart>,
     stop: &dyn StopCheck,
 ) -> Result<FitResult, FitError> {
     landmarks.validate(image_size[0], image_size[1])?;
@@ -350,10 +415,15 @@ fn fit_on_threads(
     let start = Instant::now();
     let m = space.basis_len();
     let w_norm2 = space.face_width() * space.face_width();
-    let mut weights = match warm_start {
-        Some(w) => {
-            space.check_weights(w)?;
-            w.clone()
+    let mut weights = match from {
+        Some(s) => {
+            space.check_weights(&s.weights)?;
+            if s.positions.len() != space.vertex_count() {
+                return Err(FitError::Settings(
+                    "the warm start was prepared for another space".into(),
+                ));
+            }
+            s.weights.clone()
         }
         None => Weights::zeros(m),
     };
@@ -364,18 +434,12 @@ fn fit_on_threads(
         .collect();
     let image_height = image_size[1] as f64;
     let mut vertices = space.landmark_sets().landmarks;
-    let mut gradients = space.blend(&weights)?.gradients();
-    let mut positions = if warm_start.is_some() {
-        // The warm start's face, from the gradients just blended.
-        crate::deformation::reconstruct::reconstruct_from_gradients(
-            space.precomputation(),
-            &space.reference().positions,
-            space.edge_weights(),
-            &gradients,
-            space.reference().positions[space.anchor()],
-        )
-    } else {
-        space.reference().positions.clone()
+    let (mut gradients, mut positions) = match from {
+        Some(s) => (s.gradients.clone(), s.positions.clone()),
+        None => (
+            space.blend(&weights)?.gradients(),
+            space.reference().positions.clone(),
+        ),
     };
     let mut quasi_newton = QuasiNewton::new(space.weight_hessian());
     let mut blend_memo = BlendMemo::default();

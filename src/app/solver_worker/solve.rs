@@ -13,10 +13,10 @@ use super::messages::{
     ExaggerationRequest, ExportRequest, SolveKind, SolveRequest, SolvedMesh, ViewObject,
     WorkerEvent,
 };
-use super::worker_loop::{Kept, Shared, State};
+use super::worker_loop::{Kept, Shared, State, WarmStart, prepare_warm_start};
 use crate::deformation::DeformationSpace;
 use crate::expressions::{ExpressionNames, Transfer};
-use crate::fitting::{FitPhase, FitResult, StopCheck, StopToken, fit};
+use crate::fitting::{FitPhase, FitResult, StopCheck, StopToken, fit_from};
 use crate::parts::PartsModel;
 use crate::pipeline::{FACE_OBJECT, bake_head_textures, fit_for_export, head_objects};
 use crate::render::RenderMesh;
@@ -125,15 +125,23 @@ pub(super) fn solve(state: &mut State, request: SolveRequest, shared: &Shared<'_
         panic_next_fit: shared.panic_next_fit,
     };
     let result = match request.kind {
-        SolveKind::Preview => fit(
-            &state.space,
-            &state.pre,
-            &request.landmarks,
-            request.image_size,
-            &request.settings,
-            state.warm_start.as_ref(),
-            &should_stop,
-        ),
+        SolveKind::Preview => {
+            // Prepared while the worker waited, or now if it had no time.
+            prepare_warm_start(state);
+            let start = match &state.warm_start {
+                Some(WarmStart::Ready(s)) => Some(s),
+                _ => None,
+            };
+            fit_from(
+                &state.space,
+                &state.pre,
+                &request.landmarks,
+                request.image_size,
+                &request.settings,
+                start,
+                &should_stop,
+            )
+        }
         SolveKind::Final => fit_for_export(
             &state.space,
             &state.pre,
@@ -153,7 +161,7 @@ pub(super) fn solve(state: &mut State, request: SolveRequest, shared: &Shared<'_
             };
         }
     };
-    state.warm_start = Some(fit.weights.clone());
+    state.warm_start = Some(WarmStart::Owed(fit.weights.clone()));
     // Cut short by newer landmarks (a fit that finished its last iteration
     // as they came is whole).
     let stopped = fit.stopped();

@@ -18,7 +18,7 @@ use crate::deformation::cache::load_or_build;
 use crate::deformation::{BasisSpec, DeformationSpace, Weights};
 use crate::expressions::{ExpressionBasis, expression_basis};
 use crate::face_model::FaceModel;
-use crate::fitting::{FitPrecomputation, FitResult};
+use crate::fitting::{FitPrecomputation, FitResult, FitStart};
 use crate::parts::PartsModel;
 use crate::pipeline::HeadTextures;
 use crate::render::RenderMesh;
@@ -142,7 +142,10 @@ pub(super) struct State {
     pub(super) last: Option<Kept>,
     /// The last final fit that ran to its end (for exports).
     pub(super) last_final: Option<Kept>,
-    pub(super) warm_start: Option<Weights>,
+    /// Where the next drag's preview fit starts: the last fit's weights,
+    /// prepared (blended and reconstructed, [`FitStart`]) once its mesh has
+    /// been sent, while the worker waits for the next change.
+    pub(super) warm_start: Option<WarmStart>,
     /// The shown mesh of `last` whose targets are still to compute.
     pub(super) targets_owed: Option<OwedTargets>,
 }
@@ -223,6 +226,13 @@ pub(super) fn run(
             if !events.send(event) {
                 return;
             }
+            // The mesh is out: prepare the next drag's start now rather than
+            // on its request.
+            if let Err(message) = guarded(&mut state, prepare_warm_start) {
+                if !events.send(WorkerEvent::SolveFailed { id, message }) {
+                    return;
+                }
+            }
         }
         if let Some(request) = drained.exaggerate {
             let event =
@@ -239,6 +249,22 @@ pub(super) fn run(
                 return;
             }
         }
+    }
+}
+
+/// The next preview fit's start: the weights of the last fit, prepared or
+/// still owed.
+pub(super) enum WarmStart {
+    Owed(Weights),
+    Ready(FitStart),
+}
+
+/// Prepares an owed warm start (the blend and reconstruction a warm fit
+/// begins with). A start that cannot be made is dropped: the next preview
+/// then fits from `w = 0`.
+pub(super) fn prepare_warm_start(state: &mut State) {
+    if let Some(WarmStart::Owed(w)) = &state.warm_start {
+        state.warm_start = FitStart::warm(&state.space, w).ok().map(WarmStart::Ready);
     }
 }
 
