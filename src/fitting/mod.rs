@@ -19,8 +19,10 @@ pub mod silhouette;
 pub mod space_correction;
 pub mod stop;
 pub mod texture;
+pub mod warm_start;
 
 pub use stop::{FitPhase, StopCheck, StopToken, Termination};
+pub use warm_start::FitStart;
 
 use std::time::Instant;
 
@@ -287,43 +289,6 @@ pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Result<Rms,
     })
 }
 
-/// Where a warm-started fit begins: the weights, their blended deformation
-/// gradients (Eq. 5; shape n) and the face they describe (Eq. 7-8, anchored
-/// at the reference's anchor; shape n, cm). Preparing it is the warm
-/// start's whole setup (a blend and a reconstruction), so the editor's
-/// solver makes it while it waits for the next drag ([`fit_from`]).
-#[derive(Clone, Debug)]
-pub struct FitStart {
-    weights: Weights,
-    gradients: Vec<glam::DMat3>,
-    positions: Vec<DVec3>,
-}
-
-impl FitStart {
-    /// The start at `weights` in `space`.
-    pub fn warm(space: &DeformationSpace, weights: &Weights) -> Result<Self, FitError> {
-        space.check_weights(weights)?;
-        let gradients = space.blend(weights)?.gradients();
-        let positions = crate::deformation::reconstruct::reconstruct_from_gradients(
-            space.precomputation(),
-            &space.reference().positions,
-            space.edge_weights(),
-            &gradients,
-            space.reference().positions[space.anchor()],
-        );
-        Ok(Self {
-            weights: weights.clone(),
-            gradients,
-            positions,
-        })
-    }
-
-    /// The weights it starts from.
-    pub fn weights(&self) -> &Weights {
-        &self.weights
-    }
-}
-
 /// Runs Algorithm 1. `landmarks` are image pixels (y down) of an image of
 /// `image_size`; `warm_start` starts from given weights instead of `w = 0`;
 /// `stop` is asked between steps, with the phase the fit is in (the result's
@@ -359,9 +324,8 @@ pub fn fit(
     )
 }
 
-/// [`fit`] from a prepared warm start (`None`: from `w = 0`), with the
-/// same result as `fit` from `start`'s weights; `start` must come from
-/// this `space`.
+/// [`fit`] from a prepared warm start (`None`: `w = 0`), the same result
+/// as `fit` from `start`'s weights; `start` must come from this `space`.
 pub fn fit_from(
     space: &DeformationSpace,
     pre: &FitPrecomputation,

@@ -228,10 +228,10 @@ pub(super) fn run(
             }
             // The mesh is out: prepare the next drag's start now rather than
             // on its request.
-            if let Err(message) = guarded(&mut state, prepare_warm_start) {
-                if !events.send(WorkerEvent::SolveFailed { id, message }) {
-                    return;
-                }
+            if let Err(message) = guarded(&mut state, prepare_warm_start)
+                && !events.send(WorkerEvent::SolveFailed { id, message })
+            {
+                return;
             }
         }
         if let Some(request) = drained.exaggerate {
