@@ -122,8 +122,17 @@ impl Blend {
 /// Evaluates Eq. 5. `log_rotations` is `(3n x m)` (column l: `log R_l,i` as
 /// rotation vectors, rows `3i..3i+3`), `stretches` is `(6n x m)` (column l:
 /// `S'_l,i` as six entries, rows `6i..6i+6`).
+/// At `w = 0` every `T_i` is the identity, returned without streaming the
+/// basis (exactly what the sums give: `exp(0) = I`, `S = I + 0`).
 pub fn blend(log_rotations: &Mat<f64>, stretches: &Mat<f64>, w: &Weights) -> Blend {
     let n = log_rotations.nrows() / 3;
+    if w.rotation.iter().chain(&w.scale).all(|&x| x == 0.0) {
+        return Blend {
+            rotation_vectors: vec![DVec3::ZERO; n],
+            rotations: vec![DMat3::IDENTITY; n],
+            stretches: vec![DMat3::IDENTITY; n],
+        };
+    }
     let wr = Col::<f64>::from_fn(w.rotation.len(), |l| w.rotation[l]);
     let ws = Col::<f64>::from_fn(w.scale.len(), |l| w.scale[l]);
     let phi: Col<f64> = log_rotations * &wr;

@@ -14,6 +14,7 @@
 //! edge distortion. (docs/fitting.md has the measurements behind it.)
 
 pub mod camera;
+mod kernel_sum;
 pub mod p_step;
 pub mod silhouette;
 pub mod space_correction;
@@ -271,8 +272,7 @@ fn rms_of(projected: &[[f64; 2]], targets: &[[f64; 2]], range: std::ops::Range<u
         .sqrt()
 }
 
-/// Landmark RMS of `projected` against `targets` (both image pixels, 68
-/// points each; anything else is an error, not a panic).
+/// Landmark RMS of `projected` against `targets` (image pixels, 68 each).
 pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Result<Rms, FitError> {
     for (what, points) in [("projected", projected), ("target", targets)] {
         if points.len() != 68 {

@@ -33,6 +33,7 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use glam::{DVec2, DVec3};
 
+use super::kernel_sum::KernelSum;
 use super::p_step::LandmarkTerm;
 use crate::deformation::DeformationSpace;
 
@@ -176,7 +177,6 @@ fn apply_stiffness(space: &DeformationSpace, x: &[f64]) -> Vec<f64> {
 /// the camera's x and y, cm).
 struct Field {
     columns: Vec<Column>,
-    data: Vec<Arc<ColumnData>>,
     coefficients: Mat<f64>,
     /// The camera's x and y axes in the world frame, per cm of the field.
     axes: [DVec3; 2],
@@ -239,60 +239,44 @@ fn solve_field(
     }
     Field {
         columns,
-        data,
         coefficients: rhs,
         axes: [m0 / s, m1 / s],
     }
 }
 
-/// `base + Phi B`: the field applied at once (cm).
-fn apply_field(field: &Field, base: &[DVec3]) -> Vec<DVec3> {
-    let mut out = base.to_vec();
-    for (a, d) in field.data.iter().enumerate() {
-        let v = field.weight(a);
-        for (o, &f) in out.iter_mut().zip(&d.phi) {
-            *o += v * f;
-        }
-    }
-    out
-}
-
-/// The field's Jacobian at every vertex,
-/// `J_i = sum_a w_a grad phi_a(x_i)^T / W` (dimensionless; `x` the scaled
-/// reference positions, shape n). The map `x -> x + t D(x)` folds space over
-/// itself where `det(I + t J_i) <= 0`.
-fn field_jacobians(
+/// The field at every vertex: `base + Phi B` (cm; the field applied at
+/// once) and its Jacobian `J_i = sum_a w_a grad phi_a(x_i)^T / W`
+/// (dimensionless; `x` the scaled reference positions, shape n). The map
+/// `x -> x + t D(x)` folds space over itself where `det(I + t J_i) <= 0`.
+fn apply_field(
     field: &Field,
     basis: &SpaceCorrectionBasis,
+    base: &[DVec3],
     face_width: f64,
-) -> Vec<glam::DMat3> {
-    let mut affine = glam::DMat3::ZERO;
+) -> (Vec<DVec3>, Vec<glam::DMat3>) {
+    let mut affine = [DVec3::ZERO; 4];
     let mut kernels: Vec<(DVec3, DVec3)> = Vec::new();
     for (a, c) in field.columns.iter().enumerate() {
-        let w = field.weight(a) / face_width;
         match *c {
-            Column::Affine(0) => {}
-            Column::Affine(axis) => {
-                let mut e = DVec3::ZERO;
-                e[axis as usize - 1] = 1.0;
-                affine += outer(w, e);
-            }
-            Column::Kernel(v) => kernels.push((basis.scaled[v as usize], w)),
+            Column::Affine(axis) => affine[axis as usize] = field.weight(a),
+            Column::Kernel(v) => kernels.push((basis.scaled[v as usize], field.weight(a))),
         }
     }
-    let mut jacobians = vec![glam::DMat3::ZERO; basis.scaled.len()];
-    for_each_in_halves(&basis.scaled, &mut jacobians, |&x| {
-        let mut j = affine;
-        for &(c, w) in &kernels {
-            let d = x - c;
-            let r = d.length();
-            if r > 1e-12 {
-                j += outer(w, d / r);
-            }
-        }
-        j
+    let kernels = KernelSum::new(kernels);
+    let affine_jacobian = glam::DMat3::from_cols(affine[1], affine[2], affine[3]) / face_width;
+    let mut out = vec![(DVec3::ZERO, glam::DMat3::ZERO); base.len()];
+    let inputs: Vec<(DVec3, DVec3)> = basis
+        .scaled
+        .iter()
+        .copied()
+        .zip(base.iter().copied())
+        .collect();
+    for_each_in_halves(&inputs, &mut out, |&(x, b)| {
+        let (u, j) = kernels.value_and_jacobian(x);
+        let linear = affine[0] + affine[1] * x.x + affine[2] * x.y + affine[3] * x.z;
+        (b + linear + u, affine_jacobian + j / face_width)
     });
-    jacobians
+    out.into_iter().unzip()
 }
 
 /// How far from the lip landmark vertices the field is checked for folds
@@ -321,10 +305,6 @@ fn for_each_in_halves<A: Sync, B: Send>(input: &[A], output: &mut [B], f: impl F
             *y = f(x);
         }
     });
-}
-
-fn outer(a: DVec3, b: DVec3) -> glam::DMat3 {
-    glam::DMat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
 fn frobenius(m: &glam::DMat3) -> f64 {
@@ -383,12 +363,9 @@ fn flow_to_targets(
         let b: Vec<DVec3> = (0..n)
             .map(|j| DVec3::new(rhs[(j, 0)], rhs[(j, 1)], rhs[(j, 2)]))
             .collect();
+        let kernels = KernelSum::new(c.iter().copied().zip(b[..k].iter().copied()));
         let spline = |xi: &DVec3| {
-            let mut u = b[k] + b[k + 1] * xi.x + b[k + 2] * xi.y + b[k + 3] * xi.z;
-            for (cj, bj) in c.iter().zip(&b[..k]) {
-                u += *bj * xi.distance(*cj);
-            }
-            u
+            b[k] + b[k + 1] * xi.x + b[k + 2] * xi.y + b[k + 3] * xi.z + kernels.value(*xi)
         };
         for_each_in_halves(&x, &mut velocity, spline);
         for (xi, v) in x.iter_mut().zip(&velocity) {
@@ -428,8 +405,7 @@ pub fn p_step_space(
 ) -> Vec<DVec3> {
     let min_det = MIN_FIELD_DETERMINANT;
     let field = solve_field(space, basis, base, lm);
-    let one_shot = apply_field(&field, base);
-    let jacobians = field_jacobians(&field, basis, space.face_width());
+    let (one_shot, jacobians) = apply_field(&field, basis, base, space.face_width());
     let det = min_determinant(basis, &jacobians, 1.0);
     if det >= min_det {
         return one_shot;
