@@ -90,23 +90,37 @@ impl SpaceCorrectionBasis {
             .map(Column::Affine)
             .chain(vertices.iter().map(|&v| Column::Kernel(v)))
             .collect();
-        let data: Vec<Arc<ColumnData>> = columns.iter().map(|&c| self.column(space, c)).collect();
-        for a in 0..columns.len() {
-            for b in 0..=a {
-                self.gram_entry(columns[a], columns[b], &data[a], &data[b]);
-            }
-        }
+        self.gram(space, &columns);
     }
 
-    fn column(&self, space: &DeformationSpace, c: Column) -> Arc<ColumnData> {
-        if let Some(d) = self
-            .columns
-            .read()
+    /// The columns' data, those not kept yet computed on the two threads
+    /// (each column depends on its vertex alone) and kept.
+    fn columns(&self, space: &DeformationSpace, columns: &[Column]) -> Vec<Arc<ColumnData>> {
+        let kept = self.columns.read().unwrap_or_else(|e| e.into_inner());
+        let found: Vec<Option<Arc<ColumnData>>> =
+            columns.iter().map(|c| kept.get(c).cloned()).collect();
+        drop(kept);
+        let missing: Vec<Column> = columns
+            .iter()
+            .zip(&found)
+            .filter(|(_, f)| f.is_none())
+            .map(|(c, _)| *c)
+            .collect();
+        let computed: Vec<(Column, Arc<ColumnData>)> =
+            in_halves(&missing, |&c| (c, Arc::new(self.column_data(space, c))));
+        let computed: HashMap<Column, Arc<ColumnData>> = computed.into_iter().collect();
+        self.columns
+            .write()
             .unwrap_or_else(|e| e.into_inner())
-            .get(&c)
-        {
-            return d.clone();
-        }
+            .extend(computed.iter().map(|(c, d)| (*c, d.clone())));
+        columns
+            .iter()
+            .zip(found)
+            .map(|(c, f)| f.unwrap_or_else(|| computed[c].clone()))
+            .collect()
+    }
+
+    fn column_data(&self, space: &DeformationSpace, c: Column) -> ColumnData {
         let phi: Vec<f64> = match c {
             Column::Affine(0) => vec![1.0; self.scaled.len()],
             Column::Affine(a) => self.scaled.iter().map(|p| p[a as usize - 1]).collect(),
@@ -116,36 +130,89 @@ impl SpaceCorrectionBasis {
             }
         };
         let k_phi = apply_stiffness(space, &phi);
-        let d = Arc::new(ColumnData { phi, k_phi });
-        self.columns
-            .write()
-            .unwrap_or_else(|e| e.into_inner())
-            .insert(c, d.clone());
-        d
+        ColumnData { phi, k_phi }
     }
 
-    fn gram_entry(&self, a: Column, b: Column, da: &ColumnData, db: &ColumnData) -> f64 {
-        let key = if a <= b { (a, b) } else { (b, a) };
-        if let Some(v) = self
-            .gram
-            .read()
-            .unwrap_or_else(|e| e.into_inner())
-            .get(&key)
+    /// The columns' data and their Gram matrix `G_ab = phi_a^T K phi_b`
+    /// (m x m for m columns). An entry not kept yet is computed as
+    /// `phi_a . K phi_b` with `a` the later of the two in `columns` (the
+    /// order every caller gives them in), on the two threads, and kept.
+    fn gram(
+        &self,
+        space: &DeformationSpace,
+        columns: &[Column],
+    ) -> (Vec<Arc<ColumnData>>, Mat<f64>) {
+        let data = self.columns(space, columns);
+        let m = columns.len();
+        let key = |a: usize, b: usize| {
+            let (x, y) = (columns[a], columns[b]);
+            if x <= y { (x, y) } else { (y, x) }
+        };
+        let mut g = Mat::<f64>::zeros(m, m);
+        let mut missing = Vec::new();
         {
-            return *v;
+            let kept = self.gram.read().unwrap_or_else(|e| e.into_inner());
+            for a in 0..m {
+                for b in 0..=a {
+                    match kept.get(&key(a, b)) {
+                        Some(&v) => {
+                            g[(a, b)] = v;
+                            g[(b, a)] = v;
+                        }
+                        None => missing.push((a, b)),
+                    }
+                }
+            }
         }
-        let v = dot_in_lanes(&da.phi, &db.k_phi);
-        self.gram
-            .write()
-            .unwrap_or_else(|e| e.into_inner())
-            .insert(key, v);
-        v
+        let computed = in_halves(&missing, |&(a, b)| {
+            dot_in_lanes(&data[a].phi, &data[b].k_phi)
+        });
+        let mut kept = self.gram.write().unwrap_or_else(|e| e.into_inner());
+        for (&(a, b), v) in missing.iter().zip(computed) {
+            // Another fit may have kept it meanwhile: the kept value wins.
+            let v = *kept.entry(key(a, b)).or_insert(v);
+            g[(a, b)] = v;
+            g[(b, a)] = v;
+        }
+        (data, g)
     }
 }
 
-/// `sum_i a_i b_i` over four independent lanes (vectorises; the order of
-/// the sums is fixed, so the result does not depend on the machine).
+/// `[f(x) for x in items]`, the two halves on two threads (or in turn
+/// inside [`crate::util::on_one_thread`]); each result depends on its item
+/// alone.
+fn in_halves<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    if items.len() < 2 {
+        return items.iter().map(f).collect();
+    }
+    let (a, b) = items.split_at(items.len() / 2);
+    crate::util::map_parts(vec![a, b], |part| part.iter().map(&f).collect::<Vec<R>>())
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
+/// `sum_i a_i b_i` over four independent lanes (the order of the sums is
+/// fixed, so the result does not depend on the machine: compiled for AVX2
+/// where the CPU has it, one register per four lanes, no FMA, the same
+/// bits).
 fn dot_in_lanes(a: &[f64], b: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { dot_in_lanes_avx2(a, b) };
+    }
+    dot_in_lanes_baseline(a, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn dot_in_lanes_avx2(a: &[f64], b: &[f64]) -> f64 {
+    dot_in_lanes_baseline(a, b)
+}
+
+#[inline(always)]
+fn dot_in_lanes_baseline(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let tail: f64 = ca
@@ -204,16 +271,8 @@ fn solve_field(
         .map(Column::Affine)
         .chain(centres.iter().map(|&v| Column::Kernel(v)))
         .collect();
-    let data: Vec<Arc<ColumnData>> = columns.iter().map(|&c| basis.column(space, c)).collect();
+    let (data, mut g) = basis.gram(space, &columns);
     let m = columns.len();
-    let mut g = Mat::<f64>::zeros(m, m);
-    for a in 0..m {
-        for b in 0..=a {
-            let v = basis.gram_entry(columns[a], columns[b], &data[a], &data[b]);
-            g[(a, b)] = v;
-            g[(b, a)] = v;
-        }
-    }
     let [m0, m1] = lm.camera.linear();
     let s = lm.camera.scale;
     let mut rhs = Mat::<f64>::zeros(m, 2);
