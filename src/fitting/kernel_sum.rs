@@ -3,7 +3,8 @@
 //! unit the field has), and its Jacobian
 //! `J(x) = sum_j b_j (x - c_j)^T / |x - c_j|` (a kernel contributes nothing
 //! to `J` at its own centre), at many points: the space correction's field
-//! and flow (`space_correction`) spend most of their time here.
+//! (the P'-step of Eq. 15 over space deformations) and its flow
+//! (`space_correction`) spend most of their time here.
 //!
 //! Four kernels per step in fixed lanes, summed in a fixed order, compiled
 //! for AVX2 where the CPU has it (no FMA): every operation rounds as in the
