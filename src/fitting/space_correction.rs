@@ -109,10 +109,12 @@ impl SpaceCorrectionBasis {
         let computed: Vec<(Column, Arc<ColumnData>)> =
             in_halves(&missing, |&c| (c, Arc::new(self.column_data(space, c))));
         let computed: HashMap<Column, Arc<ColumnData>> = computed.into_iter().collect();
-        self.columns
-            .write()
-            .unwrap_or_else(|e| e.into_inner())
-            .extend(computed.iter().map(|(c, d)| (*c, d.clone())));
+        if !computed.is_empty() {
+            self.columns
+                .write()
+                .unwrap_or_else(|e| e.into_inner())
+                .extend(computed.iter().map(|(c, d)| (*c, d.clone())));
+        }
         columns
             .iter()
             .zip(found)
@@ -167,6 +169,9 @@ impl SpaceCorrectionBasis {
         let computed = in_halves(&missing, |&(a, b)| {
             dot_in_lanes(&data[a].phi, &data[b].k_phi)
         });
+        if missing.is_empty() {
+            return (data, g);
+        }
         let mut kept = self.gram.write().unwrap_or_else(|e| e.into_inner());
         for (&(a, b), v) in missing.iter().zip(computed) {
             // Another fit may have kept it meanwhile: the kept value wins.
@@ -180,7 +185,7 @@ impl SpaceCorrectionBasis {
 
 /// `[f(x) for x in items]`, the two halves on two threads (or in turn
 /// inside [`crate::util::on_one_thread`]); each result depends on its item
-/// alone.
+/// alone, so the result does not depend on the scheduling.
 fn in_halves<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     if items.len() < 2 {
         return items.iter().map(f).collect();
@@ -323,14 +328,13 @@ fn apply_field(
     }
     let kernels = KernelSum::new(kernels);
     let affine_jacobian = glam::DMat3::from_cols(affine[1], affine[2], affine[3]) / face_width;
-    let mut out = vec![(DVec3::ZERO, glam::DMat3::ZERO); base.len()];
     let inputs: Vec<(DVec3, DVec3)> = basis
         .scaled
         .iter()
         .copied()
         .zip(base.iter().copied())
         .collect();
-    for_each_in_halves(&inputs, &mut out, |&(x, b)| {
+    let out = in_halves(&inputs, |&(x, b)| {
         let (u, j) = kernels.value_and_jacobian(x);
         let linear = affine[0] + affine[1] * x.x + affine[2] * x.y + affine[3] * x.z;
         (b + linear + u, affine_jacobian + j / face_width)
@@ -350,20 +354,6 @@ fn min_determinant(basis: &SpaceCorrectionBasis, jacobians: &[glam::DMat3], t: f
         .filter(|(_, away)| **away)
         .map(|(j, _)| (glam::DMat3::IDENTITY + *j * t).determinant())
         .fold(f64::INFINITY, f64::min)
-}
-
-/// `output[i] = f(&input[i])`, the two halves on two threads, or one after
-/// the other inside [`crate::util::on_one_thread`] (each entry depends on
-/// its input alone, so the result does not depend on the scheduling).
-fn for_each_in_halves<A: Sync, B: Send>(input: &[A], output: &mut [B], f: impl Fn(&A) -> B + Sync) {
-    let half = input.len() / 2;
-    let (in_a, in_b) = input.split_at(half);
-    let (out_a, out_b) = output.split_at_mut(half);
-    crate::util::map_parts(vec![(in_a, out_a), (in_b, out_b)], |(i, o)| {
-        for (x, y) in i.iter().zip(o.iter_mut()) {
-            *y = f(x);
-        }
-    });
 }
 
 fn frobenius(m: &glam::DMat3) -> f64 {
@@ -396,7 +386,6 @@ fn flow_to_targets(
         .zip(displacement_cm)
         .map(|(p, d)| *p + *d / face_width)
         .collect();
-    let mut velocity = vec![DVec3::ZERO; x.len()];
     for step in 0..steps {
         let c: Vec<DVec3> = centres.iter().map(|&v| x[v as usize]).collect();
         let share = 1.0 / (steps - step) as f64;
@@ -426,7 +415,7 @@ fn flow_to_targets(
         let spline = |xi: &DVec3| {
             b[k] + b[k + 1] * xi.x + b[k + 2] * xi.y + b[k + 3] * xi.z + kernels.value(*xi)
         };
-        for_each_in_halves(&x, &mut velocity, spline);
+        let velocity = in_halves(&x, spline);
         for (xi, v) in x.iter_mut().zip(&velocity) {
             *xi += *v;
         }
