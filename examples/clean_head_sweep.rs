@@ -12,7 +12,9 @@
 //! `DRAGS=1` with `DRAG_MAG` (face widths, default 0.25) and `DRAG_LMS`
 //! (landmarks, default jaw, chin, nose, mouth corners, eye corners, brows),
 //! `DIAG=1` (where the crossings are, on P' and on the weights' face),
-//! `WSTEPS=1` (each w-step's iterations). Drag failures are also counted
+//! `WSTEPS=1` (each w-step's iterations), `STRETCH_DIAG=1` (a failing
+//! drag's most stretched edges: their reference length and nearest
+//! landmark). Drag failures are also counted
 //! over the drags that keep the landmark drawing plausible.
 
 use std::path::PathBuf;
@@ -102,6 +104,38 @@ fn keeps_drawing_plausible(points: &[[f64; 2]], k: usize) -> bool {
         .iter()
         .filter(|(first, last)| !(*first..=*last).contains(&k))
         .all(|&(first, last)| !inside(points[k], points, first, last))
+}
+
+/// The four most stretched edges of `dragged` against the reference (each
+/// edge once), with their reference length, the nearest landmark vertex
+/// and the same edge's stretch in `undragged` (shapes n, cm).
+fn print_stretched_edges(space: &DeformationSpace, dragged: &[DVec3], undragged: &[DVec3]) {
+    let rp = &space.reference().positions;
+    let lmv = space.landmark_sets().landmarks;
+    let stretch = |p: &[DVec3], a: usize, b: usize| p[a].distance(p[b]) / rp[a].distance(rp[b]);
+    let mut edges: Vec<(f64, usize, usize)> = Vec::new();
+    for t in &space.reference().triangles {
+        for e in 0..3 {
+            let (a, b) = (t[e] as usize, t[(e + 1) % 3] as usize);
+            if a < b {
+                edges.push((stretch(dragged, a, b), a, b));
+            }
+        }
+    }
+    edges.sort_by(|x, y| y.0.total_cmp(&x.0));
+    edges.dedup_by(|x, y| (x.1, x.2) == (y.1, y.2));
+    for &(st, a, b) in edges.iter().take(4) {
+        let distance = |k: usize| rp[lmv[k] as usize].distance(rp[a]);
+        let near = (0..68)
+            .min_by(|&i, &j| distance(i).total_cmp(&distance(j)))
+            .unwrap_or(0);
+        println!(
+            "       stretch {st:.2} edge {a}-{b} ref length {:.3} cm, near landmark {near} ({:.2} cm); undragged {:.2}",
+            rp[a].distance(rp[b]),
+            distance(near),
+            stretch(undragged, a, b)
+        );
+    }
 }
 
 /// The quality figures of one mesh (shape n, cm).
@@ -315,6 +349,9 @@ fn main() -> anyhow::Result<()> {
                 drag_count += 1;
                 plausible_count += usize::from(plausible);
                 drag_ms += rd.timing_ms.total_ms;
+                if std::env::var_os("STRETCH_DIAG").is_some() && qd.stretch > 2.0 * q.stretch {
+                    print_stretched_edges(&space, &rd.positions, &r.positions);
+                }
                 if !qd.crossing.is_empty() || qd.stretch > 2.0 * q.stretch {
                     drag_failures += 1;
                     plausible_failures += usize::from(plausible);

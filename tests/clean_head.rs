@@ -198,12 +198,14 @@ fn dragged_landmarks_keep_the_head_clean() {
 
 /// Eye corners, the nose base and the brows dragged by 10% of the face
 /// width in directions where the correction applied at once folds space
-/// (each of these crossed 6-50 pairs before the P'-step carried the rest
-/// of the way as a flow: docs/fitting.md, "Drags"). Not every direction of
-/// every landmark is clean yet (same section: known limits).
+/// (each of the first eight crossed 6-50 pairs before the P'-step carried
+/// the rest of the way as a flow: docs/fitting.md, "Drags"; the last two
+/// crossed 6 pairs each while the flow moved the reference's positions
+/// instead of the head being corrected). Not every direction of every
+/// landmark is clean yet (same section: known limits).
 #[test]
 fn far_drags_that_fold_space_are_carried_by_the_flow() {
-    let cases: [(u32, usize, (f64, f64)); 8] = [
+    let cases: [(u32, usize, (f64, f64)); 10] = [
         (1, 36, (-1.0, 0.0)),
         (1, 33, (0.0, -1.0)),
         (1, 42, (0.0, -1.0)),
@@ -212,8 +214,10 @@ fn far_drags_that_fold_space_are_carried_by_the_flow() {
         (6, 36, (0.0, -1.0)),
         (6, 39, (0.0, -1.0)),
         (6, 45, (1.0, 0.0)),
+        (30, 30, (0.0, -1.0)),
+        (36, 39, (0.0, -1.0)),
     ];
-    for n in [1u32, 6] {
+    for n in [1u32, 6, 30, 36] {
         let (_, txt) = common::dev_caricature(n);
         let landmarks = Landmarks::read(&txt).expect("landmarks");
         let undragged = quality(&fit_dev(n, &landmarks));

@@ -368,18 +368,21 @@ fn frobenius(m: &glam::DMat3) -> f64 {
 /// moves every vertex along it. A composition of small smooth maps is
 /// one-to-one, so the skin ahead of a dragged landmark is pushed along
 /// instead of folded under it; the centres end exactly at their targets.
-/// Works in the scaled reference frame; returns `base` plus the flow's
-/// displacement (cm).
+/// The flow moves the mesh where it is, `positions_cm` (shape n; in face
+/// widths inside): one-to-one on those positions, it keeps that mesh's
+/// sheets apart (the eyelid's, the nostril's), where the same flow of the
+/// reference's positions added to them did not (docs/fitting.md, "Drags").
+/// Returns `positions_cm` plus the flow's displacement.
 fn flow_to_targets(
-    x_start: &[DVec3],
+    positions_cm: &[DVec3],
     centres: &[u32],
     displacement_cm: &[DVec3],
-    base: &[DVec3],
     face_width: f64,
     steps: usize,
 ) -> Vec<DVec3> {
     let k = centres.len();
-    let mut x = x_start.to_vec();
+    let x_start: Vec<DVec3> = positions_cm.iter().map(|p| *p / face_width).collect();
+    let mut x = x_start.clone();
     let start: Vec<DVec3> = centres.iter().map(|&v| x[v as usize]).collect();
     let goal: Vec<DVec3> = start
         .iter()
@@ -420,8 +423,9 @@ fn flow_to_targets(
             *xi += *v;
         }
     }
-    base.iter()
-        .zip(x.iter().zip(x_start))
+    positions_cm
+        .iter()
+        .zip(x.iter().zip(&x_start))
         .map(|(p, (x1, x0))| *p + (*x1 - *x0) * face_width)
         .collect()
 }
@@ -467,12 +471,6 @@ pub fn p_step_space(
         .zip(&one_shot)
         .map(|(b, o)| *b + (*o - *b) * t)
         .collect();
-    let x_start: Vec<DVec3> = basis
-        .scaled
-        .iter()
-        .zip(base.iter().zip(&one_shot))
-        .map(|(x, (b, o))| *x + (*o - *b) * (t / space.face_width()))
-        .collect();
     let centres: Vec<u32> = field
         .columns
         .iter()
@@ -487,12 +485,5 @@ pub fn p_step_space(
         .collect();
     let steepest = jacobians.iter().map(frobenius).fold(0.0, f64::max);
     let steps = ((FLOW_STEPS_PER_JACOBIAN * (1.0 - t) * steepest).ceil() as usize).clamp(2, 32);
-    flow_to_targets(
-        &x_start,
-        &centres,
-        &displacement,
-        &partial,
-        space.face_width(),
-        steps,
-    )
+    flow_to_targets(&partial, &centres, &displacement, space.face_width(), steps)
 }
