@@ -208,7 +208,6 @@ fn expressions_move_the_dev_caricatures_as_named() {
         .iter()
         .map(|n| crossings(&model.load_positions(n).expect(n)))
         .collect();
-    let mut blinks = Vec::new();
     for n in common::DEV_IDS {
         let r = fit_dev(n);
         let t = targets(&r, Transfer::Composed);
@@ -240,17 +239,16 @@ fn expressions_move_the_dev_caricatures_as_named() {
         for (name, c) in CLEAN_TARGETS.iter().zip(&clean) {
             assert_eq!(*c, 0, "dev {n}: {name} crosses {c} pairs");
         }
-        blinks.push(blink);
-    }
-    // Closed lids touch, in ICT's own blinks too (38 and 36 pairs): on
-    // average over the dev set, the caricature's blinks cross no more.
-    for side in 0..2 {
-        let mean = blinks.iter().map(|b| b[side] as f64).sum::<f64>() / blinks.len() as f64;
-        assert!(
-            mean <= ict_blinks[side] as f64,
-            "blink {side}: mean {mean} pairs against ICT's {}",
-            ict_blinks[side]
-        );
+        // Closed lids touch, and ICT's own blinks cross (38 and 36 pairs):
+        // each of the caricature's blinks crosses no more than ICT's.
+        for (side, name) in ["eyeBlinkLeft", "eyeBlinkRight"].iter().enumerate() {
+            assert!(
+                blink[side] <= ict_blinks[side],
+                "dev {n}: {name} crosses {} pairs against ICT's {}",
+                blink[side],
+                ict_blinks[side]
+            );
+        }
     }
 }
 

@@ -17,6 +17,7 @@
 pub mod animation;
 pub mod arkit;
 pub mod basis;
+mod lid_contact;
 pub mod recording;
 pub mod targets;
 pub mod transfer;

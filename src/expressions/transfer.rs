@@ -69,10 +69,10 @@ pub struct FittedFrame {
 
 /// A gap held by [`FittedFrame::keep_gaps`]: `p_u - p_v` on the head
 /// becomes `want` (cm), through `green = K^-1 (e_u - e_v)` (shape 11248).
-struct HeldGap {
-    u: usize,
-    v: usize,
-    want: DVec3,
+pub(super) struct HeldGap {
+    pub(super) u: usize,
+    pub(super) v: usize,
+    pub(super) want: DVec3,
     green: Vec<f64>,
 }
 
@@ -182,6 +182,8 @@ impl FittedFrame {
     ///   `want` too, pairs found round by round (at most [`GAP_ROUNDS`]):
     ///   a caricature's chin drawn close to its neck would otherwise fold
     ///   into the neck when the jaw opens.
+    /// - Where the expression closes a lid, the lid triangles that still
+    ///   cross are held apart ([`FittedFrame::hold_crossing_lids`]).
     ///
     /// Every held gap is met by the least change of Eq. 8's energy:
     /// Lagrange multipliers on the pair differences, through `K^-1 (e_u -
@@ -275,21 +277,7 @@ impl FittedFrame {
             if closed.is_empty() {
                 break;
             }
-            let n = p.len();
-            let mut rhs = faer::Mat::<f64>::zeros(n, closed.len());
-            for (c, &(u, v, _)) in closed.iter().enumerate() {
-                rhs[(u, c)] += 1.0;
-                rhs[(v, c)] -= 1.0;
-            }
-            space.precomputation().solve_in_place(rhs.as_mut());
-            for (c, &(u, v, want)) in closed.iter().enumerate() {
-                held.push(HeldGap {
-                    u,
-                    v,
-                    want,
-                    green: (0..n).map(|i| rhs[(i, c)]).collect(),
-                });
-            }
+            held.extend(self.held_gaps(space, &closed));
             match self.hold(&held, &unheld) {
                 Some(next)
                     if next
@@ -302,13 +290,47 @@ impl FittedFrame {
                 _ => break,
             }
         }
+        let q = self.hold_crossing_lids(
+            space,
+            &ict_gaps,
+            offsets,
+            &mut held,
+            &mut held_vertex,
+            &unheld,
+            q,
+        );
         p.copy_from_slice(&q);
+    }
+
+    /// The gaps `(u, v, want)` with their `K^-1 (e_u - e_v)`, one solve of
+    /// Eq. 8's matrix for all.
+    pub(super) fn held_gaps(
+        &self,
+        space: &DeformationSpace,
+        gaps: &[(usize, usize, DVec3)],
+    ) -> Vec<HeldGap> {
+        let n = self.head.len();
+        let mut rhs = faer::Mat::<f64>::zeros(n, gaps.len());
+        for (c, &(u, v, _)) in gaps.iter().enumerate() {
+            rhs[(u, c)] += 1.0;
+            rhs[(v, c)] -= 1.0;
+        }
+        space.precomputation().solve_in_place(rhs.as_mut());
+        gaps.iter()
+            .enumerate()
+            .map(|(c, &(u, v, want))| HeldGap {
+                u,
+                v,
+                want,
+                green: (0..n).map(|i| rhs[(i, c)]).collect(),
+            })
+            .collect()
     }
 
     /// `p` changed by the least Eq. 8 energy so that every gap in `held`
     /// is its `want` on the head; `None` where the multipliers' system is
     /// singular.
-    fn hold(&self, held: &[HeldGap], p: &[DVec3]) -> Option<Vec<DVec3>> {
+    pub(super) fn hold(&self, held: &[HeldGap], p: &[DVec3]) -> Option<Vec<DVec3>> {
         let c = held.len();
         if c == 0 {
             return Some(p.to_vec());
