@@ -321,3 +321,55 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
         "eye centre texels: {texel_failures:?}"
     );
 }
+
+/// The gums, tongue and mouth socket stay under the skin of the cheeks and
+/// chin: none of their triangles crosses a head triangle away from the
+/// mouth opening (all its vertices away from it). Before the parts were
+/// kept under the skin, dev 13's wide grin carried its gums out through
+/// the far cheek (57 crossing pairs, a pink spot in the three-quarter
+/// view).
+#[test]
+fn the_mouth_parts_stay_under_the_cheeks() {
+    let parts = PartsModel::new(common::face_model()).unwrap();
+    // Away from the opening: farther than 0.35 of the rim's width from the
+    // mouth rim, on the reference (however far from the mouth).
+    let reference = &parts.head_reference;
+    let rim: Vec<glam::DVec3> = parts
+        .mouth_rim
+        .iter()
+        .map(|&v| reference[v as usize])
+        .collect();
+    let width = rim.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max)
+        - rim.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
+    let skin: std::collections::HashSet<u32> = (0..reference.len() as u32)
+        .filter(|&v| {
+            rim.iter()
+                .all(|r| r.distance(reference[v as usize]) > 0.35 * width)
+        })
+        .collect();
+    let mut crossing = Vec::new();
+    for f in fit_all() {
+        let head = &f.head.objects[0];
+        for o in f.head.objects.iter().filter(|o| {
+            o.name == PartKind::GumsTongue.name() || o.name == PartKind::MouthSocket.name()
+        }) {
+            let mut positions = head.positions.clone();
+            let base = positions.len() as u32;
+            positions.extend_from_slice(&o.positions);
+            let head_triangles = head.triangles.len();
+            let mut triangles = head.triangles.clone();
+            triangles.extend(o.triangles.iter().map(|t| t.map(|v| v + base)));
+            let skip = |t: usize| {
+                t < head_triangles && !head.triangles[t].iter().all(|v| skin.contains(v))
+            };
+            let pairs = caricature3d::mesh::crossing_triangle_pairs(&positions, &triangles, &skip);
+            let through = pairs
+                .iter()
+                .filter(|(a, b)| (*a < head_triangles) != (*b < head_triangles))
+                .count();
+            crossing.push((f.n, o.name.clone(), through));
+        }
+    }
+    let total: usize = crossing.iter().map(|c| c.2).sum();
+    assert_eq!(total, 0, "mouth parts through the skin: {crossing:?}");
+}

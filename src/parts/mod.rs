@@ -21,6 +21,7 @@ pub mod eye_texture;
 pub mod model;
 pub mod place;
 pub mod ray;
+pub mod skin_clearance;
 pub mod transform;
 
 use std::ops::Range;

@@ -53,6 +53,9 @@ pub struct ReferencePart {
     /// ICT (by the bridge polygons, which the exports drop); placed exactly
     /// on their head vertex so the seam stays closed.
     pub(crate) attached: Vec<(u32, u32)>,
+    /// Mouth socket, gums and tongue: the vertices kept under the skin of
+    /// the cheeks and chin ([`super::skin_clearance`]); empty elsewhere.
+    pub(crate) skin_checked: Vec<u32>,
 }
 
 /// How an eyeball is kept behind the lids: its reference sphere and the lid
@@ -93,6 +96,11 @@ pub struct PartsModel {
     /// Head vertices that carry the lower teeth (near them, moving with the
     /// jaw in jawOpen).
     pub lower_jaw: Vec<u32>,
+    /// The reference head's triangles (for its vertex normals).
+    pub head_triangles: Vec<[u32; 3]>,
+    /// Head vertices away from the mouth opening: the skin the mouth's
+    /// parts stay under.
+    pub mouth_skin: Vec<u32>,
 }
 
 /// Boundary loops of `triangles` (vertex indices in loop order).
@@ -262,6 +270,7 @@ impl PartsModel {
                 lids,
             }
         });
+        let mouth_skin = super::skin_clearance::away_from_opening(&head, &head, &mouth_rim);
         let mut parts = Vec::new();
         for (kind, geometry) in PartKind::ALL.iter().copied().zip(geometries) {
             let first = geometry.first_vertex as usize;
@@ -326,6 +335,12 @@ impl PartsModel {
             } else {
                 geometry.uv.clone()
             };
+            let skin_checked = match kind {
+                PartKind::MouthSocket | PartKind::GumsTongue => {
+                    super::skin_clearance::away_from_opening(&geometry.positions, &head, &mouth_rim)
+                }
+                _ => Vec::new(),
+            };
             parts.push(ReferencePart {
                 kind,
                 uv,
@@ -333,6 +348,7 @@ impl PartsModel {
                 motion,
                 rim_weights,
                 attached,
+                skin_checked,
             });
         }
         Ok(Self {
@@ -343,6 +359,8 @@ impl PartsModel {
             eye_clearance,
             upper_jaw,
             lower_jaw,
+            head_triangles: model.reference.triangles.clone(),
+            mouth_skin,
         })
     }
 

@@ -3,6 +3,7 @@
 use glam::DVec3;
 
 use super::model::Motion;
+use super::skin_clearance::keep_under_skin;
 use super::transform::{Affine, fit_ring_affine, fit_similarity};
 use super::{PartKind, PartsError, PartsModel};
 use crate::face_model::KEPT_VERTICES;
@@ -67,6 +68,8 @@ fn behind_the_lids(
 ///   transforms by its jawOpen weight (linear blend skinning), then follows
 ///   the residual motion of the nearby inner-lip rim vertices.
 /// - Eye sockets: the eye's transform plus the residual motion of the rim.
+/// - The mouth socket, gums and tongue are then kept under the skin of the
+///   cheeks and chin ([`super::skin_clearance`]).
 ///
 /// Part vertices that ICT stitches to the head are put on their head vertex.
 pub fn place_parts(
@@ -103,6 +106,7 @@ pub fn place_parts(
             &pick(&model.lower_jaw, head_in_world),
         ),
     };
+    let head_normals = crate::mesh::vertex_normals(head_in_world, &model.head_triangles);
     let mut placed = Vec::with_capacity(model.parts.len());
     for part in &model.parts {
         let g = &part.geometry;
@@ -124,6 +128,13 @@ pub fn place_parts(
                 p
             })
             .collect();
+        keep_under_skin(
+            &mut positions,
+            &part.skin_checked,
+            head_in_world,
+            &head_normals,
+            &model.mouth_skin,
+        );
         for &(local, h) in &part.attached {
             positions[local as usize] = head_in_world[h as usize];
         }
