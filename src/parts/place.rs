@@ -3,7 +3,7 @@
 use glam::DVec3;
 
 use super::model::Motion;
-use super::skin_clearance::keep_under_skin;
+use super::skin_clearance::{SkinGrid, keep_under_skin};
 use super::transform::{Affine, fit_ring_affine, fit_similarity};
 use super::{PartKind, PartsError, PartsModel};
 use crate::face_model::KEPT_VERTICES;
@@ -107,6 +107,7 @@ pub fn place_parts(
         ),
     };
     let head_normals = crate::mesh::vertex_normals(head_in_world, &model.head_triangles);
+    let skin = SkinGrid::new(head_in_world, &head_normals, &model.mouth_skin);
     let mut placed = Vec::with_capacity(model.parts.len());
     for part in &model.parts {
         let g = &part.geometry;
@@ -128,13 +129,7 @@ pub fn place_parts(
                 p
             })
             .collect();
-        keep_under_skin(
-            &mut positions,
-            &part.skin_checked,
-            head_in_world,
-            &head_normals,
-            &model.mouth_skin,
-        );
+        keep_under_skin(&mut positions, &part.skin_checked, &skin);
         for &(local, h) in &part.attached {
             positions[local as usize] = head_in_world[h as usize];
         }

@@ -52,16 +52,21 @@ pub fn away_from_opening(points: &[DVec3], head: &[DVec3], mouth_rim: &[u32]) ->
         .collect()
 }
 
-/// Skin vertices bucketed by cells of [`SKIN_RADIUS_CM`] over their
-/// bounding box (a dense grid: one lookup per cell, no hashing).
-struct Grid {
+/// The skin vertices of a placed head (shape 11248, cm) with their outward
+/// vertex normals, bucketed by cells of [`SKIN_RADIUS_CM`] over their
+/// bounding box (a dense grid: one lookup per cell, no hashing); built once
+/// per placement for all the mouth's parts.
+pub struct SkinGrid<'a> {
+    head: &'a [DVec3],
+    normals: &'a [DVec3],
     origin: DVec3,
     size: [i64; 3],
     cells: Vec<Vec<u32>>,
 }
 
-impl Grid {
-    fn new(head: &[DVec3], skin: &[u32]) -> Self {
+impl<'a> SkinGrid<'a> {
+    /// The grid of `skin` (vertex indices) on `head` with `normals`.
+    pub fn new(head: &'a [DVec3], normals: &'a [DVec3], skin: &[u32]) -> Self {
         let (lo, hi) = skin.iter().fold(
             (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
             |(lo, hi), &v| (lo.min(head[v as usize]), hi.max(head[v as usize])),
@@ -70,6 +75,8 @@ impl Grid {
         let extent = ((hi - lo) / SKIN_RADIUS_CM).floor();
         let size = [0, 1, 2].map(|a| extent[a].clamp(0.0, 1e4) as i64 + 1);
         let mut grid = Self {
+            head,
+            normals,
             origin,
             size,
             cells: vec![Vec::new(); (size[0] * size[1] * size[2]) as usize],
@@ -95,7 +102,8 @@ impl Grid {
 
     /// The nearest vertex to `p` within [`SKIN_RADIUS_CM`] (ties: the
     /// lower index).
-    fn nearest(&self, head: &[DVec3], p: DVec3) -> Option<u32> {
+    fn nearest(&self, p: DVec3) -> Option<u32> {
+        let head = self.head;
         if !p.is_finite() {
             return None;
         }
@@ -122,24 +130,13 @@ impl Grid {
 
 /// Moves the `checked` vertices of `positions` (a placed part, shape
 /// n_part, cm) that lie less than [`MIN_DEPTH_CM`] under the skin of their
-/// nearest `skin` vertex of `head` (shape 11248, cm; outward vertex
-/// normals `normals`), when one is within [`SKIN_RADIUS_CM`], in to that
-/// depth along its normal.
-pub fn keep_under_skin(
-    positions: &mut [DVec3],
-    checked: &[u32],
-    head: &[DVec3],
-    normals: &[DVec3],
-    skin: &[u32],
-) {
-    if checked.is_empty() || skin.is_empty() {
-        return;
-    }
-    let grid = Grid::new(head, skin);
+/// nearest vertex of `skin`, when one is within [`SKIN_RADIUS_CM`], in to
+/// that depth along its normal.
+pub fn keep_under_skin(positions: &mut [DVec3], checked: &[u32], skin: &SkinGrid) {
     for &k in checked {
         let p = positions[k as usize];
-        if let Some(v) = grid.nearest(head, p) {
-            let (h, n) = (head[v as usize], normals[v as usize]);
+        if let Some(v) = skin.nearest(p) {
+            let (h, n) = (skin.head[v as usize], skin.normals[v as usize]);
             let height = (p - h).dot(n);
             if height > -MIN_DEPTH_CM {
                 positions[k as usize] = p - n * (height + MIN_DEPTH_CM);
@@ -167,7 +164,7 @@ mod tests {
             DVec3::new(0.5, 0.5, -0.5),
             DVec3::new(1.5, 1.5, 0.3),
         ];
-        keep_under_skin(&mut part, &[0, 1], &head, &normals, &skin);
+        keep_under_skin(&mut part, &[0, 1], &SkinGrid::new(&head, &normals, &skin));
         assert!((part[0] - DVec3::new(1.0, 1.0, -0.3)).length() < 1e-12);
         assert_eq!(part[1], DVec3::new(0.5, 0.5, -0.5));
         assert_eq!(part[2], DVec3::new(1.5, 1.5, 0.3));
