@@ -730,11 +730,17 @@ fn a_recordings_head_and_eye_angles_turn_the_preview_as_the_export_does() {
     for ((name, shown), (neutral_name, neutral)) in shown.iter().zip(&neutral) {
         assert_eq!(name, neutral_name);
         let eye = (name == "eye_left").then(|| {
+            let parts = caricature3d::parts::PartsModel::new(common::face_model()).unwrap();
             let centre = caricature3d::parts::eyeball_centre(
                 &neutral
                     .iter()
                     .map(|p| Vec3::from(*p).as_dvec3())
                     .collect::<Vec<_>>(),
+                &parts
+                    .part(caricature3d::parts::PartKind::EyeLeft)
+                    .unwrap()
+                    .geometry
+                    .triangles,
             );
             (eye_q, centre.as_vec3())
         });

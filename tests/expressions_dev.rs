@@ -273,11 +273,60 @@ fn weight_zero_is_the_exported_head_and_parts_follow() {
     assert!(moved.iter().any(|n| n.contains("mouth")), "{moved:?}");
 }
 
+/// Camera rays 0.3 mm apart over `eye` (positions, cm) that see the
+/// eyeball first outside the eye opening's rim `rim` (head vertices, in
+/// loop order): the eyeball poking out through the lids. `view` turns head
+/// and eyeball about the head's bounding-box centre before the fitted
+/// camera looks.
+fn eyeball_seen_through_the_lids(
+    r: &FitResult,
+    head: &[DVec3],
+    eye: &[DVec3],
+    eye_triangles: &[[u32; 3]],
+    rim: &[u32],
+    view: glam::DMat3,
+) -> usize {
+    use caricature3d::parts::CameraRays;
+    use caricature3d::parts::eye_texture::inside_polygon;
+    use glam::DVec2;
+    let pivot = caricature3d::mesh::bounding_box_centre(head);
+    let turn = |p: &DVec3| pivot + view * (*p - pivot);
+    let head: Vec<DVec3> = head.iter().map(turn).collect();
+    let eye: Vec<DVec3> = eye.iter().map(turn).collect();
+    let tris = &common::space().reference().triangles;
+    let rays = CameraRays::new(&r.camera, &[(&head[..], tris), (&eye[..], eye_triangles)]);
+    let to_image = |p: DVec3| DVec2::from(r.camera.project(p));
+    let rim: Vec<DVec2> = rim.iter().map(|&v| to_image(head[v as usize])).collect();
+    let (mut lo, mut hi) = (DVec2::splat(f64::MAX), DVec2::splat(f64::MIN));
+    for p in &eye {
+        lo = lo.min(to_image(*p));
+        hi = hi.max(to_image(*p));
+    }
+    let step = 0.03 * r.camera.scale;
+    let mut seen = 0;
+    let mut y = lo.y;
+    while y <= hi.y {
+        let mut x = lo.x;
+        while x <= hi.x {
+            let on_eye = rays.first_hit([x, y]).is_some_and(|h| h.object == 1);
+            if on_eye && !inside_polygon(&rim, DVec2::new(x, y)) {
+                seen += 1;
+            }
+            x += step;
+        }
+        y += step;
+    }
+    seen
+}
+
 /// The eyeLook targets turn their eyeball about its centre by the stated
 /// angle (30 degrees in/out, 25 up/down at weight 1), the gaze going up,
 /// down, towards the nose (in) or away from it (out); the other eyeball
-/// stays in place; looking down crosses ICT's lowered lid less than the
-/// unturned eyeball does (docs/expressions.md, "Morph targets", gives the crossings of all eight).
+/// stays in place; the lids are kept off the turned eyeball: seen from the
+/// fitted camera and from 20 degrees above, no eyeball shows outside the
+/// eye opening (before the lids were kept off it, dev 3's left eye looking
+/// down showed 33 and 106 such rays). docs/expressions.md, "Lids over a
+/// turned eyeball", gives the figures on all ten.
 #[test]
 fn eye_look_targets_turn_the_eyeballs() {
     use caricature3d::expressions::{EYE_LOOK_HORIZONTAL_DEG, EYE_LOOK_VERTICAL_DEG};
@@ -287,20 +336,21 @@ fn eye_look_targets_turn_the_eyeballs() {
     let (t, parts) = targets_with_parts(&r, ExpressionNames::Arkit);
     let placed = place_parts(&parts, &r.positions).expect("placed");
     let eyeball = |kind: PartKind| placed.iter().find(|p| p.kind == kind).unwrap();
-    let gaze = |p: &[DVec3]| {
-        let iris = &p[SCLERA_LEFT.len()..];
-        (iris.iter().copied().sum::<DVec3>() / iris.len() as f64 - eyeball_centre(p)).normalize()
-    };
     let eyeball_tris =
         |kind: PartKind| -> Vec<[u32; 3]> { parts.part(kind).unwrap().geometry.triangles.clone() };
+    let centre_of = |kind: PartKind, p: &[DVec3]| eyeball_centre(p, &eyeball_tris(kind));
+    let gaze = |kind: PartKind, p: &[DVec3]| {
+        let iris = &p[SCLERA_LEFT.len()..];
+        (iris.iter().copied().sum::<DVec3>() / iris.len() as f64 - centre_of(kind, p)).normalize()
+    };
     for (side, kind, other) in [
         ("Left", PartKind::EyeLeft, PartKind::EyeRight),
         ("Right", PartKind::EyeRight, PartKind::EyeLeft),
     ] {
         let neutral = &eyeball(kind).positions;
-        let centre = eyeball_centre(neutral);
-        let outward = centre - eyeball_centre(&eyeball(other).positions);
-        let g0 = gaze(neutral);
+        let centre = centre_of(kind, neutral);
+        let outward = centre - centre_of(other, &eyeball(other).positions);
+        let g0 = gaze(kind, neutral);
         // Crossing pairs between the head and this eyeball (the pairs of
         // the two together less each one's own: ICT's iris crosses its
         // sclera).
@@ -333,11 +383,11 @@ fn eye_look_targets_turn_the_eyeballs() {
                 .map(|(p, d)| *p + *d)
                 .collect();
             assert!(
-                eyeball_centre(&turned).distance(centre) < 0.02,
+                centre_of(kind, &turned).distance(centre) < 0.02,
                 "{name}: the centre moved {} cm",
-                eyeball_centre(&turned).distance(centre)
+                centre_of(kind, &turned).distance(centre)
             );
-            let g = gaze(&turned);
+            let g = gaze(kind, &turned);
             let angle = g0.angle_between(g).to_degrees();
             let expected = if dir == "Up" || dir == "Down" {
                 EYE_LOOK_VERTICAL_DEG
@@ -371,10 +421,16 @@ fn eye_look_targets_turn_the_eyeballs() {
                 "{name}: {angle:.1} degrees, head-eyeball crossings {crossings} (unturned {unturned}, neutral {crossings_neutral})"
             );
             worst = worst.max(crossings);
-            // Looking down takes the cornea away from ICT's lowered upper
-            // lid: fewer crossings than the unturned eyeball has with it.
-            if dir == "Down" {
-                assert!(crossings < unturned, "{name}: {crossings} >= {unturned}");
+            let rim = &parts.eye_rims[if kind == PartKind::EyeLeft { 0 } else { 1 }];
+            for (view, turn) in [
+                ("front", glam::DMat3::IDENTITY),
+                ("above", glam::DMat3::from_rotation_x(20f64.to_radians())),
+            ] {
+                let seen = eyeball_seen_through_the_lids(&r, &head, &turned, &eye_tris, rim, turn);
+                assert_eq!(
+                    seen, 0,
+                    "{name}, from the {view}: the eyeball shows through the lids"
+                );
             }
         }
         println!("{side}: worst {worst}, neutral {crossings_neutral}");

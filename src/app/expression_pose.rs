@@ -221,7 +221,8 @@ impl Turns {
             let eye = eyeball_side(&object.name).and_then(|side| {
                 let q = self.eyes[side]?;
                 let neutral = neutral.iter().find(|o| o.name == object.name)?;
-                let centre = crate::parts::eyeball_centre(&in_cm(neutral)).as_vec3();
+                let centre =
+                    crate::parts::eyeball_centre(&in_cm(neutral), &neutral.triangles).as_vec3();
                 Some((q, centre))
             });
             if let Some((q, centre)) = eye {

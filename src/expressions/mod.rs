@@ -10,6 +10,7 @@
 //!   per-vertex offsets added (the naive transfer, kept for comparison).
 //! - [`arkit`]: ARKit's names and how ICT's expressions combine into them.
 //! - [`targets`]: position deltas per target for the head and each part.
+//! - [`lid_eyeball`]: the lids kept off an eyeball an `eyeLook*` target turns.
 //! - [`recording`]: Live Link Face / plain CSV recordings of weights and
 //!   head / eye angles over time (for glTF animation and the editor's Play).
 //! - [`animation`]: a recording as glTF keyframes; the axis conventions.
@@ -18,6 +19,7 @@ pub mod animation;
 pub mod arkit;
 pub mod basis;
 mod lid_contact;
+pub mod lid_eyeball;
 pub mod recording;
 pub mod targets;
 pub mod transfer;

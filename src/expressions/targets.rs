@@ -2,7 +2,9 @@
 //! part it moves.
 //!
 //! ICT's `eyeLook*` expressions move only the lids; here they also turn the
-//! eyeballs about their centres ([`eye_look_rotation`]), so the eyes look:
+//! eyeballs about their centres ([`eye_look_rotation`] about
+//! [`eyeball_centre`], the lids then kept off the turned eyeball by
+//! [`keep_lids_off_eyeball`]), so the eyes look:
 //! the eyeball's delta for such a target is that rotation alone (the
 //! eyeball stays in its socket instead of following the lids' ring), made
 //! in the eyeball's reference frame (where ICT's eyeball is a sphere): the
@@ -13,6 +15,7 @@
 
 use glam::{DMat3, DQuat, DVec3};
 
+use super::lid_eyeball::{TurnedEyeball, keep_lids_off_eyeball};
 use super::{
     ExpressionBasis, ExpressionError, ExpressionNames, FittedFrame, Transfer, target_recipes,
 };
@@ -109,7 +112,8 @@ impl ExpressionTargets {
 /// `placed` (same vertices; placing is affine, so this is exact up to
 /// rounding): the least-squares `A` on the offsets from each centre.
 fn placement_linear(reference: &[DVec3], placed: &[DVec3]) -> DMat3 {
-    let (c_r, c_p) = (eyeball_centre(reference), eyeball_centre(placed));
+    let mean = |p: &[DVec3]| p.iter().copied().sum::<DVec3>() / p.len().max(1) as f64;
+    let (c_r, c_p) = (mean(reference), mean(placed));
     let outer = |a: DVec3, b: DVec3| DMat3::from_cols(a * b.x, a * b.y, a * b.z);
     let (mut m, mut s) = (DMat3::ZERO, DMat3::ZERO);
     for (p, q) in reference.iter().zip(placed) {
@@ -182,7 +186,39 @@ pub fn expression_targets_until(
             if should_stop() {
                 return Ok(None);
             }
-            let e = frame.expression_head(space, basis, k, transfer)?;
+            // An eyeLook target turns its eyeball in place: in the
+            // eyeball's reference frame, where it is a sphere looking along
+            // +z, `A R A^-1` with `A` the placement's linear part, so a
+            // stretched eyeball keeps its shape and the iris slides over
+            // it. Its placement on the expression head (which follows the
+            // lids) is dropped, and the lids are kept off it.
+            let look = eye_look_rotation(&basis.names[k]).and_then(|(side, turn)| {
+                let kind = if side == 0 {
+                    PartKind::EyeLeft
+                } else {
+                    PartKind::EyeRight
+                };
+                let model = parts?;
+                let reference = model.part(kind)?;
+                let j = neutral_parts.iter().position(|p| p.kind == kind)?;
+                let neutral = &neutral_parts[j].positions;
+                let a = placement_linear(&reference.geometry.positions, neutral);
+                let centre = eyeball_centre(neutral, &reference.geometry.triangles);
+                Some((j, side, centre, a, DMat3::from_quat(turn), model))
+            });
+            let mut e = frame.expression_head(space, basis, k, transfer)?;
+            if let Some((_, side, centre, a, turn, model)) = look {
+                keep_lids_off_eyeball(
+                    head,
+                    &mut e,
+                    &TurnedEyeball {
+                        centre,
+                        placement: a,
+                        turn,
+                        clearance: &model.eye_clearance[side],
+                    },
+                );
+            }
             let d_head: Vec<DVec3> = e.iter().zip(head).map(|(a, b)| *a - *b).collect();
             let d_parts: Vec<Vec<DVec3>> = match parts {
                 Some(p) => place_parts(p, &e)?
@@ -199,34 +235,15 @@ pub fn expression_targets_until(
                 None => Vec::new(),
             };
             let mut d_parts = d_parts;
-            if let Some((side, turn)) = eye_look_rotation(&basis.names[k]) {
-                let eyeball = if side == 0 {
-                    PartKind::EyeLeft
+            if let Some((j, _, centre, a, turn, _)) = look {
+                let neutral = &neutral_parts[j].positions;
+                let turn: DMat3 = if a.determinant().abs() > 1e-12 {
+                    a * turn * a.inverse()
                 } else {
-                    PartKind::EyeRight
+                    frame.rotation * turn * frame.rotation.transpose()
                 };
-                let reference = parts.and_then(|p| p.part(eyeball));
-                if let (Some(j), Some(reference)) = (
-                    neutral_parts.iter().position(|p| p.kind == eyeball),
-                    reference,
-                ) {
-                    let neutral = &neutral_parts[j].positions;
-                    let centre = eyeball_centre(neutral);
-                    // The turn in the eyeball's reference frame, where it is
-                    // a sphere looking along +z: `A R A^-1` with `A` the
-                    // placement's linear part, so a stretched eyeball keeps
-                    // its shape and the iris slides over it. The eyeball
-                    // turns in place: its placement on the expression head
-                    // (which follows the lids) is dropped.
-                    let a = placement_linear(&reference.geometry.positions, neutral);
-                    let turn: DMat3 = if a.determinant().abs() > 1e-12 {
-                        a * DMat3::from_quat(turn) * a.inverse()
-                    } else {
-                        frame.rotation * DMat3::from_quat(turn) * frame.rotation.transpose()
-                    };
-                    for (d, p) in d_parts[j].iter_mut().zip(neutral) {
-                        *d = centre + turn * (*p - centre) - *p;
-                    }
+                for (d, p) in d_parts[j].iter_mut().zip(neutral) {
+                    *d = centre + turn * (*p - centre) - *p;
                 }
             }
             per_ict[k] = Some((d_head, d_parts));

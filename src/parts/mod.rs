@@ -18,6 +18,7 @@
 //! - transform.rs: the least-squares similarity and constrained affine fits.
 
 pub mod eye_texture;
+pub mod eyeball_extent;
 pub mod model;
 pub mod place;
 pub mod ray;
@@ -133,12 +134,33 @@ pub const UPPER_TEETH: Range<u32> = 17039..19247;
 pub const SCLERA_LEFT: Range<u32> = 21451..22221;
 pub const SCLERA_RIGHT: Range<u32> = 23021..23791;
 
-/// The centre of an eyeball (its positions, shape `n_eyeball`, sclera
-/// first): its sclera's centroid, as [`EyeClearance::centre`](model::EyeClearance)
-/// of the reference; placing is affine, so this is the placed centre.
-pub fn eyeball_centre(positions: &[glam::DVec3]) -> glam::DVec3 {
+/// The centre an eyeball turns about (its positions, shape `n_eyeball`,
+/// sclera first; its triangles, local indices): the centroid of the volume
+/// its sclera encloses, summed over the tetrahedra from the sclera
+/// vertices' mean. ICT's sclera is a closed sphere whose vertices are
+/// denser in front: their mean lies 0.46 cm in front of the centre of the
+/// sphere they lie on, the volume's centroid 0.06 cm from it. Volumes and
+/// means are carried along by an affine map, so the placed eyeball's centre
+/// is the image of the reference's. Falls back to the vertices' mean where
+/// the sclera encloses no volume.
+pub fn eyeball_centre(positions: &[glam::DVec3], triangles: &[[u32; 3]]) -> glam::DVec3 {
     let n = SCLERA_LEFT.len().min(positions.len()).max(1);
-    positions.iter().take(n).copied().sum::<glam::DVec3>() / n as f64
+    let apex = positions.iter().take(n).copied().sum::<glam::DVec3>() / n as f64;
+    let (mut volume, mut moment) = (0.0f64, glam::DVec3::ZERO);
+    for t in triangles {
+        if t.iter().any(|&v| v as usize >= n) {
+            continue;
+        }
+        let [a, b, c] = t.map(|v| positions[v as usize] - apex);
+        let v = a.dot(b.cross(c)) / 6.0;
+        volume += v;
+        moment += v * (a + b + c) / 4.0;
+    }
+    if volume.abs() < 1e-12 {
+        apex
+    } else {
+        apex + moment / volume
+    }
 }
 
 /// iBUG landmarks of each eye opening: [left (42-47), right (36-41)],

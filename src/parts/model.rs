@@ -4,6 +4,7 @@ use std::collections::{HashMap, HashSet};
 
 use glam::DVec3;
 
+use super::eyeball_extent::EyeballExtent;
 use super::{PartKind, PartsError, UPPER_TEETH};
 use crate::face_model::{FaceModel, KEPT_VERTICES, PartGeometry};
 
@@ -58,21 +59,25 @@ pub struct ReferencePart {
     pub(crate) skin_checked: Vec<u32>,
 }
 
-/// How an eyeball is kept behind the lids: its reference sphere and the lid
-/// vertices around it, each with the distance from the eyeball's centre it
-/// must keep (in the eyeball's reference frame).
+/// How an eyeball is kept behind the lids: its reference shape and the lid
+/// vertices around it, each with the clearance from the eyeball it must
+/// keep (in the eyeball's reference frame, along the ray from its centre).
 #[derive(Clone, Debug)]
 pub struct EyeClearance {
-    /// Reference eyeball centre (the sclera's centroid, cm).
+    /// Reference eyeball centre ([`eyeball_centre`](super::eyeball_centre), cm).
     pub centre: DVec3,
     /// Median distance of the sclera's vertices from the centre (cm).
     pub radius_cm: f64,
-    /// `(head vertex, distance to keep, cm)`: the lid vertices in front of
-    /// the eyeball within [`LID_BAND_CM`] of its sphere.
+    /// `(head vertex, clearance to keep, cm)`: the lid vertices in front
+    /// of the eyeball's centre within [`LID_BAND_CM`] of its surface, each
+    /// to keep its clearance on the reference, at most [`LID_GAP_CM`].
     pub lids: Vec<(u32, f64)>,
+    /// The reference eyeball's reach by the angle from its gaze (the
+    /// cornea's bulge in front of the sphere).
+    pub extent: EyeballExtent,
 }
 
-/// Lid vertices this far (cm) outside the eyeball's sphere are checked.
+/// Lid vertices this far (cm) outside the eyeball's surface are checked.
 pub const LID_BAND_CM: f64 = 0.6;
 /// The gap (cm, reference frame) kept between lid and eyeball, or less where
 /// ICT's own lids are closer.
@@ -252,22 +257,23 @@ impl PartsModel {
         let eye_clearance = [PartKind::EyeLeft, PartKind::EyeRight].map(|kind| {
             let g = &geometries[PartKind::ALL.iter().position(|k| *k == kind).unwrap_or(0)];
             let sclera = &g.positions[..super::SCLERA_LEFT.len().min(g.positions.len())];
-            let centre = centroid(sclera.iter().copied());
+            let extent = EyeballExtent::new(&g.positions, &g.triangles);
+            let centre = extent.centre;
             let mut radii: Vec<f64> = sclera.iter().map(|p| p.distance(centre)).collect();
             radii.sort_by(f64::total_cmp);
             let radius_cm = radii.get(radii.len() / 2).copied().unwrap_or(1.0);
             let lids = (0..KEPT_VERTICES as u32)
                 .filter_map(|v| {
                     let u = head[v as usize] - centre;
-                    let d = u.length();
-                    (u.z > 0.0 && d < radius_cm + LID_BAND_CM)
-                        .then_some((v, d.min(radius_cm + LID_GAP_CM)))
+                    let clear = extent.clearance_cm(u);
+                    (u.z > 0.0 && clear < LID_BAND_CM).then_some((v, clear.min(LID_GAP_CM)))
                 })
                 .collect();
             EyeClearance {
                 centre,
                 radius_cm,
                 lids,
+                extent,
             }
         });
         let mouth_skin = super::skin_clearance::away_from_opening(&head, &head, &mouth_rim);

@@ -24,11 +24,13 @@ struct Carriers {
 }
 
 /// The eye's transform pushed back along the eyeball's axis (reference +z)
-/// until every lid vertex keeps its distance from the eyeball's centre, in
-/// the eyeball's reference frame (where the eyeball is a sphere):
-/// `|u + t z| = r_keep`, `u = A^-1(lid) - centre`, so
-/// `t = -(u.z) + sqrt((u.z)^2 - |u|^2 + r_keep^2)`; the largest `t` over the
-/// lids, at most half the eyeball's radius.
+/// until every lid vertex keeps its clearance from the eyeball, in the
+/// eyeball's reference frame: with `u = A^-1 (lid - b) - centre`, the least
+/// `t` with `clearance(u + t z) >= keep` ([`EyeballExtent`], the cornea
+/// included; by bisection), the largest over the lids, at most half the
+/// eyeball's radius.
+///
+/// [`EyeballExtent`]: super::eyeball_extent::EyeballExtent
 fn behind_the_lids(
     eye: Affine,
     clearance: &super::model::EyeClearance,
@@ -38,15 +40,30 @@ fn behind_the_lids(
         return eye;
     }
     let inverse = eye.linear.inverse();
+    let extent = &clearance.extent;
+    let most = 0.5 * clearance.radius_cm;
     let mut push = 0.0f64;
     for &(v, keep) in &clearance.lids {
         let u = inverse * (head_in_world[v as usize] - eye.translation) - clearance.centre;
-        let disc = u.z * u.z - u.length_squared() + keep * keep;
-        if disc >= 0.0 {
-            push = push.max(-u.z + disc.sqrt());
+        let clear_at = |t: f64| extent.clearance_cm(u + DVec3::Z * t);
+        if clear_at(push) >= keep {
+            continue;
         }
+        if clear_at(most) < keep {
+            push = most;
+            break;
+        }
+        let (mut lo, mut hi) = (push, most);
+        for _ in 0..24 {
+            let mid = 0.5 * (lo + hi);
+            if clear_at(mid) >= keep {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        push = hi;
     }
-    let push = push.min(0.5 * clearance.radius_cm);
     Affine {
         linear: eye.linear,
         translation: eye.translation - eye.linear * (DVec3::Z * push),

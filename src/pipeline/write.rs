@@ -149,7 +149,7 @@ pub fn recording_animation(
         .iter()
         .enumerate()
         .map(|(k, o)| match eyeball_of(o) {
-            Some(_) if k > 0 => crate::parts::eyeball_centre(&o.positions),
+            Some(_) if k > 0 => crate::parts::eyeball_centre(&o.positions, &o.triangles),
             _ => pivot,
         })
         .collect();
