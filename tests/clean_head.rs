@@ -99,6 +99,43 @@ fn reference_head_has_eight_folds_and_no_crossings() {
     assert!(count_crossing_triangle_pairs(&space.reference().positions, tris, &|_| false) > 50);
 }
 
+/// The texture's seam runs down the back of the head and neck: every
+/// triangle whose texture coordinates wrap around the texture (spanning
+/// more than half its width, so that it shows a squeezed copy of the whole
+/// texture) lies in the back half of the head; the face keeps more than half
+/// the texture's width between the jaw's ends. With the unwrap's axis
+/// through the head's centroid, 62 triangles down the front of the throat
+/// wrapped: lines from the chin down and across the neck in every render.
+#[test]
+fn the_texture_seam_runs_down_the_back() {
+    let space = common::space();
+    let p = &space.reference().positions;
+    let uv = caricature3d::fitting::texture::cylindrical_uv(p);
+    let (z0, z1) = p
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), q| (a.min(q.z), b.max(q.z)));
+    let middle = 0.5 * (z0 + z1);
+    let mut wrapping = 0;
+    for t in &space.reference().triangles {
+        let u = t.map(|v| uv[v as usize][0]);
+        let span =
+            u.iter().copied().fold(f32::MIN, f32::max) - u.iter().copied().fold(f32::MAX, f32::min);
+        if span > 0.5 {
+            wrapping += 1;
+            let z = t.iter().map(|&v| p[v as usize].z).sum::<f64>() / 3.0;
+            assert!(
+                z < middle,
+                "a triangle at z = {z:.2} cm (middle {middle:.2}) wraps the texture"
+            );
+        }
+    }
+    // The seam itself is there, at the back.
+    assert!(wrapping > 0);
+    let lm = space.landmark_sets().landmarks;
+    let jaw = uv[lm[16] as usize][0] - uv[lm[0] as usize][0];
+    assert!(jaw > 0.5, "the face spans {jaw} of the texture's width");
+}
+
 #[test]
 fn dev_caricatures_fit_clean_heads() {
     let mut inner = Vec::new();

@@ -1,9 +1,10 @@
 //! The texture of a fitted caricature, baked from the image.
 //!
 //! Texture coordinates are a fixed cylindrical unwrap of the reference head
-//! about its vertical axis (`u = 1/2 + atan2(x, z) / 2 pi`, `v` = height), so
-//! the face sits in the middle of the texture and the cylinder's seam runs
-//! down the back of the head. Each texel is baked from the surface point it
+//! about a vertical axis through its middle (`u = 1/2 + atan2(x, z) / 2 pi`
+//! about it, `v` = height; [`cylindrical_uv`]), so the face sits in the
+//! middle of the texture and the cylinder's seam runs down the back of the
+//! head and neck. Each texel is baked from the surface point it
 //! covers: the point is projected with the fitted camera and takes the
 //! image's colour where the image sees it (facing the camera and not hidden,
 //! by a depth buffer in image space); elsewhere, and blended near the
@@ -23,26 +24,78 @@ use crate::mesh::vertex_normals;
 /// Side of the baked texture (pixels).
 pub const TEXTURE_SIZE: u32 = 1024;
 
+/// Height bins over which the unwrap's axis follows the head's middle.
+pub const AXIS_BINS: usize = 24;
+
 /// Per-vertex texture coordinates (u right, v up, [0, 1]) of the cylindrical
-/// unwrap of `reference` (shape n, cm).
+/// unwrap of `reference` (shape n, cm): `u = 1/2 + atan2(x - a_x, z - a_z) /
+/// 2 pi` about a vertical axis `a(y)` that follows the head's middle, `v`
+/// the height. `a(y)` is the mean `(x, z)` of the vertices in each of
+/// [`AXIS_BINS`] slabs of height (smoothed, linear between slab centres):
+/// at the face's height it lies near the whole head's centroid, so the face
+/// keeps its share of the texture, and below the jaw in the middle of the
+/// neck. One axis through the centroid (z = 5.7 cm on ICT's head) lay in
+/// front of the throat (z = 5.2-5.4 cm): the seam cut down the front of the
+/// neck, and 62 triangles there spanned the whole texture: lines from the
+/// chin down and across the neck in every render.
 pub fn cylindrical_uv(reference: &[DVec3]) -> Vec<[f32; 2]> {
-    let n = reference.len().max(1) as f64;
-    let c = reference.iter().copied().sum::<DVec3>() / n;
     let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
     for p in reference {
         y0 = y0.min(p.y);
         y1 = y1.max(p.y);
     }
     let h = (y1 - y0).max(1e-12);
+    let axis = unwrap_axis(reference, y0, h);
     reference
         .iter()
         .map(|p| {
-            let theta = (p.x - c.x).atan2(p.z - c.z);
-            let u = 0.5 + theta / (2.0 * std::f64::consts::PI);
             let v = (p.y - y0) / h;
+            let a = axis(v);
+            let theta = (p.x - a.x).atan2(p.z - a.y);
+            let u = 0.5 + theta / (2.0 * std::f64::consts::PI);
             [u.clamp(0.0, 1.0) as f32, v.clamp(0.0, 1.0) as f32]
         })
         .collect()
+}
+
+/// The axis `(x, z)` (cm) of [`cylindrical_uv`] at relative height `v`
+/// ([0, 1] from `y0` over `h`).
+fn unwrap_axis(reference: &[DVec3], y0: f64, h: f64) -> impl Fn(f64) -> DVec2 {
+    let bin_of = |y: f64| ((((y - y0) / h) * AXIS_BINS as f64) as usize).min(AXIS_BINS - 1);
+    let mut sum = vec![DVec2::ZERO; AXIS_BINS];
+    let mut count = vec![0usize; AXIS_BINS];
+    for p in reference {
+        let b = bin_of(p.y);
+        sum[b] += DVec2::new(p.x, p.z);
+        count[b] += 1;
+    }
+    let n = reference.len().max(1) as f64;
+    let centroid = reference
+        .iter()
+        .fold(DVec2::ZERO, |acc, p| acc + DVec2::new(p.x, p.z))
+        / n;
+    let mut mean: Vec<DVec2> = (0..AXIS_BINS)
+        .map(|b| {
+            if count[b] > 0 {
+                sum[b] / count[b] as f64
+            } else {
+                centroid
+            }
+        })
+        .collect();
+    // Smoothed by [1 2 1] / 4 twice, the ends kept.
+    for _ in 0..2 {
+        let before = mean.clone();
+        for b in 1..AXIS_BINS - 1 {
+            mean[b] = (before[b - 1] + 2.0 * before[b] + before[b + 1]) / 4.0;
+        }
+    }
+    move |v: f64| {
+        let x = (v * AXIS_BINS as f64 - 0.5).clamp(0.0, (AXIS_BINS - 1) as f64);
+        let b = (x.floor() as usize).min(AXIS_BINS - 2);
+        let t = x - b as f64;
+        mean[b] * (1.0 - t) + mean[b + 1] * t
+    }
 }
 
 /// The drawn face's outline (image pixels): the jaw line (landmarks 0-16)
