@@ -62,8 +62,8 @@ pub fn cylindrical_uv(reference: &[DVec3]) -> Vec<[f32; 2]> {
 /// ([0, 1] from `y0` over `h`).
 fn unwrap_axis(reference: &[DVec3], y0: f64, h: f64) -> impl Fn(f64) -> DVec2 {
     let bin_of = |y: f64| ((((y - y0) / h) * AXIS_BINS as f64) as usize).min(AXIS_BINS - 1);
-    let mut sum = vec![DVec2::ZERO; AXIS_BINS];
-    let mut count = vec![0usize; AXIS_BINS];
+    let mut sum = [DVec2::ZERO; AXIS_BINS];
+    let mut count = [0usize; AXIS_BINS];
     for p in reference {
         let b = bin_of(p.y);
         sum[b] += DVec2::new(p.x, p.z);
