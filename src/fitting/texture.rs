@@ -203,6 +203,58 @@ fn edge(a: DVec2, b: DVec2, p: DVec2) -> f64 {
     (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
 }
 
+/// The triangles no texel of which can take an image colour, so that the
+/// bake leaves them to the fill without rasterising them (the texture is
+/// the same bytes): those whose projection (`projected`, image pixels)
+/// lies wholly outside the outline's bounding box, and those facing away
+/// from the camera at all three corners with unit corner normals at most 90
+/// degrees apart. For the latter a texel's interpolated normal (barycentric
+/// weights summing to 1, none below `-tol`, so at most two negative) has
+/// `|sum w n|^2 >= 1/3 - 4.1 tol` and `(sum w n) . towards <= 2 tol`, so it
+/// faces the camera by at most `2 tol / 0.55`, below the 0.05 where the
+/// facing weight starts, while `tol < 0.005`.
+fn unseen_triangles(
+    triangles: &[[u32; 3]],
+    normals: &[DVec3],
+    towards: DVec3,
+    projected: &[DVec2],
+    outline: &[DVec2],
+    tol: f64,
+) -> Vec<bool> {
+    let (lo, hi) = outline.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| i as usize);
+            let (pa, pb, pc) = (projected[a], projected[b], projected[c]);
+            let (p_lo, p_hi) = (pa.min(pb).min(pc), pa.max(pb).max(pc));
+            if p_hi.x < lo.x || p_lo.x > hi.x || p_hi.y < lo.y || p_lo.y > hi.y {
+                return true;
+            }
+            let n = [normals[a], normals[b], normals[c]];
+            tol < 0.005
+                && n.iter().all(|v| (v.length_squared() - 1.0).abs() < 1e-9)
+                && n.iter().all(|v| v.dot(towards) <= 0.0)
+                && n[0].dot(n[1]) >= 0.0
+                && n[1].dot(n[2]) >= 0.0
+                && n[0].dot(n[2]) >= 0.0
+        })
+        .collect()
+}
+
+/// `c.round() as u8` for `c >= 0` (half away from zero, saturating at
+/// 255) without `f64::round`, which the baseline x86-64 build calls as a
+/// library routine: three per texel were 17% of the bake's instructions.
+#[inline]
+fn round_to_u8(c: f64) -> u8 {
+    let whole = c as u64;
+    let up = c - whole as f64 >= 0.5;
+    (whole + up as u64).min(255) as u8
+}
+
 /// Bakes the texture of `result` (its positions and camera) from `image`.
 /// Returns the per-vertex texture coordinates and the RGBA texture.
 pub fn bake_texture(
@@ -264,6 +316,7 @@ pub fn bake_texture(
     let size = TEXTURE_SIZE as usize;
     let tol = 0.01 * result.camera.scale.recip().max(0.0) + 1e-3;
     let depth_tol = 0.3; // cm: surface points this close behind the front surface count as seen
+    let unseen = unseen_triangles(triangles, &normals, towards, &proj, &outline, tol);
     // Rasterise in texture space: per texel the visibility weight and colour,
     // in bands of rows on named threads (`util::map_parts`). Each texel's
     // result depends on the triangles alone, taken in order, so the texture
@@ -286,7 +339,11 @@ pub fn bake_texture(
     let baked = crate::util::map_parts(band_rows, |rows| {
         let mut colour = vec![[0.0f64; 3]; rows.len() * size];
         let mut weight = vec![-1.0f64; rows.len() * size];
-        for t in triangles {
+        for (t, _) in triangles
+            .iter()
+            .zip(&unseen)
+            .filter(|(_, unseen)| !**unseen)
+        {
             let [a, b, c] = t.map(|i| i as usize);
             let (ta, tb, tc) = (to_tex(a), to_tex(b), to_tex(c));
             // Triangles across the seam at the back wrap around the texture:
@@ -369,12 +426,32 @@ pub fn bake_texture(
     for (k, px) in tex.pixels_mut().enumerate() {
         let w = weight[k].max(0.0);
         let c: [f64; 3] = std::array::from_fn(|i| colour[k][i] * w + fill[i] * (1.0 - w));
-        *px = image::Rgba([
-            c[0].round() as u8,
-            c[1].round() as u8,
-            c[2].round() as u8,
-            255,
-        ]);
+        *px = image::Rgba([round_to_u8(c[0]), round_to_u8(c[1]), round_to_u8(c[2]), 255]);
     }
     (uv, tex)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rounding_to_bytes_matches_f64_round() {
+        for k in 0..=600_000u32 {
+            let c = k as f64 * 4.5e-4;
+            assert_eq!(round_to_u8(c), c.round() as u8, "{c}");
+        }
+        for c in [
+            0.0,
+            0.5,
+            1.5,
+            2.499_999_999_999_999_6,
+            254.5,
+            255.0,
+            255.49,
+            300.0,
+        ] {
+            assert_eq!(round_to_u8(c), c.round() as u8, "{c}");
+        }
+    }
 }
