@@ -9,10 +9,10 @@
 //! reference face's width W (`E_def / W^2`), and `E_lan` with pixels in units
 //! of the face's width in the image, scaled to a canonical 1000 pixels
 //! (`E_lan * (1000 / (s W))^2`, s the camera scale in pixels per model unit).
-//! Both are then dimensionless, and `lambda = 0.01` weighs a landmark 1 px off
-//! in a 1000-pixel-wide face like 1% of one unit of squared relative
-//! edge distortion. (docs/fitting.md has the measurements behind it.)
+//! Both are then dimensionless: `lambda = 0.01` weighs a landmark 1 px off in a
+//! 1000-pixel face like 1% of a unit of squared relative edge distortion.
 
+pub mod background;
 pub mod camera;
 mod kernel_sum;
 pub mod p_step;

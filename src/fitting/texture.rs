@@ -10,8 +10,9 @@
 //! by a depth buffer in image space); elsewhere, and blended near the
 //! outline, it takes the mean colour of the visible face. Image colours are
 //! taken only inside the drawn face (the jaw line closed over the forehead,
-//! above the brows), so the drawing's background does not land on the neck
-//! or the hair line. The seam and the unseen back of the head are therefore a
+//! above the brows), and above the brows not from the drawing's plain
+//! background ([`super::background`]), so the drawing's background does not
+//! land on the neck, the hair line or the crown. The seam and the unseen back of the head are therefore a
 //! uniform fill, not image colours smeared across the head.
 
 use glam::{DVec2, DVec3};
@@ -313,6 +314,17 @@ pub fn bake_texture(
     let outline = face_outline(&result.projected_px);
     let feather = 0.03 * result.camera.scale * 18.0;
     let outline_weight = OutlineWeight::new(&outline, feather, [iw, ih]);
+    // Above the brows the outline's forehead may reach past the drawn head:
+    // no colour from the drawing's plain background there.
+    let background = super::background::Background::of(image);
+    let brows = (17..27)
+        .map(|k| DVec2::from(result.projected_px[k]))
+        .sum::<DVec2>()
+        / 10.0;
+    let up = (brows - DVec2::from(result.projected_px[8])).normalize_or(DVec2::new(0.0, -1.0));
+    let on_background = |q: DVec2, pixel: [i64; 2]| {
+        (q - brows).dot(up) > 0.0 && background.as_ref().is_some_and(|b| b.contains(pixel))
+    };
     let size = TEXTURE_SIZE as usize;
     let tol = 0.01 * result.camera.scale.recip().max(0.0) + 1e-3;
     let depth_tol = 0.3; // cm: surface points this close behind the front surface count as seen
@@ -384,7 +396,7 @@ pub fn bake_texture(
                     let inside = qi >= 0 && qj >= 0 && qi < iw as i64 && qj < ih as i64;
                     let mut w = 0.0;
                     let facing_weight = ((facing - 0.05) / 0.25).clamp(0.0, 1.0);
-                    if facing_weight > 0.0 && inside {
+                    if facing_weight > 0.0 && inside && !on_background(q, [qi, qj]) {
                         let zi = qj as usize * iw + qi as usize;
                         if point.dot(towards) >= zbuf[zi] - depth_tol {
                             w = facing_weight * outline_weight.at(q);
