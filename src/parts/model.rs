@@ -64,9 +64,8 @@ pub struct ReferencePart {
 /// keep (in the eyeball's reference frame, along the ray from its centre).
 #[derive(Clone, Debug)]
 pub struct EyeClearance {
-    /// Reference eyeball centre ([`eyeball_centre`](super::eyeball_centre), cm).
-    pub centre: DVec3,
-    /// Median distance of the sclera's vertices from the centre (cm).
+    /// Median distance of the sclera's vertices from the centre
+    /// ([`EyeballExtent::centre`]) (cm).
     pub radius_cm: f64,
     /// `(head vertex, clearance to keep, cm)`: the lid vertices in front
     /// of the eyeball's centre within [`LID_BAND_CM`] of its surface, each
@@ -270,7 +269,6 @@ impl PartsModel {
                 })
                 .collect();
             EyeClearance {
-                centre,
                 radius_cm,
                 lids,
                 extent,

@@ -44,7 +44,7 @@ fn behind_the_lids(
     let most = 0.5 * clearance.radius_cm;
     let mut push = 0.0f64;
     for &(v, keep) in &clearance.lids {
-        let u = inverse * (head_in_world[v as usize] - eye.translation) - clearance.centre;
+        let u = inverse * (head_in_world[v as usize] - eye.translation) - extent.centre;
         let clear_at = |t: f64| extent.clearance_cm(u + DVec3::Z * t);
         if clear_at(push) >= keep {
             continue;
