@@ -113,8 +113,7 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create", args.out.display()))?;
-    let model = ctx.open_model()?;
-    let space = ctx.space(&model)?;
+    let (model, space) = ctx.model_and_space()?;
     let pre = FitPrecomputation::new(&space);
     let parts = args.options.parts_model(&model)?;
     let format = Format::from_path(Path::new(&format!("x.{}", args.format)))?;

@@ -107,8 +107,7 @@ pub fn run(ctx: &Context, args: EvalArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create", args.out.display()))?;
-    let model = ctx.open_model()?;
-    let space = ctx.space(&model)?;
+    let (model, space) = ctx.model_and_space()?;
     let pre = FitPrecomputation::new(&space);
     #[cfg(feature = "render")]
     let mut pictures = if args.no_pictures {

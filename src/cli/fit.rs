@@ -307,8 +307,7 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     };
     // Bad input fails here, before the face model is loaded.
     let image = read_inputs(&image_path, &landmarks)?;
-    let model = ctx.open_model()?;
-    let space = ctx.space(&model)?;
+    let (model, space) = ctx.model_and_space()?;
     let pre = FitPrecomputation::new(&space);
     let size = [image.width(), image.height()];
     let result = fit_for_export(&space, &pre, &landmarks, size, &settings, &|| false)?;

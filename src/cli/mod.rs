@@ -16,9 +16,11 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
-use caricature3d::deformation::cache::{CacheOutcome, default_cache_dir, load_or_build};
+use caricature3d::deformation::cache::{
+    CacheOutcome, default_cache_dir, load_or_build, open_model_and_space,
+};
 use caricature3d::deformation::{BasisSpec, DeformationSpace};
-use caricature3d::face_model::FaceModel;
+use caricature3d::face_model::{FaceModel, FaceModelSource, locate_face_model};
 
 #[derive(Parser)]
 #[command(
@@ -108,23 +110,45 @@ impl Context {
             &mut |done, total, name| bar.set(done as u64, total as u64, name),
         )?;
         bar.finish();
-        match outcome {
-            CacheOutcome::Loaded(_) => {}
-            CacheOutcome::Built(p) => eprintln!(
-                "caricature3d: built the deformation space, cached at {}",
-                p.display()
-            ),
-            CacheOutcome::Rebuilt(p, why) => {
-                eprintln!(
-                    "caricature3d: the cache was unusable ({why}); rebuilt it at {}",
-                    p.display()
-                )
-            }
-            CacheOutcome::BuiltNotSaved(why) => {
-                eprintln!("caricature3d: warning: could not cache the space: {why}")
-            }
-        }
+        report_cache_outcome(&outcome);
         Ok(space)
+    }
+
+    /// [`Self::open_model`] and [`Self::space`] at once, the cache read
+    /// beside the model's import ([`open_model_and_space`]).
+    pub fn model_and_space(&self) -> Result<(FaceModel, DeformationSpace)> {
+        let path = locate_face_model(self.face_model.as_deref())?;
+        let source = FaceModelSource::open(&path)?;
+        let mut bar = progress::Progress::hidden_until_used("building the deformation space", 0);
+        let (model, space, outcome) = open_model_and_space(
+            source,
+            &BasisSpec::default(),
+            &self.cache_dir,
+            &mut |done, total, name| bar.set(done as u64, total as u64, name),
+        )?;
+        bar.finish();
+        report_cache_outcome(&outcome);
+        Ok((model, space))
+    }
+}
+
+/// A line on stderr when the space was built rather than loaded.
+fn report_cache_outcome(outcome: &CacheOutcome) {
+    match outcome {
+        CacheOutcome::Loaded(_) => {}
+        CacheOutcome::Built(p) => eprintln!(
+            "caricature3d: built the deformation space, cached at {}",
+            p.display()
+        ),
+        CacheOutcome::Rebuilt(p, why) => {
+            eprintln!(
+                "caricature3d: the cache was unusable ({why}); rebuilt it at {}",
+                p.display()
+            )
+        }
+        CacheOutcome::BuiltNotSaved(why) => {
+            eprintln!("caricature3d: warning: could not cache the space: {why}")
+        }
     }
 }
 

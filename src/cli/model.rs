@@ -136,8 +136,7 @@ fn parse_weights(args: &MorphArgs, names: &[String]) -> Result<Weights> {
 
 pub fn morph(ctx: &Context, args: MorphArgs) -> Result<()> {
     Format::from_path(&args.out)?;
-    let model = ctx.open_model()?;
-    let space = ctx.space(&model)?;
+    let (_model, space) = ctx.model_and_space()?;
     let w = parse_weights(&args, space.basis_names())?;
     let positions = space.reconstruct(&w)?;
     export_mesh(

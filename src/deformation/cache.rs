@@ -13,7 +13,7 @@ use faer::Mat;
 use glam::DVec3;
 
 use super::space::{BasisSpec, DeformationSpace, Progress, SpaceError};
-use crate::face_model::{FaceModel, LandmarkSets};
+use crate::face_model::{FaceModel, FaceModelSource, LandmarkSets};
 use crate::mesh::TriMesh;
 use crate::util::{Fnv64, hash_bytes, write_bytes_atomically};
 
@@ -60,8 +60,13 @@ pub fn default_cache_dir() -> PathBuf {
 
 /// The cache key of a model and spec.
 pub fn cache_key(model: &FaceModel, spec: &BasisSpec) -> Result<u64, SpaceError> {
+    cache_key_of(&model.source, spec)
+}
+
+/// [`cache_key`] from the model's source alone (its fingerprint).
+pub fn cache_key_of(source: &FaceModelSource, spec: &BasisSpec) -> Result<u64, SpaceError> {
     let mut h = Fnv64::new();
-    h.write(&model.source.fingerprint()?.to_le_bytes());
+    h.write(&source.fingerprint()?.to_le_bytes());
     h.write(serde_json::to_string(spec).unwrap_or_default().as_bytes());
     h.write(&FORMAT_VERSION.to_le_bytes());
     Ok(h.finish())
@@ -104,25 +109,79 @@ pub fn load_or_build(
 ) -> Result<(DeformationSpace, CacheOutcome), SpaceError> {
     let key = cache_key(model, spec)?;
     let path = dir.join(format!("space-{key:016x}.bin"));
-    let mut reason = None;
-    if path.exists() {
-        match load(&path, key) {
-            Ok(space) => return Ok((space, CacheOutcome::Loaded(path))),
-            Err(LoadError::Unusable(why)) => reason = Some(why),
-            // Data that pass the checks but do not make a space (they do not
-            // factor, say) are rebuilt too, never fatal.
-            Err(LoadError::Space(e)) => reason = Some(format!("its data make no space ({e})")),
-        }
+    let loaded = try_load(&path, key);
+    finish_load_or_build(model, spec, path, key, loaded, progress)
+}
+
+/// [`FaceModel::from_source`] and [`load_or_build`] at once: the cache file
+/// (named by the source's fingerprint alone) is read and decoded on a
+/// second thread, named "space-cache", while the model's neutral mesh, its
+/// landmark sets and names are imported; a space is built only after both,
+/// when the cache was missing or unusable. The same model, space and
+/// outcome as the two calls one after the other.
+pub fn open_model_and_space(
+    source: FaceModelSource,
+    spec: &BasisSpec,
+    dir: &Path,
+    progress: Progress,
+) -> Result<(FaceModel, DeformationSpace, CacheOutcome), SpaceError> {
+    let key = cache_key_of(&source, spec)?;
+    let path = dir.join(format!("space-{key:016x}.bin"));
+    let (model, loaded) = crate::util::join(
+        "space-cache",
+        || FaceModel::from_source(source),
+        || try_load(&path, key),
+    );
+    let model = model?;
+    let (space, outcome) = finish_load_or_build(&model, spec, path, key, loaded, progress)?;
+    Ok((model, space, outcome))
+}
+
+/// What reading the cache at `path` gave: the space, or (when a file was
+/// there) why it was not used.
+type Loaded = Result<DeformationSpace, Option<String>>;
+
+fn try_load(path: &Path, key: u64) -> Loaded {
+    if !path.exists() {
+        return Err(None);
     }
-    let space = DeformationSpace::build(model, spec, progress)?;
-    let outcome = match std::fs::create_dir_all(dir).and_then(|_| save(&space, &path, key)) {
-        Ok(()) => match reason {
-            Some(why) => CacheOutcome::Rebuilt(path, why),
-            None => CacheOutcome::Built(path),
-        },
-        Err(e) => CacheOutcome::BuiltNotSaved(format!("{}: {e}", path.display())),
+    match load(path, key) {
+        Ok(space) => Ok(space),
+        Err(LoadError::Unusable(why)) => Err(Some(why)),
+        // Data that pass the checks but do not make a space (they do not
+        // factor, say) are rebuilt too, never fatal.
+        Err(LoadError::Space(e)) => Err(Some(format!("its data make no space ({e})"))),
+    }
+}
+
+/// The loaded space, or the space built (and saved to `path`) when `loaded`
+/// failed.
+fn finish_load_or_build(
+    model: &FaceModel,
+    spec: &BasisSpec,
+    path: PathBuf,
+    key: u64,
+    loaded: Loaded,
+    progress: Progress,
+) -> Result<(DeformationSpace, CacheOutcome), SpaceError> {
+    let reason = match loaded {
+        Ok(space) => return Ok((space, CacheOutcome::Loaded(path))),
+        Err(reason) => reason,
     };
+    let space = DeformationSpace::build(model, spec, progress)?;
+    let outcome =
+        match std::fs::create_dir_all(dir_of(&path)).and_then(|_| save(&space, &path, key)) {
+            Ok(()) => match reason {
+                Some(why) => CacheOutcome::Rebuilt(path, why),
+                None => CacheOutcome::Built(path),
+            },
+            Err(e) => CacheOutcome::BuiltNotSaved(format!("{}: {e}", path.display())),
+        };
     Ok((space, outcome))
+}
+
+fn dir_of(path: &Path) -> &Path {
+    path.parent().unwrap_or(Path::new("."))
 }
 
 /// Why a cache file was not used.

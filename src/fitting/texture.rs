@@ -413,20 +413,17 @@ pub fn bake_texture(
         }
         (colour, weight)
     });
-    let mut colour = Vec::with_capacity(size * size);
-    let mut weight = Vec::with_capacity(size * size);
-    for (c, w) in baked {
-        colour.extend(c);
-        weight.extend(w);
-    }
-    // The fill: the mean colour of the fully seen texels, in texel order.
+    // The fill: the mean colour of the fully seen texels, in texel order
+    // (the bands are runs of rows in order, so band after band).
     let (mut sum, mut count) = ([0.0f64; 3], 0.0f64);
-    for (c, w) in colour.iter().zip(&weight) {
-        if *w >= 1.0 {
-            for (acc, v) in sum.iter_mut().zip(c) {
-                *acc += v;
+    for (colour, weight) in &baked {
+        for (c, w) in colour.iter().zip(weight) {
+            if *w >= 1.0 {
+                for (acc, v) in sum.iter_mut().zip(c) {
+                    *acc += v;
+                }
+                count += 1.0;
             }
-            count += 1.0;
         }
     }
     let fill = if count > 0.0 {
@@ -434,12 +431,23 @@ pub fn bake_texture(
     } else {
         [200.0, 170.0, 150.0]
     };
+    // Each band's texels blended with the fill into its rows of the
+    // texture, on the bands' threads again.
     let mut tex = image::RgbaImage::new(TEXTURE_SIZE, TEXTURE_SIZE);
-    for (k, px) in tex.pixels_mut().enumerate() {
-        let w = weight[k].max(0.0);
-        let c: [f64; 3] = std::array::from_fn(|i| colour[k][i] * w + fill[i] * (1.0 - w));
-        *px = image::Rgba([round_to_u8(c[0]), round_to_u8(c[1]), round_to_u8(c[2]), 255]);
+    let mut rest: &mut [u8] = &mut tex;
+    let mut jobs = Vec::with_capacity(baked.len());
+    for (colour, weight) in &baked {
+        let (rows, after) = std::mem::take(&mut rest).split_at_mut(weight.len() * 4);
+        rest = after;
+        jobs.push((rows, colour, weight));
     }
+    crate::util::map_parts(jobs, |(rows, colour, weight)| {
+        for ((px, c), w) in rows.chunks_exact_mut(4).zip(colour).zip(weight) {
+            let w = w.max(0.0);
+            let c: [f64; 3] = std::array::from_fn(|i| c[i] * w + fill[i] * (1.0 - w));
+            px.copy_from_slice(&[round_to_u8(c[0]), round_to_u8(c[1]), round_to_u8(c[2]), 255]);
+        }
+    });
     (uv, tex)
 }
 
