@@ -5,7 +5,9 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use caricature3d::deformation::cache::{cache_key, load, load_or_build, space_from_payload};
+use caricature3d::deformation::cache::{
+    HEADER_LEN, cache_key, load, load_or_build, space_from_payload,
+};
 use caricature3d::deformation::reconstruct::{add_anchor, deformation_rhs};
 use caricature3d::deformation::{BasisSpec, DeformationSpace, Weights};
 use caricature3d::face_model::FaceModel;
@@ -33,7 +35,7 @@ fn benches(c: &mut Criterion) {
     group.bench_function("load_cache", |b| b.iter(|| load(&path, key).expect("load")));
     // Where the load's time goes: the key (the model files' fingerprint),
     // reading the file, its checksum, decoding and assembling the space
-    // (which derives the compact basis and factors the Laplacian).
+    // (the basis arrays stay in the bytes; it factors the Laplacian).
     group.bench_function("load_cache_key", |b| {
         b.iter(|| cache_key(&model, &spec).expect("key"))
     });
@@ -42,10 +44,10 @@ fn benches(c: &mut Criterion) {
     });
     let bytes = std::fs::read(&path).expect("read");
     group.bench_function("load_cache_checksum", |b| {
-        b.iter(|| caricature3d::util::hash_bytes(&bytes[36..]))
+        b.iter(|| caricature3d::util::hash_bytes(&bytes[HEADER_LEN..]))
     });
     group.bench_function("load_cache_decode_and_assemble", |b| {
-        b.iter(|| space_from_payload(&bytes[36..]).expect("space"))
+        b.iter(|| space_from_payload(&bytes[HEADER_LEN..]).expect("space"))
     });
     drop(bytes);
     group.finish();

@@ -81,6 +81,16 @@ fn an_unpacked_folder_imports_the_same_and_its_cache_follows_file_changes() {
     assert_eq!(built.stretches(), loaded.stretches());
     assert_eq!(built.weight_hessian(), loaded.weight_hessian());
     assert_eq!(built.basis_names(), loaded.basis_names());
+    // The w-step's f32 layout is stored too, the same values it is derived as.
+    assert_eq!(built.compact().values(), loaded.compact().values());
+    let w = caricature3d::deformation::Weights {
+        rotation: vec![0.7, -0.4],
+        scale: vec![0.3, 0.9],
+    };
+    assert_eq!(
+        built.reconstruct(&w).unwrap(),
+        loaded.reconstruct(&w).unwrap()
+    );
 
     // A truncated cache is detected and rebuilt.
     let bytes = std::fs::read(&path).unwrap();

@@ -1,7 +1,7 @@
 //! Blending the basis deformations (Eq. 5):
 //! `T_i(w) = exp(sum_l w_R,l log R_l,i) (I + sum_l w_S,l S'_l,i)`.
 
-use faer::{Col, Mat};
+use faer::{Col, MatRef};
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
@@ -124,7 +124,7 @@ impl Blend {
 /// `S'_l,i` as six entries, rows `6i..6i+6`).
 /// At `w = 0` every `T_i` is the identity, returned without streaming the
 /// basis (exactly what the sums give: `exp(0) = I`, `S = I + 0`).
-pub fn blend(log_rotations: &Mat<f64>, stretches: &Mat<f64>, w: &Weights) -> Blend {
+pub fn blend(log_rotations: MatRef<f64>, stretches: MatRef<f64>, w: &Weights) -> Blend {
     let n = log_rotations.nrows() / 3;
     if w.rotation.iter().chain(&w.scale).all(|&x| x == 0.0) {
         return Blend {

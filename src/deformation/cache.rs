@@ -2,16 +2,24 @@
 //! keyed by the face model's fingerprint and the basis spec, with a checksum.
 //! A corrupt, truncated or stale file is detected and rebuilt, never trusted.
 //!
-//! Layout (little-endian): magic `C3DSPACE`, format version (u32), key (u64),
-//! payload length (u64), payload checksum (u64), payload. The payload holds
-//! the reference mesh, landmark sets, spec, basis names, `log R` (3n x m),
-//! `S'` (6n x m) and the fixed w-step Hessian (2m x 2m), all column-major f64.
+//! Layout (little-endian): magic `C3DSPACE`, format version (u32), 4 zero
+//! bytes, key (u64), payload length (u64), payload checksum (u64), zeros to
+//! byte 64, payload. The payload holds the reference mesh, landmark sets,
+//! spec, basis names, `log R` (3n x m) and `S'` (6n x m) column-major f64,
+//! the fixed w-step Hessian (2m x 2m), and the w-step's compact f32 basis
+//! (`CompactBasis`, n x 9 x stride). The four large arrays start at
+//! multiples of 64 bytes in the file, so that a loaded space uses them where
+//! they lie in the file's memory map (`shared_array`), without a copy.
 
 use std::path::{Path, PathBuf};
 
-use faer::Mat;
+use std::sync::Arc;
+
+use faer::{Mat, MatRef};
 use glam::DVec3;
 
+use super::compact_basis::CompactBasis;
+use super::shared_array::{ALIGN, Number, SharedArray, SharedBytes, SharedMatrix, aligned_copy};
 use super::space::{BasisSpec, DeformationSpace, Progress, SpaceError};
 use crate::face_model::{FaceModel, FaceModelSource, LandmarkSets};
 use crate::mesh::TriMesh;
@@ -19,7 +27,9 @@ use crate::util::{Fnv64, hash_bytes, write_bytes_atomically};
 
 const MAGIC: &[u8; 8] = b"C3DSPACE";
 /// Bumped whenever the layout or the way the space is computed changes.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
+/// Bytes before the payload.
+pub const HEADER_LEN: usize = 64;
 /// Environment variable overriding the cache folder.
 pub const CACHE_DIR_ENV: &str = "CARICATURE3D_CACHE_DIR";
 
@@ -194,29 +204,33 @@ pub enum LoadError {
 /// Writes the space to `path` (atomically).
 pub fn save(space: &DeformationSpace, path: &Path, key: u64) -> std::io::Result<()> {
     let payload = encode(space);
-    let mut out = Vec::with_capacity(payload.len() + 36);
+    let mut out = Vec::with_capacity(payload.len() + HEADER_LEN);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&[0u8; 4]);
     out.extend_from_slice(&key.to_le_bytes());
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     out.extend_from_slice(&hash_bytes(&payload).to_le_bytes());
+    out.resize(HEADER_LEN, 0);
     out.extend_from_slice(&payload);
     write_bytes_atomically(path, &out)
 }
 
 /// Reads and verifies the cache at `path`, expecting `key`.
 ///
-/// The file is mapped into memory rather than read (an 80 MB copy and its
-/// page faults were a third of the load). The cache is only ever replaced
-/// by renaming a new file over it (`write_bytes_atomically`), never
-/// rewritten in place, so the mapped file does not change while it is
-/// decoded; another program truncating it meanwhile would end the process
-/// (SIGBUS). Where mapping fails, the file is read.
+/// The file is mapped into memory rather than read, and the space keeps the
+/// map: its four large arrays (120 MB) are used where they lie in it (their
+/// copy and its page faults were most of the load). The cache is only ever
+/// replaced by renaming a new file over it (`write_bytes_atomically`),
+/// never rewritten in place, so a mapped file does not change while a
+/// process uses it (a replaced file lives on, unnamed, until its map is
+/// dropped); another program truncating it in place would end the process
+/// (SIGBUS). Where mapping fails, the file is read into memory.
 pub fn load(path: &Path, key: u64) -> Result<DeformationSpace, LoadError> {
     let file = std::fs::File::open(path).map_err(|e| LoadError::Unusable(e.to_string()))?;
-    // SAFETY: see above; the map is read only and dropped before returning.
+    // SAFETY: see above; the map is read only.
     match unsafe { memmap2::MmapOptions::new().populate().map(&file) } {
-        Ok(map) => load_bytes(&map, key),
+        Ok(map) => load_shared(Arc::new(map), key),
         Err(_) => {
             let bytes = std::fs::read(path).map_err(|e| LoadError::Unusable(e.to_string()))?;
             load_bytes(&bytes, key)
@@ -224,15 +238,21 @@ pub fn load(path: &Path, key: u64) -> Result<DeformationSpace, LoadError> {
     }
 }
 
+/// [`load`] from a whole cache file's bytes, copied.
+pub fn load_bytes(bytes: &[u8], key: u64) -> Result<DeformationSpace, LoadError> {
+    load_shared(aligned_copy(bytes), key)
+}
+
 /// Verifies a whole cache file's bytes (header, key, checksum) and decodes
 /// it: the checksum on a second thread while the payload is decoded (the
-/// decoder checks every count and index, so a corrupt payload decodes to an
-/// error or to a space that is then thrown away).
-pub fn load_bytes(bytes: &[u8], key: u64) -> Result<DeformationSpace, LoadError> {
-    let (payload, sum) = verify_header(bytes, key).map_err(LoadError::Unusable)?;
+/// decoder checks every count, index and number, so a corrupt payload
+/// decodes to an error or to a space that is then thrown away).
+fn load_shared(bytes: SharedBytes, key: u64) -> Result<DeformationSpace, LoadError> {
+    let all: &[u8] = (*bytes).as_ref();
+    let (payload, sum) = verify_header(all, key).map_err(LoadError::Unusable)?;
     let (space, sum_ok) = crate::util::join(
         "cache-checksum",
-        || space_from_payload(payload),
+        || space_from_shared(&bytes, HEADER_LEN, payload.len()),
         || hash_bytes(payload) == sum,
     );
     if !sum_ok {
@@ -247,7 +267,16 @@ const CHECKSUM_MISMATCH: &str = "checksum mismatch (corrupt)";
 /// space. The entry point of the cache fuzz target, which skips the checksum
 /// so that mutations reach the decoder.
 pub fn space_from_payload(payload: &[u8]) -> Result<DeformationSpace, LoadError> {
-    let parts = decode(payload).map_err(LoadError::Unusable)?;
+    space_from_shared(&aligned_copy(payload), 0, payload.len())
+}
+
+/// The space of the payload at `start..start + len` of `bytes`.
+fn space_from_shared(
+    bytes: &SharedBytes,
+    start: usize,
+    len: usize,
+) -> Result<DeformationSpace, LoadError> {
+    let parts = decode(bytes, start, len).map_err(LoadError::Unusable)?;
     DeformationSpace::assemble(
         parts.reference,
         parts.landmark_sets,
@@ -256,6 +285,7 @@ pub fn space_from_payload(payload: &[u8]) -> Result<DeformationSpace, LoadError>
         parts.log_rotations,
         parts.stretches,
         Some(parts.hessian),
+        Some(parts.compact),
     )
     .map_err(LoadError::Space)
 }
@@ -271,7 +301,7 @@ fn verify(bytes: &[u8], key: u64) -> Result<&[u8], String> {
 /// The header's checks (magic, version, key, length); the payload and the
 /// checksum it announces.
 fn verify_header(bytes: &[u8], key: u64) -> Result<(&[u8], u64), String> {
-    if bytes.len() < 36 || &bytes[..8] != MAGIC {
+    if bytes.len() < HEADER_LEN || &bytes[..8] != MAGIC {
         return Err("not a caricature3d cache file".into());
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
@@ -280,13 +310,13 @@ fn verify_header(bytes: &[u8], key: u64) -> Result<(&[u8], u64), String> {
             "format version {version}, expected {FORMAT_VERSION}"
         ));
     }
-    let file_key = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+    let file_key = u64::from_le_bytes(bytes[16..24].try_into().expect("8 bytes"));
     if file_key != key {
         return Err("made from other model files".into());
     }
-    let len = u64::from_le_bytes(bytes[20..28].try_into().expect("8 bytes")) as usize;
-    let sum = u64::from_le_bytes(bytes[28..36].try_into().expect("8 bytes"));
-    let payload = &bytes[36..];
+    let len = u64::from_le_bytes(bytes[24..32].try_into().expect("8 bytes")) as usize;
+    let sum = u64::from_le_bytes(bytes[32..40].try_into().expect("8 bytes"));
+    let payload = &bytes[HEADER_LEN..];
     if payload.len() != len {
         return Err(format!(
             "truncated: {} of {len} payload bytes",
@@ -301,9 +331,10 @@ struct Parts {
     landmark_sets: LandmarkSets,
     spec: BasisSpec,
     names: Vec<String>,
-    log_rotations: Mat<f64>,
-    stretches: Mat<f64>,
+    log_rotations: SharedMatrix,
+    stretches: SharedMatrix,
     hessian: Mat<f64>,
+    compact: CompactBasis,
 }
 
 fn encode(space: &DeformationSpace) -> Vec<u8> {
@@ -329,12 +360,25 @@ fn encode(space: &DeformationSpace) -> Vec<u8> {
     }
     w.mat(space.log_rotations());
     w.mat(space.stretches());
-    w.mat(space.weight_hessian());
+    w.mat(space.weight_hessian().as_ref());
+    let compact = space.compact();
+    w.u64(compact.vertex_count as u64);
+    w.u64(compact.basis_len as u64);
+    w.align();
+    w.f32s(compact.values());
     w.0
 }
 
-fn decode(bytes: &[u8]) -> Result<Parts, String> {
-    let mut r = Reader { bytes, at: 0 };
+/// The payload at `start..start + len` of `shared`.
+fn decode(shared: &SharedBytes, start: usize, len: usize) -> Result<Parts, String> {
+    let all: &[u8] = (**shared).as_ref();
+    let bytes = all.get(start..start + len).ok_or("truncated payload")?;
+    let mut r = Reader {
+        bytes,
+        at: 0,
+        shared,
+        start,
+    };
     let n = r.count(50_000_000, 24)?;
     let mut positions = Vec::with_capacity(n);
     for _ in 0..n {
@@ -361,9 +405,20 @@ fn decode(bytes: &[u8]) -> Result<Parts, String> {
     let names = (0..m)
         .map(|_| r.bytes().map(|b| String::from_utf8_lossy(b).to_string()))
         .collect::<Result<Vec<_>, _>>()?;
-    let log_rotations = r.mat(3 * n, m)?;
-    let stretches = r.mat(6 * n, m)?;
+    let log_rotations = r.shared_mat(3 * n, m)?;
+    let stretches = r.shared_mat(6 * n, m)?;
     let hessian = r.mat(2 * m, 2 * m)?;
+    let (cn, cm) = (r.u64()? as usize, r.u64()? as usize);
+    if (cn, cm) != (n, m) {
+        return Err(format!(
+            "compact basis is for {cn} vertices and {cm} models, expected {n} and {m}"
+        ));
+    }
+    r.align()?;
+    let values = n
+        .checked_mul(9 * CompactBasis::stride_for(m))
+        .ok_or("overflow")?;
+    let compact = CompactBasis::from_values(n, m, r.shared_array(values)?)?;
     if r.at != bytes.len() {
         return Err("trailing bytes".into());
     }
@@ -378,6 +433,7 @@ fn decode(bytes: &[u8]) -> Result<Parts, String> {
         log_rotations,
         stretches,
         hessian,
+        compact,
     })
 }
 
@@ -400,23 +456,36 @@ impl Writer {
         self.u64(b.len() as u64);
         self.0.extend_from_slice(b);
     }
-    fn mat(&mut self, m: &Mat<f64>) {
+    /// Rows, columns, zeros to a multiple of [`ALIGN`], the columns.
+    fn mat(&mut self, m: MatRef<f64>) {
         self.u64(m.nrows() as u64);
         self.u64(m.ncols() as u64);
+        self.align();
         for c in 0..m.ncols() {
-            self.f64s(
-                m.col(c)
-                    .try_as_col_major()
-                    .expect("owned columns are contiguous")
-                    .as_slice(),
-            );
+            for v in m.col(c).iter() {
+                self.0.extend_from_slice(&v.to_le_bytes());
+            }
         }
+    }
+    fn f32s(&mut self, v: &[f32]) {
+        for x in v {
+            self.0.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    /// Zeros up to the next multiple of [`ALIGN`] bytes of the payload.
+    fn align(&mut self) {
+        let len = self.0.len().next_multiple_of(ALIGN);
+        self.0.resize(len, 0);
     }
 }
 
 struct Reader<'a> {
+    /// The payload.
     bytes: &'a [u8],
     at: usize,
+    /// The bytes the payload lies in, from `start`.
+    shared: &'a SharedBytes,
+    start: usize,
 }
 impl<'a> Reader<'a> {
     fn take(&mut self, k: usize) -> Result<&'a [u8], String> {
@@ -473,6 +542,7 @@ impl<'a> Reader<'a> {
         if (r, c) != (rows, cols) {
             return Err(format!("matrix is {r}x{c}, expected {rows}x{cols}"));
         }
+        self.align()?;
         let raw = self.take(
             rows.checked_mul(cols)
                 .and_then(|k| k.checked_mul(8))
@@ -497,6 +567,27 @@ impl<'a> Reader<'a> {
         }
         Ok(m)
     }
+    /// Skips the zeros up to the next multiple of [`ALIGN`] bytes.
+    fn align(&mut self) -> Result<(), String> {
+        let to = self.at.next_multiple_of(ALIGN);
+        self.take(to - self.at).map(|_| ())
+    }
+    /// `len` f32 or f64 values, where they lie in the shared bytes.
+    fn shared_array<T: Number>(&mut self, len: usize) -> Result<SharedArray<T>, String> {
+        let at = self.at;
+        self.take(len.checked_mul(T::BYTES).ok_or("overflow")?)?;
+        SharedArray::from_bytes(self.shared, self.start + at, len)
+    }
+    /// A matrix as [`Writer::mat`] wrote it, where it lies.
+    fn shared_mat(&mut self, rows: usize, cols: usize) -> Result<SharedMatrix, String> {
+        let (r, c) = (self.u64()? as usize, self.u64()? as usize);
+        if (r, c) != (rows, cols) {
+            return Err(format!("matrix is {r}x{c}, expected {rows}x{cols}"));
+        }
+        self.align()?;
+        let values = self.shared_array(rows.checked_mul(cols).ok_or("overflow")?)?;
+        SharedMatrix::new(rows, cols, values)
+    }
 }
 
 #[cfg(test)]
@@ -511,7 +602,7 @@ mod tests {
         let mut payload = Vec::new();
         payload.extend_from_slice(&49_999_999u64.to_le_bytes());
         payload.extend_from_slice(&[0u8; 48]);
-        let err = decode(&payload).err().expect("refused");
+        let err = decode_copy(&payload).err().expect("refused");
         assert!(
             err.contains("49999999 items of 24 bytes announced, 48 bytes left"),
             "{err}"
@@ -520,7 +611,11 @@ mod tests {
         let mut payload = Vec::new();
         payload.extend_from_slice(&2u64.to_le_bytes());
         payload.extend_from_slice(&[0u8; 48]);
-        let err = decode(&payload).err().expect("refused");
+        let err = decode_copy(&payload).err().expect("refused");
         assert!(err.contains("truncated"), "{err}");
+    }
+
+    fn decode_copy(payload: &[u8]) -> Result<Parts, String> {
+        decode(&aligned_copy(payload), 0, payload.len())
     }
 }

@@ -5,7 +5,9 @@
 //! split into a fixed number of vertex ranges on scoped threads and the
 //! partial sums are added in a fixed order, so results are reproducible.
 
-use faer::Mat;
+use faer::MatRef;
+
+use super::shared_array::SharedArray;
 use glam::DVec3;
 
 use super::blend::{Blend, sym_from6};
@@ -23,7 +25,9 @@ pub struct CompactBasis {
     pub basis_len: usize,
     /// Row length: m rounded up to a multiple of 8 (zero padded).
     stride: usize,
-    data: Vec<f32>,
+    /// `n * 9 * stride` values; where the cache file's memory map holds
+    /// them, there.
+    data: SharedArray<f32>,
 }
 
 fn ranges(n: usize) -> Vec<std::ops::Range<usize>> {
@@ -47,10 +51,10 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 
 impl CompactBasis {
     /// From the `(3n x m)` and `(6n x m)` matrices of the space.
-    pub fn new(log_rotations: &Mat<f64>, stretches: &Mat<f64>) -> Self {
+    pub fn new(log_rotations: MatRef<f64>, stretches: MatRef<f64>) -> Self {
         let n = log_rotations.nrows() / 3;
         let m = log_rotations.ncols();
-        let stride = m.div_ceil(8) * 8;
+        let stride = Self::stride_for(m);
         let block = 9 * stride;
         let mut data = vec![0.0f32; n * block];
         // Tiles of vertices, so that the scattered writes of all m columns
@@ -77,8 +81,36 @@ impl CompactBasis {
             vertex_count: n,
             basis_len: m,
             stride,
-            data,
+            data: SharedArray::Owned(data),
         }
+    }
+
+    /// The row length for `m` basis models: `m` rounded up to a multiple of 8.
+    pub fn stride_for(m: usize) -> usize {
+        m.div_ceil(8) * 8
+    }
+
+    /// The layout of `n` vertices and `m` models from its values (as
+    /// [`Self::values`] gives them), or why not.
+    pub fn from_values(n: usize, m: usize, data: SharedArray<f32>) -> Result<Self, String> {
+        let stride = Self::stride_for(m);
+        if n.checked_mul(9 * stride) != Some(data.len()) {
+            return Err(format!(
+                "{} compact basis values for {n} vertices and {m} models",
+                data.len()
+            ));
+        }
+        Ok(Self {
+            vertex_count: n,
+            basis_len: m,
+            stride,
+            data,
+        })
+    }
+
+    /// All values, vertex after vertex (`vertex_count * 9 * stride`).
+    pub fn values(&self) -> &[f32] {
+        &self.data
     }
 
     /// Eq. 5 for all vertices; `theta = (w_R, w_S)` (shape 2m).

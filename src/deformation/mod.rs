@@ -9,6 +9,7 @@ pub mod cotangent_weights;
 pub mod deformation_gradient;
 pub mod extract_weights;
 pub mod reconstruct;
+pub mod shared_array;
 pub mod space;
 pub mod weight_hessian;
 

@@ -1,14 +1,16 @@
 //! The deformation space `F = {f_l}` (Sec. 3.2, Eq. 3 and 4) built from the
 //! ICT models, and reconstruction of a face from weights.
 
-use faer::Mat;
+use faer::{Mat, MatRef};
 use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
 use super::blend::{Blend, Weights, blend, sym_to6};
+use super::compact_basis::CompactBasis;
 use super::cotangent_weights::{EdgeWeights, cotangent_weights};
 use super::deformation_gradient::{deformation_gradients, edge_second_moments};
 use super::reconstruct::{ReconstructionPrecomputation, SolveError, reconstruct_from_gradients};
+use super::shared_array::SharedMatrix;
 use crate::face_model::{FaceModel, FaceModelError, LandmarkSets, NEUTRAL_MESH};
 use crate::geometry::polar::polar_decomposition;
 use crate::geometry::rotation::log_rotation;
@@ -72,10 +74,11 @@ pub struct DeformationSpace {
     edge_weights: EdgeWeights,
     /// `A_i = sum_j c_ij e_ij e_ij^T` (shape n, cm^2).
     edge_moments: Vec<DMat3>,
-    /// `(3n x m)`: column l holds `log R_l,i` as rotation vectors (radians).
-    log_rotations: Mat<f64>,
+    /// `(3n x m)`: column l holds `log R_l,i` as rotation vectors (radians);
+    /// where the cache file's memory map holds it, there.
+    log_rotations: SharedMatrix,
     /// `(6n x m)`: column l holds `S'_l,i = S_l,i - I` as (xx, yy, zz, xy, xz, yz).
-    stretches: Mat<f64>,
+    stretches: SharedMatrix,
     /// Width of the reference face area (cm).
     face_width: f64,
     /// Anchored vertex for reconstruction (the rearmost head vertex).
@@ -85,7 +88,7 @@ pub struct DeformationSpace {
     /// model Hessian of the fast w-step.
     weight_hessian: Mat<f64>,
     /// The basis in the fast w-step's layout.
-    compact: super::compact_basis::CompactBasis,
+    compact: CompactBasis,
     /// The reference's mean 68-point template (built once, shared by the
     /// fit, detection and the editor).
     landmark_template: LandmarkTemplate,
@@ -120,12 +123,12 @@ impl DeformationSpace {
         &self.edge_moments
     }
     /// `(3n x m)`: column l holds `log R_l,i` as rotation vectors (radians).
-    pub fn log_rotations(&self) -> &Mat<f64> {
-        &self.log_rotations
+    pub fn log_rotations(&self) -> MatRef<'_, f64> {
+        self.log_rotations.view()
     }
     /// `(6n x m)`: column l holds `S_l,i - I` as (xx, yy, zz, xy, xz, yz).
-    pub fn stretches(&self) -> &Mat<f64> {
-        &self.stretches
+    pub fn stretches(&self) -> MatRef<'_, f64> {
+        self.stretches.view()
     }
     /// The factored Laplacian of Eq. 8.
     pub fn precomputation(&self) -> &ReconstructionPrecomputation {
@@ -136,7 +139,7 @@ impl DeformationSpace {
         &self.weight_hessian
     }
     /// The basis in the fast w-step's layout.
-    pub fn compact(&self) -> &super::compact_basis::CompactBasis {
+    pub fn compact(&self) -> &CompactBasis {
         &self.compact
     }
     /// The reference's mean 68-point template.
@@ -229,22 +232,25 @@ impl DeformationSpace {
             model.landmark_sets.clone(),
             spec.clone(),
             names,
-            log_rotations,
-            stretches,
+            SharedMatrix::from_mat(&log_rotations),
+            SharedMatrix::from_mat(&stretches),
+            None,
             None,
         )
     }
 
     /// Derives everything that is cheap to recompute (weights, moments, the
-    /// factorisation) from the stored parts.
+    /// factorisation) from the stored parts; the w-step's Hessian and the
+    /// compact basis when they are not given (a cache file stores both).
     pub fn assemble(
         reference: TriMesh,
         landmark_sets: LandmarkSets,
         spec: BasisSpec,
         basis_names: Vec<String>,
-        log_rotations: Mat<f64>,
-        stretches: Mat<f64>,
+        log_rotations: SharedMatrix,
+        stretches: SharedMatrix,
         weight_hessian: Option<Mat<f64>>,
+        compact: Option<CompactBasis>,
     ) -> Result<Self, SpaceError> {
         let n = reference.vertex_count();
         let face_width = crate::mesh::x_extent(
@@ -269,14 +275,14 @@ impl DeformationSpace {
                 let weight_hessian = match weight_hessian {
                     Some(h) => h,
                     None => super::weight_hessian::hessian_at_zero(
-                        &log_rotations,
-                        &stretches,
+                        log_rotations.view(),
+                        stretches.view(),
                         &edge_moments,
                     ),
                 };
                 Ok::<_, SpaceError>((edge_weights, edge_moments, precomputation, weight_hessian))
             },
-            || super::compact_basis::CompactBasis::new(&log_rotations, &stretches),
+            || compact.unwrap_or_else(|| CompactBasis::new(log_rotations.view(), stretches.view())),
         );
         let (edge_weights, edge_moments, precomputation, weight_hessian) = rest?;
         let landmark_template =
@@ -302,7 +308,7 @@ impl DeformationSpace {
     /// Eq. 5 for all vertices.
     pub fn blend(&self, w: &Weights) -> Result<Blend, SpaceError> {
         self.check_weights(w)?;
-        Ok(blend(&self.log_rotations, &self.stretches, w))
+        Ok(blend(self.log_rotations(), self.stretches(), w))
     }
 
     pub fn check_weights(&self, w: &Weights) -> Result<(), SpaceError> {

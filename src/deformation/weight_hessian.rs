@@ -3,7 +3,7 @@
 //! fixed model Hessian is this at `w = 0`, computed when the space is built
 //! ([`hessian_at_zero`]) and stored in the cache.
 
-use faer::{Accum, Mat};
+use faer::{Accum, Mat, MatRef};
 use glam::DMat3;
 
 use super::blend::{Blend, Weights, blend, sym_from6};
@@ -46,8 +46,8 @@ pub(crate) fn local_basis(blend: &Blend, i: usize, sym: &[DMat3; 6]) -> [DMat3; 
 /// (`log_rotations` 3n x m, `stretches` 6n x m, as in the space) and the
 /// reference's edge moments `A_i` (shape n, cm^2).
 pub fn gauss_newton_hessian(
-    log_rotations: &Mat<f64>,
-    stretches: &Mat<f64>,
+    log_rotations: MatRef<f64>,
+    stretches: MatRef<f64>,
     edge_moments: &[DMat3],
     blend: &Blend,
 ) -> Mat<f64> {
@@ -124,8 +124,8 @@ pub fn gauss_newton_hessian(
 /// The Gauss-Newton Hessian at `w = 0` (2m x 2m): fixed for the space, so it
 /// is computed once when the space is built and stored in the cache.
 pub fn hessian_at_zero(
-    log_rotations: &Mat<f64>,
-    stretches: &Mat<f64>,
+    log_rotations: MatRef<f64>,
+    stretches: MatRef<f64>,
     edge_moments: &[DMat3],
 ) -> Mat<f64> {
     let b = blend(
