@@ -114,6 +114,7 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let (model, space) = ctx.model_and_space()?;
+    let model = super::LazyModel::imported(model);
     let pre = FitPrecomputation::new(&space);
     let parts = args.options.parts_model(&model)?;
     let format = Format::from_path(Path::new(&format!("x.{}", args.format)))?;

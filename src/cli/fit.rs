@@ -11,7 +11,6 @@ use caricature3d::export::Format;
 use caricature3d::expressions::{
     ExpressionBasis, ExpressionNames, Recording, Transfer, expression_basis, read_recording,
 };
-use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::{FitPrecomputation, FitResult, FitSettings};
 use caricature3d::io::image_file::load_image;
 use caricature3d::landmarks::Landmarks;
@@ -21,7 +20,7 @@ use caricature3d::pipeline::{
     write_result_with_expressions,
 };
 
-use super::Context;
+use super::{Context, LazyModel};
 
 #[derive(Args, Clone)]
 pub struct FitOptions {
@@ -61,11 +60,11 @@ pub struct FitOptions {
 
 impl FitOptions {
     /// The parts to place on each head (none with --head-only).
-    pub fn parts_model(&self, model: &FaceModel) -> Result<Option<PartsModel>> {
+    pub fn parts_model(&self, model: &LazyModel) -> Result<Option<PartsModel>> {
         if self.head_only {
             Ok(None)
         } else {
-            Ok(Some(PartsModel::new(model)?))
+            Ok(Some(PartsModel::new(model.get()?)?))
         }
     }
 }
@@ -91,7 +90,7 @@ impl FitOptions {
     pub fn expression_basis(
         &self,
         space: &DeformationSpace,
-        model: &FaceModel,
+        model: &LazyModel,
         format: Format,
     ) -> Result<Option<std::sync::Arc<ExpressionBasis>>> {
         if self.no_expressions || format == Format::Obj {
@@ -100,7 +99,7 @@ impl FitOptions {
         let (transfer, _) = self.expression_choice();
         Ok(Some(expression_basis(
             space,
-            model,
+            model.get()?,
             transfer == Transfer::Projected,
         )?))
     }
@@ -307,7 +306,16 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     };
     // Bad input fails here, before the face model is loaded.
     let image = read_inputs(&image_path, &landmarks)?;
-    let (model, space) = ctx.model_and_space()?;
+    let (model, space) = if args.options.head_only
+        && args.expressions_dir.is_none()
+        && Format::from_path(&args.out)? == Format::Obj
+    {
+        // Nothing written needs the model's parts or expressions.
+        ctx.lazy_model_and_space()?
+    } else {
+        let (model, space) = ctx.model_and_space()?;
+        (LazyModel::imported(model), space)
+    };
     let pre = FitPrecomputation::new(&space);
     let size = [image.width(), image.height()];
     let result = fit_for_export(&space, &pre, &landmarks, size, &settings, &|| false)?;
@@ -334,7 +342,7 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
             Some(b) => b.clone(),
             None => expression_basis(
                 &space,
-                &model,
+                model.get()?,
                 args.options.expression_choice().0 == Transfer::Projected,
             )?,
         };

@@ -17,7 +17,7 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 use caricature3d::deformation::cache::{
-    CacheOutcome, default_cache_dir, load_or_build, open_model_and_space,
+    CacheOutcome, default_cache_dir, load_cached, load_or_build, open_model_and_space,
 };
 use caricature3d::deformation::{BasisSpec, DeformationSpace};
 use caricature3d::face_model::{FaceModel, FaceModelSource, locate_face_model};
@@ -129,6 +129,57 @@ impl Context {
         bar.finish();
         report_cache_outcome(&outcome);
         Ok((model, space))
+    }
+}
+
+impl Context {
+    /// The deformation space, and the face model opened but imported only
+    /// when first used ([`LazyModel`]): with a usable cache, a fit written
+    /// without parts or expressions never imports it. Without one, the model
+    /// is imported and the space built as [`Self::space`] does.
+    pub fn lazy_model_and_space(&self) -> Result<(LazyModel, DeformationSpace)> {
+        let path = locate_face_model(self.face_model.as_deref())?;
+        let source = FaceModelSource::open(&path)?;
+        if let Some(space) = load_cached(&source, &BasisSpec::default(), &self.cache_dir)? {
+            return Ok((LazyModel::new(source), space));
+        }
+        let model = FaceModel::from_source(source)?;
+        let space = self.space(&model)?;
+        Ok((LazyModel::imported(model), space))
+    }
+}
+
+/// The face model, imported on first use.
+pub struct LazyModel {
+    source: std::cell::RefCell<Option<FaceModelSource>>,
+    model: std::cell::OnceCell<std::result::Result<FaceModel, String>>,
+}
+
+impl LazyModel {
+    pub fn new(source: FaceModelSource) -> Self {
+        Self {
+            source: std::cell::RefCell::new(Some(source)),
+            model: std::cell::OnceCell::new(),
+        }
+    }
+
+    pub fn imported(model: FaceModel) -> Self {
+        Self {
+            source: std::cell::RefCell::new(None),
+            model: std::cell::OnceCell::from(Ok(model)),
+        }
+    }
+
+    /// The model, imported now if it was not yet (an import that failed
+    /// gives its error again).
+    pub fn get(&self) -> Result<&FaceModel> {
+        let imported = self
+            .model
+            .get_or_init(|| match self.source.borrow_mut().take() {
+                Some(source) => FaceModel::from_source(source).map_err(|e| e.to_string()),
+                None => Err("the face model was not opened".into()),
+            });
+        imported.as_ref().map_err(|e| anyhow::anyhow!("{e}"))
     }
 }
 

@@ -147,6 +147,19 @@ pub fn open_model_and_space(
     Ok((model, space, outcome))
 }
 
+/// The space cached for `source` and `spec` in `dir`, read without
+/// importing the face model (the file is named by the source's fingerprint
+/// alone): `None` when there is no usable cache, which
+/// [`load_or_build`] then reports and rebuilds.
+pub fn load_cached(
+    source: &FaceModelSource,
+    spec: &BasisSpec,
+    dir: &Path,
+) -> Result<Option<DeformationSpace>, SpaceError> {
+    let key = cache_key_of(source, spec)?;
+    Ok(try_load(&dir.join(format!("space-{key:016x}.bin")), key).ok())
+}
+
 /// What reading the cache at `path` gave: the space, or (when a file was
 /// there) why it was not used.
 type Loaded = Result<DeformationSpace, Option<String>>;
