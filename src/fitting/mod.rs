@@ -15,6 +15,7 @@
 pub mod background;
 pub mod camera;
 mod kernel_sum;
+mod outline_weight;
 pub mod p_step;
 pub mod silhouette;
 pub mod space_correction;
@@ -22,10 +23,9 @@ pub mod stop;
 pub mod texture;
 pub mod warm_start;
 
+use std::time::Instant;
 pub use stop::{FitPhase, StopCheck, StopToken, Termination};
 pub use warm_start::FitStart;
-
-use std::time::Instant;
 
 use glam::{DVec2, DVec3};
 use serde::Serialize;

@@ -18,6 +18,7 @@
 use glam::{DVec2, DVec3};
 
 use super::FitResult;
+use super::outline_weight::OutlineWeight;
 use crate::io::image_file::sample_bilinear;
 use crate::landmarks::{pixel_centre, pixel_containing};
 use crate::mesh::vertex_normals;
@@ -109,95 +110,6 @@ pub fn face_outline(landmarks_px: &[[f64; 2]]) -> Vec<DVec2> {
     let mut outline: Vec<DVec2> = (0..17).map(p).collect();
     outline.extend((17..27).rev().map(|k| p(k) + up * lift));
     outline
-}
-
-/// Signed distance-like weight of `q` inside `polygon`: 1 well inside,
-/// 0 outside, ramping over `feather` pixels at the edge.
-fn inside_weight(polygon: &[DVec2], q: DVec2, feather: f64) -> f64 {
-    match inside_and_distance(polygon, q) {
-        (true, nearest) => (nearest / feather.max(1e-9)).min(1.0),
-        (false, _) => 0.0,
-    }
-}
-
-/// Whether `q` is inside `polygon` (even-odd) and its distance to the
-/// polygon's boundary.
-fn inside_and_distance(polygon: &[DVec2], q: DVec2) -> (bool, f64) {
-    let mut inside = false;
-    // Squared distances, one square root at the end: the texture bake needs
-    // this per visible texel, and a root per edge was a third of its time.
-    let mut nearest2 = f64::INFINITY;
-    for i in 0..polygon.len() {
-        let (a, b) = (polygon[i], polygon[(i + 1) % polygon.len()]);
-        if (a.y > q.y) != (b.y > q.y) && q.x < a.x + (q.y - a.y) / (b.y - a.y) * (b.x - a.x) {
-            inside = !inside;
-        }
-        let d = b - a;
-        let t = ((q - a).dot(d) / d.length_squared().max(1e-12)).clamp(0.0, 1.0);
-        nearest2 = nearest2.min((a + d * t - q).length_squared());
-    }
-    (inside, nearest2.sqrt())
-}
-
-/// [`inside_weight`] of one outline, looked up through a grid of cells of
-/// `feather` pixels over the image: a cell whose centre lies at least
-/// `feather` plus half the cell's diagonal from the outline is wholly
-/// inside (weight 1) or wholly outside (weight 0), so only the cells along
-/// the outline compute the weight. Exact: the same values as
-/// [`inside_weight`] everywhere.
-struct OutlineWeight<'a> {
-    polygon: &'a [DVec2],
-    feather: f64,
-    cell: f64,
-    columns: usize,
-    rows: usize,
-    /// Per cell: `None` to compute, or the weight of the whole cell.
-    known: Vec<Option<f64>>,
-}
-
-impl<'a> OutlineWeight<'a> {
-    /// For `polygon` in an image of `size` pixels (width, height).
-    fn new(polygon: &'a [DVec2], feather: f64, size: [usize; 2]) -> Self {
-        let cell = feather.max(1.0);
-        let columns = (size[0] as f64 / cell).ceil() as usize + 1;
-        let rows = (size[1] as f64 / cell).ceil() as usize + 1;
-        let half_diagonal = 0.5 * cell * std::f64::consts::SQRT_2;
-        let mut known = Vec::with_capacity(columns * rows);
-        for j in 0..rows {
-            for i in 0..columns {
-                let centre = DVec2::new((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
-                let (inside, distance) = inside_and_distance(polygon, centre);
-                known.push(if inside && distance >= feather + half_diagonal {
-                    Some(1.0)
-                } else if !inside && distance > half_diagonal {
-                    Some(0.0)
-                } else {
-                    None
-                });
-            }
-        }
-        Self {
-            polygon,
-            feather,
-            cell,
-            columns,
-            rows,
-            known,
-        }
-    }
-
-    fn at(&self, q: DVec2) -> f64 {
-        let (i, j) = ((q.x / self.cell).floor(), (q.y / self.cell).floor());
-        if i >= 0.0
-            && j >= 0.0
-            && (i as usize) < self.columns
-            && (j as usize) < self.rows
-            && let Some(w) = self.known[j as usize * self.columns + i as usize]
-        {
-            return w;
-        }
-        inside_weight(self.polygon, q, self.feather)
-    }
 }
 
 fn edge(a: DVec2, b: DVec2, p: DVec2) -> f64 {
