@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use super::cache_payload::{decode, encode};
 use super::shared_array::{SharedBytes, aligned_copy};
-use super::space::{BasisSpec, DeformationSpace, Progress, SpaceError};
+use super::space::{BasisSpec, DeformationSpace, Progress, SpaceError, StoredBasis};
 use crate::face_model::{FaceModel, FaceModelSource};
 use crate::util::{Fnv64, hash_bytes, write_bytes_atomically};
 
@@ -291,10 +291,12 @@ fn space_from_shared(
         parts.landmark_sets,
         parts.spec,
         parts.names,
-        parts.log_rotations,
-        parts.stretches,
-        Some(parts.hessian),
-        Some(parts.compact),
+        StoredBasis {
+            log_rotations: parts.log_rotations,
+            stretches: parts.stretches,
+            weight_hessian: Some(parts.hessian),
+            compact: Some(parts.compact),
+        },
     )
     .map_err(LoadError::Space)
 }

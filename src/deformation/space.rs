@@ -94,6 +94,16 @@ pub struct DeformationSpace {
     landmark_template: LandmarkTemplate,
 }
 
+/// The basis fields of a space as built or stored: `log R` (3n x m) and
+/// `S'` (6n x m), and what a cache file also stores, the w-step's Hessian at
+/// `w = 0` (2m x 2m) and its compact basis (`None`: derived).
+pub struct StoredBasis {
+    pub log_rotations: SharedMatrix,
+    pub stretches: SharedMatrix,
+    pub weight_hessian: Option<Mat<f64>>,
+    pub compact: Option<CompactBasis>,
+}
+
 /// What `build` reports while it works: (done, total, current model name).
 pub type Progress<'a> = &'a mut dyn FnMut(usize, usize, &str);
 
@@ -232,10 +242,12 @@ impl DeformationSpace {
             model.landmark_sets.clone(),
             spec.clone(),
             names,
-            SharedMatrix::from_mat(&log_rotations),
-            SharedMatrix::from_mat(&stretches),
-            None,
-            None,
+            StoredBasis {
+                log_rotations: SharedMatrix::from_mat(&log_rotations),
+                stretches: SharedMatrix::from_mat(&stretches),
+                weight_hessian: None,
+                compact: None,
+            },
         )
     }
 
@@ -247,11 +259,14 @@ impl DeformationSpace {
         landmark_sets: LandmarkSets,
         spec: BasisSpec,
         basis_names: Vec<String>,
-        log_rotations: SharedMatrix,
-        stretches: SharedMatrix,
-        weight_hessian: Option<Mat<f64>>,
-        compact: Option<CompactBasis>,
+        basis: StoredBasis,
     ) -> Result<Self, SpaceError> {
+        let StoredBasis {
+            log_rotations,
+            stretches,
+            weight_hessian,
+            compact,
+        } = basis;
         let n = reference.vertex_count();
         let face_width = crate::mesh::x_extent(
             &reference.positions,
