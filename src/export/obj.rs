@@ -8,13 +8,40 @@ use std::path::Path;
 use super::{ExportError, ExportObject, FileSet, encode_png, sibling, texture_file_name};
 use crate::mesh::vertex_normals;
 
-/// Writes `objects` as one OBJ, `<stem>.mtl` and the textures' PNGs.
+/// Writes `objects` as one OBJ, `<stem>.mtl` and the textures' PNGs. The
+/// PNGs are encoded on a second thread, named "obj-textures", while the text
+/// is formatted (itself in two halves per section: [`lines`]).
 pub fn write_obj(objects: &[ExportObject], path: &Path) -> Result<(), ExportError> {
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_else(|| "mesh".into());
+    let ((text, mtl), pngs) = crate::util::join(
+        "obj-textures",
+        || obj_and_mtl_text(objects, &stem),
+        || {
+            objects
+                .iter()
+                .map(|o| o.mesh.texture.as_ref().map(|t| encode_png(t.image)))
+                .collect::<Vec<_>>()
+        },
+    );
     let mut files = FileSet::default();
+    for (index, (object, png)) in objects.iter().zip(pngs).enumerate() {
+        if let Some(png) = png {
+            let name = texture_file_name(&stem, index, object.name);
+            files.stage(&path.with_file_name(&name), &png?)?;
+        }
+    }
+    if let Some(mtl) = mtl {
+        files.stage(&sibling(path, "mtl"), mtl.as_bytes())?;
+    }
+    files.stage(path, text.as_bytes())?;
+    files.commit()
+}
+
+/// The OBJ's text and, where it has groups or textures, the MTL's.
+fn obj_and_mtl_text(objects: &[ExportObject], stem: &str) -> (String, Option<String>) {
     let total: usize = objects.iter().map(|o| o.mesh.positions.len()).sum();
     let mut text = String::with_capacity(total * 80);
     text.push_str("# caricature3d: 3D caricature head (ICT-FaceKit topology; units: cm, +y up)\n");
@@ -31,12 +58,14 @@ pub fn write_obj(objects: &[ExportObject], path: &Path) -> Result<(), ExportErro
             let _ = writeln!(text, "o {}\ng {}", object.name, object.name);
         }
         let normals = vertex_normals(mesh.positions, mesh.triangles);
-        for p in mesh.positions {
-            let _ = writeln!(text, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
-        }
-        for n in &normals {
-            let _ = writeln!(text, "vn {:.6} {:.6} {:.6}", n.x, n.y, n.z);
-        }
+        text.push_str(&lines(mesh.positions.len(), |k, out| {
+            let p = mesh.positions[k];
+            let _ = writeln!(out, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+        }));
+        text.push_str(&lines(normals.len(), |k, out| {
+            let n = normals[k];
+            let _ = writeln!(out, "vn {:.6} {:.6} {:.6}", n.x, n.y, n.z);
+        }));
         let [r, g, b] = object.base_colour_srgb.map(|c| c as f64 / 255.0);
         let _ = write!(
             mtl,
@@ -44,34 +73,48 @@ pub fn write_obj(objects: &[ExportObject], path: &Path) -> Result<(), ExportErro
             object.material_name
         );
         if let Some(tex) = &mesh.texture {
-            for uv in tex.uv {
-                let _ = writeln!(text, "vt {:.6} {:.6}", uv[0], uv[1]);
-            }
+            text.push_str(&lines(tex.uv.len(), |k, out| {
+                let uv = tex.uv[k];
+                let _ = writeln!(out, "vt {:.6} {:.6}", uv[0], uv[1]);
+            }));
             let _ = writeln!(text, "usemtl {}", object.material_name);
-            for t in mesh.triangles {
+            text.push_str(&lines(mesh.triangles.len(), |k, out| {
+                let t = mesh.triangles[k];
                 let [a, b, c] = t.map(|i| i as usize + v_base + 1);
                 let [ta, tb, tc] = t.map(|i| i as usize + vt_base + 1);
-                let _ = writeln!(text, "f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}");
-            }
-            let name = texture_file_name(&stem, index, object.name);
-            let _ = writeln!(mtl, "map_Kd {name}");
-            let png = encode_png(tex.image)?;
-            files.stage(&path.with_file_name(&name), &png)?;
+                let _ = writeln!(out, "f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}");
+            }));
+            let _ = writeln!(
+                mtl,
+                "map_Kd {}",
+                texture_file_name(stem, index, object.name)
+            );
             vt_base += tex.uv.len();
         } else {
             if with_mtl {
                 let _ = writeln!(text, "usemtl {}", object.material_name);
             }
-            for t in mesh.triangles {
-                let [a, b, c] = t.map(|i| i as usize + v_base + 1);
-                let _ = writeln!(text, "f {a}//{a} {b}//{b} {c}//{c}");
-            }
+            text.push_str(&lines(mesh.triangles.len(), |k, out| {
+                let [a, b, c] = mesh.triangles[k].map(|i| i as usize + v_base + 1);
+                let _ = writeln!(out, "f {a}//{a} {b}//{b} {c}//{c}");
+            }));
         }
         v_base += mesh.positions.len();
     }
-    if with_mtl {
-        files.stage(&sibling(path, "mtl"), mtl.as_bytes())?;
-    }
-    files.stage(path, text.as_bytes())?;
-    files.commit()
+    (text, with_mtl.then_some(mtl))
+}
+
+/// `line(k, out)` for `k` in `0..count`, in order: the two halves formatted
+/// on two threads ([`crate::util::map_parts`]; float formatting was most of
+/// the writer's time), then joined.
+fn lines(count: usize, line: impl Fn(usize, &mut String) + Sync) -> String {
+    let halves = vec![0..count / 2, count / 2..count];
+    crate::util::map_parts(halves, |range| {
+        let mut out = String::with_capacity(range.len() * 40);
+        for k in range {
+            line(k, &mut out);
+        }
+        out
+    })
+    .concat()
 }
