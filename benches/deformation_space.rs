@@ -46,6 +46,7 @@ fn benches(c: &mut Criterion) {
     group.bench_function("load_cache_checksum", |b| {
         b.iter(|| caricature3d::util::hash_bytes(&bytes[HEADER_LEN..]))
     });
+    // From a slice, so the payload is first copied into aligned bytes.
     group.bench_function("load_cache_decode_and_assemble", |b| {
         b.iter(|| space_from_payload(&bytes[HEADER_LEN..]).expect("space"))
     });
