@@ -21,14 +21,14 @@ pub mod silhouette;
 pub mod space_correction;
 pub mod stop;
 pub mod texture;
+mod texture_fill;
 pub mod warm_start;
-
-use std::time::Instant;
-pub use stop::{FitPhase, StopCheck, StopToken, Termination};
-pub use warm_start::FitStart;
 
 use glam::{DVec2, DVec3};
 use serde::Serialize;
+use std::time::Instant;
+pub use stop::{FitPhase, StopCheck, StopToken, Termination};
+pub use warm_start::FitStart;
 
 use crate::deformation::extract_weights::{
     BlendMemo, DeformationTarget, QuasiNewton, WStepMethod, WeightProblem, deformation_energy,

@@ -8,12 +8,14 @@
 //! covers: the point is projected with the fitted camera and takes the
 //! image's colour where the image sees it (facing the camera and not hidden,
 //! by a depth buffer in image space); elsewhere, and blended near the
-//! outline, it takes the mean colour of the visible face. Image colours are
+//! outline, it takes the fully seen colours carried outwards over about 32
+//! texels ([`super::texture_fill`]), and beyond that their mean. Image colours are
 //! taken only inside the drawn face (the jaw line closed over the forehead,
 //! above the brows), and above the brows not from the drawing's plain
 //! background ([`super::background`]), so the drawing's background does not
-//! land on the neck, the hair line or the crown. The seam and the unseen back of the head are therefore a
-//! uniform fill, not image colours smeared across the head.
+//! land on the neck, the hair line or the crown. The seam and the unseen
+//! back of the head are therefore the fill, not image colours smeared across
+//! the head.
 
 use glam::{DVec2, DVec3};
 
@@ -343,19 +345,40 @@ pub fn bake_texture(
     } else {
         [200.0, 170.0, 150.0]
     };
+    // What the image does not see takes the fully seen colours carried
+    // outwards (push-pull), not one uniform fill.
+    let runs: Vec<(&[[f64; 3]], &[f64])> = baked
+        .iter()
+        .map(|(c, w)| (c.as_slice(), w.as_slice()))
+        .collect();
+    // Carried over about 32 texels (3% of the texture's side), then the
+    // mean: carried farther, the lips and cheeks tinted the whole neck.
+    let carried = super::texture_fill::push_pull_fill(size, &runs, size / 32, fill);
     // Each band's texels blended with the fill into its rows of the
     // texture, on the bands' threads again.
     let mut tex = image::RgbaImage::new(TEXTURE_SIZE, TEXTURE_SIZE);
     let mut rest: &mut [u8] = &mut tex;
     let mut jobs = Vec::with_capacity(baked.len());
+    let mut first = 0;
     for (colour, weight) in &baked {
         let (rows, after) = std::mem::take(&mut rest).split_at_mut(weight.len() * 4);
         rest = after;
-        jobs.push((rows, colour, weight));
+        jobs.push((rows, colour, weight, first));
+        first += weight.len();
     }
-    crate::util::map_parts(jobs, |(rows, colour, weight)| {
-        for ((px, c), w) in rows.chunks_exact_mut(4).zip(colour).zip(weight) {
+    crate::util::map_parts(jobs, |(rows, colour, weight, first)| {
+        let mut fill_row = None;
+        let texels = rows.chunks_exact_mut(4).zip(colour).zip(weight);
+        for (k, ((px, c), w)) in texels.enumerate() {
+            let (x, y) = ((first + k) % size, (first + k) / size);
+            if x == 0 {
+                fill_row = carried.as_ref().map(|f| (f, f.row(size, y)));
+            }
             let w = w.max(0.0);
+            let fill = match &fill_row {
+                Some((f, row)) if w < 1.0 => f.at_row(size, x, row).map(|v| v as f64),
+                _ => fill,
+            };
             let c: [f64; 3] = std::array::from_fn(|i| c[i] * w + fill[i] * (1.0 - w));
             px.copy_from_slice(&[round_to_u8(c[0]), round_to_u8(c[1]), round_to_u8(c[2]), 255]);
         }
