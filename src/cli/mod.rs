@@ -102,16 +102,9 @@ impl Context {
     /// Loads the deformation space from the cache, or builds it with a
     /// progress bar on stderr.
     pub fn space(&self, model: &FaceModel) -> Result<DeformationSpace> {
-        let mut bar = progress::Progress::hidden_until_used("building the deformation space", 0);
-        let (space, outcome) = load_or_build(
-            model,
-            &BasisSpec::default(),
-            &self.cache_dir,
-            &mut |done, total, name| bar.set(done as u64, total as u64, name),
-        )?;
-        bar.finish();
-        report_cache_outcome(&outcome);
-        Ok(space)
+        with_build_progress(|progress| {
+            load_or_build(model, &BasisSpec::default(), &self.cache_dir, progress)
+        })
     }
 
     /// [`Self::open_model`] and [`Self::space`] at once, the cache read
@@ -119,20 +112,12 @@ impl Context {
     pub fn model_and_space(&self) -> Result<(FaceModel, DeformationSpace)> {
         let path = locate_face_model(self.face_model.as_deref())?;
         let source = FaceModelSource::open(&path)?;
-        let mut bar = progress::Progress::hidden_until_used("building the deformation space", 0);
-        let (model, space, outcome) = open_model_and_space(
-            source,
-            &BasisSpec::default(),
-            &self.cache_dir,
-            &mut |done, total, name| bar.set(done as u64, total as u64, name),
-        )?;
-        bar.finish();
-        report_cache_outcome(&outcome);
-        Ok((model, space))
+        with_build_progress(|progress| {
+            open_model_and_space(source, &BasisSpec::default(), &self.cache_dir, progress)
+                .map(|(model, space, outcome)| ((model, space), outcome))
+        })
     }
-}
 
-impl Context {
     /// The deformation space, and the face model opened but imported only
     /// when first used ([`LazyModel`]): with a usable cache, a fit written
     /// without parts or expressions never imports it. Without one, the model
@@ -147,6 +132,22 @@ impl Context {
         let space = self.space(&model)?;
         Ok((LazyModel::imported(model), space))
     }
+}
+
+/// `load(progress)` with a progress bar on stderr that shows only when the
+/// space is being built, and a line when it was built rather than loaded.
+fn with_build_progress<T>(
+    load: impl FnOnce(
+        caricature3d::deformation::space::Progress,
+    )
+        -> std::result::Result<(T, CacheOutcome), caricature3d::deformation::SpaceError>,
+) -> Result<T> {
+    let mut bar = progress::Progress::hidden_until_used("building the deformation space", 0);
+    let (loaded, outcome) =
+        load(&mut |done, total, name| bar.set(done as u64, total as u64, name))?;
+    bar.finish();
+    report_cache_outcome(&outcome);
+    Ok(loaded)
 }
 
 /// The face model, imported on first use.
