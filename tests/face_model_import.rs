@@ -71,7 +71,23 @@ fn an_unpacked_folder_imports_the_same_and_its_cache_follows_file_changes() {
         expression_count: 0,
     };
     let cache = tempfile::tempdir().unwrap();
+    // A cache file of an older format version goes when a new one is saved;
+    // one of this version made from other model files, and other files, stay.
+    let older = cache.path().join("space-00000000000000aa.bin");
+    let mut old = b"C3DSPACE".to_vec();
+    old.extend_from_slice(&(caricature3d::deformation::cache::FORMAT_VERSION - 1).to_le_bytes());
+    old.resize(4096, 0);
+    std::fs::write(&older, &old).unwrap();
+    let other_model = cache.path().join("space-00000000000000bb.bin");
+    let mut current = b"C3DSPACE".to_vec();
+    current.extend_from_slice(&caricature3d::deformation::cache::FORMAT_VERSION.to_le_bytes());
+    current.resize(4096, 0);
+    std::fs::write(&other_model, &current).unwrap();
+    let unrelated = cache.path().join("notes.bin");
+    std::fs::write(&unrelated, &old).unwrap();
     let (built, outcome) = load_or_build(&model, &spec, cache.path(), &mut |_, _, _| {}).unwrap();
+    assert!(!older.exists(), "the older format's file is removed");
+    assert!(other_model.exists() && unrelated.exists());
     let CacheOutcome::Built(path) = outcome else {
         panic!("expected a build, got {outcome:?}")
     };

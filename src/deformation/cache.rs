@@ -190,13 +190,43 @@ fn finish_load_or_build(
     let space = DeformationSpace::build(model, spec, progress)?;
     let outcome =
         match std::fs::create_dir_all(dir_of(&path)).and_then(|_| save(&space, &path, key)) {
-            Ok(()) => match reason {
-                Some(why) => CacheOutcome::Rebuilt(path, why),
-                None => CacheOutcome::Built(path),
-            },
+            Ok(()) => {
+                remove_other_format_versions(dir_of(&path));
+                match reason {
+                    Some(why) => CacheOutcome::Rebuilt(path, why),
+                    None => CacheOutcome::Built(path),
+                }
+            }
             Err(e) => CacheOutcome::BuiltNotSaved(format!("{}: {e}", path.display())),
         };
     Ok((space, outcome))
+}
+
+/// Removes the cache files in `dir` written in another format version
+/// (120 MB each, never read again by this program), after a new one was
+/// saved. Files of this version stay, whatever model they were made from;
+/// a file that cannot be read or removed is left as it is.
+fn remove_other_format_versions(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if !(name.starts_with("space-") && name.ends_with(".bin")) {
+            continue;
+        }
+        let mut head = [0u8; 12];
+        let read = std::fs::File::open(&path)
+            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head));
+        if read.is_ok()
+            && &head[..8] == MAGIC
+            && u32::from_le_bytes(head[8..12].try_into().expect("4 bytes")) != FORMAT_VERSION
+        {
+            let _ = std::fs::remove_file(&path);
+        }
+    }
 }
 
 fn dir_of(path: &Path) -> &Path {
