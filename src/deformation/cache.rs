@@ -80,8 +80,16 @@ pub fn cache_key_of(source: &FaceModelSource, spec: &BasisSpec) -> Result<u64, S
 
 /// The cache file for a model and spec inside `dir`.
 pub fn cache_path(dir: &Path, model: &FaceModel, spec: &BasisSpec) -> Result<PathBuf, SpaceError> {
-    Ok(dir.join(format!("space-{:016x}.bin", cache_key(model, spec)?)))
+    Ok(cache_file(dir, cache_key(model, spec)?))
 }
+
+/// The cache file of `key` inside `dir`: `space-<key in hex>.bin`.
+fn cache_file(dir: &Path, key: u64) -> PathBuf {
+    dir.join(format!("{FILE_PREFIX}{key:016x}{FILE_SUFFIX}"))
+}
+
+const FILE_PREFIX: &str = "space-";
+const FILE_SUFFIX: &str = ".bin";
 
 /// Whether a usable cache exists (reads and verifies it).
 pub fn cache_state(
@@ -114,7 +122,7 @@ pub fn load_or_build(
     progress: Progress,
 ) -> Result<(DeformationSpace, CacheOutcome), SpaceError> {
     let key = cache_key(model, spec)?;
-    let path = dir.join(format!("space-{key:016x}.bin"));
+    let path = cache_file(dir, key);
     let loaded = try_load(&path, key);
     finish_load_or_build(model, spec, path, key, loaded, progress)
 }
@@ -132,7 +140,7 @@ pub fn open_model_and_space(
     progress: Progress,
 ) -> Result<(FaceModel, DeformationSpace, CacheOutcome), SpaceError> {
     let key = cache_key_of(&source, spec)?;
-    let path = dir.join(format!("space-{key:016x}.bin"));
+    let path = cache_file(dir, key);
     let (model, loaded) = crate::util::join(
         "space-cache",
         || FaceModel::from_source(source),
@@ -153,7 +161,7 @@ pub fn load_cached(
     dir: &Path,
 ) -> Result<Option<DeformationSpace>, SpaceError> {
     let key = cache_key_of(source, spec)?;
-    Ok(try_load(&dir.join(format!("space-{key:016x}.bin")), key).ok())
+    Ok(try_load(&cache_file(dir, key), key).ok())
 }
 
 /// What reading the cache at `path` gave: the space, or (when a file was
@@ -214,16 +222,13 @@ fn remove_other_format_versions(dir: &Path) {
         let path = entry.path();
         let name = entry.file_name();
         let name = name.to_string_lossy();
-        if !(name.starts_with("space-") && name.ends_with(".bin")) {
+        if !(name.starts_with(FILE_PREFIX) && name.ends_with(FILE_SUFFIX)) {
             continue;
         }
         let mut head = [0u8; 12];
         let read = std::fs::File::open(&path)
             .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head));
-        if read.is_ok()
-            && &head[..8] == MAGIC
-            && u32::from_le_bytes(head[8..12].try_into().expect("4 bytes")) != FORMAT_VERSION
-        {
+        if read.is_ok() && format_version(&head).is_some_and(|v| v != FORMAT_VERSION) {
             let _ = std::fs::remove_file(&path);
         }
     }
@@ -341,11 +346,18 @@ fn verify(bytes: &[u8], key: u64) -> Result<&[u8], String> {
 
 /// The header's checks (magic, version, key, length); the payload and the
 /// checksum it announces.
+/// The format version a cache file's first 12 bytes announce (`None`: not a
+/// cache file).
+fn format_version(head: &[u8]) -> Option<u32> {
+    let version = head.get(8..12)?;
+    (head.get(..8)? == MAGIC).then(|| u32::from_le_bytes(version.try_into().expect("4 bytes")))
+}
+
 fn verify_header(bytes: &[u8], key: u64) -> Result<(&[u8], u64), String> {
-    if bytes.len() < HEADER_LEN || &bytes[..8] != MAGIC {
-        return Err("not a caricature3d cache file".into());
-    }
-    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    let version = match format_version(bytes) {
+        Some(v) if bytes.len() >= HEADER_LEN => v,
+        _ => return Err("not a caricature3d cache file".into()),
+    };
     if version != FORMAT_VERSION {
         return Err(format!(
             "format version {version}, expected {FORMAT_VERSION}"

@@ -224,35 +224,9 @@ impl<'a> Reader<'a> {
         let k = self.len(1 << 20)?;
         self.take(k)
     }
+    /// A small matrix as [`Writer::mat`] wrote it, copied out.
     fn mat(&mut self, rows: usize, cols: usize) -> Result<Mat<f64>, String> {
-        let (r, c) = (self.u64()? as usize, self.u64()? as usize);
-        if (r, c) != (rows, cols) {
-            return Err(format!("matrix is {r}x{c}, expected {rows}x{cols}"));
-        }
-        self.align()?;
-        let raw = self.take(
-            rows.checked_mul(cols)
-                .and_then(|k| k.checked_mul(8))
-                .ok_or("overflow")?,
-        )?;
-        let mut m = Mat::<f64>::zeros(rows, cols);
-        let mut chunks = raw.chunks_exact(8);
-        for col in 0..cols {
-            let dst = m
-                .col_mut(col)
-                .try_as_col_major_mut()
-                .expect("contiguous")
-                .as_slice_mut();
-            for v in dst.iter_mut() {
-                let x =
-                    f64::from_le_bytes(chunks.next().expect("sized").try_into().expect("8 bytes"));
-                if !x.is_finite() {
-                    return Err("non-finite number".into());
-                }
-                *v = x;
-            }
-        }
-        Ok(m)
+        Ok(self.shared_mat(rows, cols)?.view().to_owned())
     }
     /// Skips the zeros up to the next multiple of [`ALIGN`] bytes.
     fn align(&mut self) -> Result<(), String> {

@@ -10,7 +10,7 @@ use crate::mesh::vertex_normals;
 
 /// Writes `objects` as one OBJ, `<stem>.mtl` and the textures' PNGs. The
 /// PNGs are encoded on a second thread, named "obj-textures", while the text
-/// is formatted (itself in two halves per section: [`lines`]).
+/// is formatted (itself in two halves per section: `lines`).
 pub fn write_obj(objects: &[ExportObject], path: &Path) -> Result<(), ExportError> {
     let stem = path
         .file_stem()

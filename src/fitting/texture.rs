@@ -9,13 +9,13 @@
 //! image's colour where the image sees it (facing the camera and not hidden,
 //! by a depth buffer in image space); elsewhere, and blended near the
 //! outline, it takes the fully seen colours carried outwards over about 32
-//! texels ([`super::texture_fill`]), and beyond that their mean. Image colours are
-//! taken only inside the drawn face (the jaw line closed over the forehead,
-//! above the brows), and above the brows not from the drawing's plain
-//! background ([`super::background`]), so the drawing's background does not
-//! land on the neck, the hair line or the crown. The seam and the unseen
-//! back of the head are therefore the fill, not image colours smeared across
-//! the head.
+//! texels (`texture_fill`, push-pull), and beyond that their mean. Image
+//! colours are taken only inside the drawn face (the jaw line closed over
+//! the forehead, above the brows), and above the brows not from the
+//! drawing's plain background ([`super::background`]), so the drawing's
+//! background does not land on the neck, the hair line or the crown. The
+//! seam and the unseen back of the head are therefore the fill, not image
+//! colours smeared across the head.
 
 use glam::{DVec2, DVec3};
 

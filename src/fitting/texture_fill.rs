@@ -88,7 +88,9 @@ impl Filled {
         self.at_row(side, x, &self.row(side, y))
     }
 
-    /// What [`Self::at`] needs of row `y` (computed once per row).
+    /// Row `y`'s part of the bilinear sample at the centre of texel
+    /// `(x, y)` of a grid of side `side` over the same square (computed once
+    /// per row; [`Self::at_row`] finishes it).
     #[inline]
     pub fn row(&self, side: usize, y: usize) -> FillRow {
         let n = self.size;
@@ -105,7 +107,8 @@ impl Filled {
         }
     }
 
-    /// [`Self::at`] for texel `x` of `row`.
+    /// The colour at the centre of texel `x` of `row` (columns wrapping,
+    /// rows clamped).
     #[inline]
     pub fn at_row(&self, side: usize, x: usize, row: &FillRow) -> [f32; 3] {
         let n = self.size;
@@ -144,8 +147,9 @@ pub struct FillRow {
 
 /// Push-pull fill of a `size x size` texture given in runs of texels in
 /// row-major order (`runs`: colours 0-255 and weights; a texel is known
-/// where its weight reaches 1, the fully seen ones). Returns the fill at a quarter of the texture's side ([`CELL`]) (a smooth
-/// field: [`Filled::at`] samples it per texel): around the known texels
+/// where its weight reaches 1, the fully seen ones). Returns the fill in
+/// cells of [`CELL`] texels (a smooth field, sampled per texel with
+/// [`Filled::row`] and [`Filled::at_row`]): around the known texels
 /// their colours, carried outwards to the others over about `size /
 /// coarsest` texels (the pyramid stops at side `coarsest`), and beyond
 /// that `far`. `None` when no texel is known.
@@ -155,15 +159,15 @@ pub fn push_pull_fill(
     coarsest: usize,
     far: [f64; 3],
 ) -> Option<Filled> {
-    let half = (size / CELL).max(1);
-    let mut colour = vec![[0.0f32; 3]; half * half];
-    let mut weight = vec![0.0f32; half * half];
+    let cells = (size / CELL).max(1);
+    let mut colour = vec![[0.0f32; 3]; cells * cells];
+    let mut weight = vec![0.0f32; cells * cells];
     let mut k = 0;
     for (colours, weights) in runs {
         for (c, w) in colours.iter().zip(weights.iter()) {
             if *w >= 1.0 && k < size * size {
                 let cell =
-                    ((k / size) / CELL).min(half - 1) * half + ((k % size) / CELL).min(half - 1);
+                    ((k / size) / CELL).min(cells - 1) * cells + ((k % size) / CELL).min(cells - 1);
                 for i in 0..3 {
                     colour[cell][i] += c[i] as f32;
                 }
@@ -176,7 +180,7 @@ pub fn push_pull_fill(
         return None;
     }
     let mut levels = vec![Level {
-        size: half,
+        size: cells,
         colour,
         weight,
     }];
