@@ -81,7 +81,13 @@ struct Fitted {
     assemble_ms: f64,
 }
 
-fn fit_all() -> Vec<Fitted> {
+/// The ten fits, made once for all the tests of this file.
+fn fit_all() -> &'static [Fitted] {
+    static FITTED: std::sync::OnceLock<Vec<Fitted>> = std::sync::OnceLock::new();
+    FITTED.get_or_init(fit_each)
+}
+
+fn fit_each() -> Vec<Fitted> {
     let space = common::space();
     let pre = FitPrecomputation::new(space);
     let parts = PartsModel::new(common::face_model()).unwrap();
@@ -136,7 +142,7 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
     let mut teeth_outside = Vec::new();
     let mut through: Vec<(u32, DVec2)> = Vec::new();
     let mut texel_failures = Vec::new();
-    for f in &fitted {
+    for f in fitted {
         let (rays, names) = rays_of(f);
         let hit_name = |q: DVec2| rays.first_hit(q.to_array()).map(|h| names[h.object]);
         let eyes: Vec<Vec<DVec2>> = EYE_LANDMARKS
@@ -372,4 +378,48 @@ fn the_mouth_parts_stay_under_the_cheeks() {
     }
     let total: usize = crossing.iter().map(|c| c.2).sum();
     assert_eq!(total, 0, "mouth parts through the skin: {crossing:?}");
+}
+
+/// The two rows of teeth never close into each other: on every dev
+/// caricature the triangles of the upper and lower rows cross in at most as
+/// many pairs as in ICT's own neutral occlusion (where the rows already
+/// touch), and both rows keep one size. Each row used to follow its own
+/// least-squares similarity of the skin around it: the lower row closed
+/// into the upper one by 1,096-1,508 crossing pairs on the closed mouths of
+/// dev 1, 3 and 30, and on dev 44's open mouth its incisors stood above the
+/// upper ones (244 pairs, a ragged bite in the three-quarter view).
+#[test]
+fn the_rows_of_teeth_do_not_close_into_each_other() {
+    let parts = PartsModel::new(common::face_model()).unwrap();
+    let teeth = parts.part(PartKind::Teeth).unwrap();
+    let upper_len = caricature3d::parts::UPPER_TEETH.len();
+    let triangles = &teeth.geometry.triangles;
+    let upper = |t: usize| triangles[t].iter().all(|&v| (v as usize) < upper_len);
+    let between_rows = |positions: &[glam::DVec3]| {
+        caricature3d::mesh::crossing_triangle_pairs(positions, triangles, &|_| false)
+            .iter()
+            .filter(|(a, b)| upper(*a) != upper(*b))
+            .count()
+    };
+    let occlusion = between_rows(&teeth.geometry.positions);
+    assert!(occlusion > 0, "ICT's rows should touch in its neutral");
+    let size = |rows: &[glam::DVec3], reference: &[glam::DVec3]| {
+        caricature3d::mesh::similarity_transform(reference, rows, true).0
+    };
+    let mut failures = Vec::new();
+    for f in fit_all() {
+        let placed = f.head.object(PartKind::Teeth.name()).unwrap();
+        let crossing = between_rows(&placed.positions);
+        let (ref_upper, ref_lower) = teeth.geometry.positions.split_at(upper_len);
+        let (up, low) = placed.positions.split_at(upper_len);
+        let (s_up, s_low) = (size(up, ref_upper), size(low, ref_lower));
+        if crossing > occlusion || s_low > s_up * (1.0 + 1e-9) {
+            failures.push((f.n, crossing, s_up, s_low));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "rows closed into each other (ICT's occlusion: {occlusion} pairs), \
+         or a lower row larger than the upper (dev, pairs, sizes): {failures:?}"
+    );
 }

@@ -100,6 +100,13 @@ pub struct PartsModel {
     /// Head vertices that carry the lower teeth (near them, moving with the
     /// jaw in jawOpen).
     pub lower_jaw: Vec<u32>,
+    /// The jaw's hinge (reference, cm): the point on the left-right axis
+    /// about which ICT's jawOpen turns the lower teeth (their least-squares
+    /// rotation in the y-z plane).
+    pub jaw_pivot: DVec3,
+    /// The lower teeth's reference positions (cm; ICT 19247..21450), which
+    /// placing keeps from closing into the upper row.
+    pub lower_teeth: Vec<DVec3>,
     /// The reference head's triangles (for its vertex normals).
     pub head_triangles: Vec<[u32; 3]>,
     /// Head vertices away from the mouth opening: the skin the mouth's
@@ -142,6 +149,36 @@ pub fn boundary_loops(triangles: &[[u32; 3]]) -> Vec<Vec<u32>> {
         loops.push(lp);
     }
     loops
+}
+
+/// The centre of the rotation about the x axis that best carries each pair's
+/// first point to its second (`pairs` shape k, cm): the 2D Procrustes
+/// rotation of their (y, z) about the centroids, and the point it leaves in
+/// place, `(I - R) p = c' - R c` (x: the centroid's). Where the motion is no
+/// rotation (less than 1e-6 rad), the centroid.
+pub fn hinge_pivot(pairs: &[(DVec3, DVec3)]) -> DVec3 {
+    let n = pairs.len().max(1) as f64;
+    let c0 = pairs.iter().map(|p| p.0).sum::<DVec3>() / n;
+    let c1 = pairs.iter().map(|p| p.1).sum::<DVec3>() / n;
+    let (mut dot, mut cross) = (0.0, 0.0);
+    for (a, b) in pairs {
+        let (u, v) = ((a.y - c0.y, a.z - c0.z), (b.y - c1.y, b.z - c1.z));
+        dot += u.0 * v.0 + u.1 * v.1;
+        cross += u.0 * v.1 - u.1 * v.0;
+    }
+    let angle = cross.atan2(dot);
+    if angle.abs() < 1e-6 {
+        return c0;
+    }
+    let (sin, cos) = angle.sin_cos();
+    // t = c1 - R c0 in (y, z); solve (I - R) p = t.
+    let t = (
+        c1.y - (cos * c0.y - sin * c0.z),
+        c1.z - (sin * c0.y + cos * c0.z),
+    );
+    let (a, b, c, d) = (1.0 - cos, sin, -sin, 1.0 - cos);
+    let det = a * d - b * c;
+    DVec3::new(c0.x, (d * t.0 - b * t.1) / det, (a * t.1 - c * t.0) / det)
 }
 
 fn centroid(points: impl Iterator<Item = DVec3>) -> DVec3 {
@@ -363,6 +400,13 @@ impl PartsModel {
             eye_clearance,
             upper_jaw,
             lower_jaw,
+            jaw_pivot: hinge_pivot(
+                &lower_teeth
+                    .clone()
+                    .map(|v| (neutral_all[v as usize], jaw_open[v as usize]))
+                    .collect::<Vec<_>>(),
+            ),
+            lower_teeth: lower_teeth.map(|v| neutral_all[v as usize]).collect(),
             head_triangles: model.reference.triangles.clone(),
             mouth_skin,
         })
@@ -396,4 +440,33 @@ fn rim_weights_of(p: DVec3, rim: &[u32], head: &[DVec3]) -> Vec<RimWeight> {
             weight: falloff * w / total,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points turned about a known x-parallel axis (and moved along it,
+    /// which the pivot ignores) give back a point of that axis.
+    #[test]
+    fn the_hinge_pivot_is_the_centre_of_the_turn() {
+        let pivot = DVec3::new(0.0, -0.5, 1.8);
+        let turn = glam::DMat3::from_rotation_x(0.3);
+        let pairs: Vec<(DVec3, DVec3)> = (0..40)
+            .map(|k| {
+                let k = k as f64;
+                let p = DVec3::new(k.sin() * 2.0, -3.0 + (k * 0.7).cos(), 6.0 + (k * 1.3).sin());
+                (p, turn * (p - pivot) + pivot)
+            })
+            .collect();
+        let found = hinge_pivot(&pairs);
+        assert!(
+            (found.y - pivot.y).abs() < 1e-9 && (found.z - pivot.z).abs() < 1e-9,
+            "{found}"
+        );
+        // No turn: the centroid.
+        let still: Vec<(DVec3, DVec3)> = pairs.iter().map(|&(p, _)| (p, p)).collect();
+        let centroid = still.iter().map(|p| p.0).sum::<DVec3>() / still.len() as f64;
+        assert!(hinge_pivot(&still).distance(centroid) < 1e-12);
+    }
 }

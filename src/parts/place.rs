@@ -20,7 +20,11 @@ pub struct PlacedPart {
 struct Carriers {
     eyes: [Affine; 2],
     upper_jaw: Affine,
+    /// The skin that moves with the jaw: what the mouth socket blends.
     lower_jaw: Affine,
+    /// The lower teeth, and what the gums and tongue blend: the upper row's
+    /// transform turned about the hinge ([`as_jaw`]).
+    lower_teeth: Affine,
 }
 
 /// The eye's transform pushed back along the eyeball's axis (reference +z)
@@ -70,6 +74,55 @@ fn behind_the_lids(
     }
 }
 
+/// The lower teeth's transform as a jaw: the upper row's transform after a
+/// scale `s <= 1` about the lower teeth's centroid `c` and a turn by
+/// `theta >= 0` about the jaw's hinge (ICT's jawOpen pivot `p`, the
+/// reference's x axis through it): `x -> U(R_x(theta) (s (x - c) + c - p) + p)`.
+/// The rows then keep one arch, the lower never wider than the upper, and
+/// only open.
+///
+/// `upper` (`U`) and `lower` (`L`) are the rows' least-squares
+/// similarities, each fitted to the skin around its row. `s` is `L`'s scale
+/// relative to `U`'s, at most 1; `theta` is the least-squares angle (2D
+/// Procrustes in y-z about `p`) that carries the scaled lower teeth `x_k`
+/// (reference, shape k, cm) to where `U^-1 L` puts them in the upper row's
+/// frame; a negative (closing) angle becomes 0, ICT's own occlusion.
+///
+/// The similarities alone gave the rows different sizes (1.07 and 0.78 of
+/// ICT's on dev 44), turned 6-23 degrees against each other, and rows
+/// closed into each other: 200 crossing triangle pairs between them in
+/// ICT's occlusion, up to 1,508 on dev 3 and 244 on dev 44's open mouth,
+/// whose lower incisors stood above the upper ones (docs/parts.md).
+fn as_jaw(upper: Affine, lower: Affine, lower_teeth: &[DVec3], pivot: DVec3) -> Affine {
+    if upper.linear.determinant().abs() < 1e-12 || lower_teeth.is_empty() {
+        return lower;
+    }
+    let to_upper = upper.linear.inverse();
+    let relative = to_upper * lower.linear;
+    let size = (relative.determinant().abs().cbrt()).clamp(1e-3, 1.0);
+    let centre = lower_teeth.iter().copied().sum::<DVec3>() / lower_teeth.len() as f64;
+    let sized = |x: DVec3| (x - centre) * size + centre;
+    let (mut dot, mut cross) = (0.0, 0.0);
+    for &x in lower_teeth {
+        let y = to_upper * (lower.apply(x) - upper.translation);
+        let u = sized(x) - pivot;
+        let v = y - pivot;
+        dot += u.y * v.y + u.z * v.z;
+        cross += u.y * v.z - u.z * v.y;
+    }
+    // Opening turns the front (+z) of the jaw down (-y): a positive turn
+    // about +x (y' = y cos - z sin).
+    let theta = cross.atan2(dot).max(0.0);
+    let hinge = glam::DMat3::from_rotation_x(theta);
+    // x -> upper(hinge (size (x - c) + c - p) + p)
+    let linear = hinge * size;
+    let translation = hinge * (centre * (1.0 - size) - pivot) + pivot;
+    Affine {
+        linear: upper.linear * linear,
+        translation: upper.linear * translation + upper.translation,
+    }
+}
+
 /// Places every part of `model` on the head `head_in_world` (shape 11248,
 /// cm, ICT numbering; any head shape: fitted, exaggerated, an expression).
 ///
@@ -80,10 +133,12 @@ fn behind_the_lids(
 ///   lids in proportion.
 /// - Teeth: the upper row by the least-squares similarity of the head
 ///   vertices around it that stay still in ICT's jawOpen, the lower row by
-///   that of those that move with the jaw.
-/// - Gums and tongue, mouth socket: each vertex blends the two jaws'
-///   transforms by its jawOpen weight (linear blend skinning), then follows
-///   the residual motion of the nearby inner-lip rim vertices.
+///   [`as_jaw`]: the upper row's transform turned about the jaw's hinge, as
+///   far as the similarity of the skin that moves with the jaw suggests.
+/// - Gums and tongue: each vertex blends the two rows' transforms by its
+///   jawOpen weight (linear blend skinning), then follows the residual
+///   motion of the nearby inner-lip rim vertices. The mouth socket the
+///   same, with the skin's similarity in place of the lower row's.
 /// - Eye sockets: the eye's transform plus the residual motion of the rim.
 /// - The mouth socket, gums and tongue are then kept under the skin of the
 ///   cheeks and chin ([`super::skin_clearance`]).
@@ -122,6 +177,16 @@ pub fn place_parts(
             &pick(&model.lower_jaw, reference),
             &pick(&model.lower_jaw, head_in_world),
         ),
+        lower_teeth: Affine::IDENTITY,
+    };
+    let carriers = Carriers {
+        lower_teeth: as_jaw(
+            carriers.upper_jaw,
+            carriers.lower_jaw,
+            &model.lower_teeth,
+            model.jaw_pivot,
+        ),
+        ..carriers
     };
     let head_normals = crate::mesh::vertex_normals(head_in_world, &model.head_triangles);
     let skin = SkinGrid::new(head_in_world, &head_normals, &model.mouth_skin);
@@ -132,9 +197,14 @@ pub fn place_parts(
             .map(|k| {
                 let carrier = match &part.motion {
                     Motion::Eye { side } => carriers.eyes[*side],
-                    Motion::Jaw { lower_weight } => carriers
-                        .upper_jaw
-                        .blend(&carriers.lower_jaw, lower_weight[k]),
+                    Motion::Jaw { lower_weight } => {
+                        let lower = if part.kind == PartKind::MouthSocket {
+                            &carriers.lower_jaw
+                        } else {
+                            &carriers.lower_teeth
+                        };
+                        carriers.upper_jaw.blend(lower, lower_weight[k])
+                    }
                 };
                 let mut p = carrier.apply(g.positions[k]);
                 if let Some(weights) = &part.rim_weights {
