@@ -104,9 +104,17 @@ pub struct PartsModel {
     /// about which ICT's jawOpen turns the lower teeth (their least-squares
     /// rotation in the y-z plane).
     pub jaw_pivot: DVec3,
+    /// The head vertices of the lower inner lip's landmarks (65-67).
+    pub lower_lip: Vec<u32>,
+    /// How far ICT's jawOpen turns the lower inner lip about the hinge per
+    /// radian it turns the lower teeth.
+    pub lip_turn_per_jaw_turn: f64,
     /// The lower teeth's reference positions (cm; ICT 19247..21450), which
     /// placing keeps from closing into the upper row.
     pub lower_teeth: Vec<DVec3>,
+    /// The lower teeth (indices into `lower_teeth`) away from the mouth
+    /// opening: the jaw opens no further than keeps them under the skin.
+    pub lower_teeth_checked: Vec<u32>,
     /// The reference head's triangles (for its vertex normals).
     pub head_triangles: Vec<[u32; 3]>,
     /// Head vertices away from the mouth opening: the skin the mouth's
@@ -179,6 +187,21 @@ pub fn hinge_pivot(pairs: &[(DVec3, DVec3)]) -> DVec3 {
     let (a, b, c, d) = (1.0 - cos, sin, -sin, 1.0 - cos);
     let det = a * d - b * c;
     DVec3::new(c0.x, (d * t.0 - b * t.1) / det, (a * t.1 - c * t.0) / det)
+}
+
+/// The least-squares turn (radians) about the x-parallel axis through
+/// `pivot` that carries each pair's first point towards its second (`pairs`
+/// shape k, cm; 2D Procrustes of their (y, z) about the pivot's). A
+/// positive turn is `y' = y cos - z sin`: it takes the front (+z) down, as
+/// a jaw opens.
+pub fn turn_about(pivot: DVec3, pairs: &[(DVec3, DVec3)]) -> f64 {
+    let (mut dot, mut cross) = (0.0, 0.0);
+    for (a, b) in pairs {
+        let (u, v) = (*a - pivot, *b - pivot);
+        dot += u.y * v.y + u.z * v.z;
+        cross += u.y * v.z - u.z * v.y;
+    }
+    cross.atan2(dot)
 }
 
 fn centroid(points: impl Iterator<Item = DVec3>) -> DVec3 {
@@ -392,6 +415,31 @@ impl PartsModel {
                 skin_checked,
             });
         }
+        let jaw_pivot = hinge_pivot(
+            &lower_teeth
+                .clone()
+                .map(|v| (neutral_all[v as usize], jaw_open[v as usize]))
+                .collect::<Vec<_>>(),
+        );
+        let lower_lip: Vec<u32> = (65..68).map(|k| landmarks[k]).collect();
+        let lower_teeth_reference: Vec<DVec3> = lower_teeth
+            .clone()
+            .map(|v| neutral_all[v as usize])
+            .collect();
+        let turn_of = |vertices: &mut dyn Iterator<Item = usize>| {
+            let pairs: Vec<(DVec3, DVec3)> =
+                vertices.map(|v| (neutral_all[v], jaw_open[v])).collect();
+            turn_about(jaw_pivot, &pairs)
+        };
+        let teeth_turn = turn_of(&mut lower_teeth.clone().map(|v| v as usize));
+        let lip_turn = turn_of(&mut lower_lip.iter().map(|&v| v as usize));
+        let lip_turn_per_jaw_turn = if teeth_turn > 1e-6 && lip_turn > 1e-6 {
+            lip_turn / teeth_turn
+        } else {
+            1.0
+        };
+        let lower_teeth_checked =
+            super::skin_clearance::away_from_opening(&lower_teeth_reference, &head, &mouth_rim);
         Ok(Self {
             head_reference: head,
             parts,
@@ -400,13 +448,11 @@ impl PartsModel {
             eye_clearance,
             upper_jaw,
             lower_jaw,
-            jaw_pivot: hinge_pivot(
-                &lower_teeth
-                    .clone()
-                    .map(|v| (neutral_all[v as usize], jaw_open[v as usize]))
-                    .collect::<Vec<_>>(),
-            ),
-            lower_teeth: lower_teeth.map(|v| neutral_all[v as usize]).collect(),
+            jaw_pivot,
+            lower_lip,
+            lip_turn_per_jaw_turn,
+            lower_teeth_checked,
+            lower_teeth: lower_teeth_reference,
             head_triangles: model.reference.triangles.clone(),
             mouth_skin,
         })
@@ -459,6 +505,7 @@ mod tests {
                 (p, turn * (p - pivot) + pivot)
             })
             .collect();
+        assert!((turn_about(pivot, &pairs) - 0.3).abs() < 1e-12);
         let found = hinge_pivot(&pairs);
         assert!(
             (found.y - pivot.y).abs() < 1e-9 && (found.z - pivot.z).abs() < 1e-9,

@@ -2,8 +2,8 @@
 
 use glam::DVec3;
 
-use super::model::Motion;
-use super::skin_clearance::{SkinGrid, keep_under_skin};
+use super::model::{Motion, turn_about};
+use super::skin_clearance::{MIN_DEPTH_CM, SkinGrid, keep_under_skin};
 use super::transform::{Affine, fit_ring_affine, fit_similarity};
 use super::{PartKind, PartsError, PartsModel};
 use crate::face_model::KEPT_VERTICES;
@@ -74,53 +74,94 @@ fn behind_the_lids(
     }
 }
 
-/// The lower teeth's transform as a jaw: the upper row's transform after a
-/// scale `s <= 1` about the lower teeth's centroid `c` and a turn by
-/// `theta >= 0` about the jaw's hinge (ICT's jawOpen pivot `p`, the
+/// The lower teeth's transform as a jaw: the upper row's transform `U`
+/// after a scale `s <= 1` about the lower teeth's centroid `c` and a turn
+/// by `theta >= 0` about the jaw's hinge (ICT's jawOpen pivot `p`, the
 /// reference's x axis through it): `x -> U(R_x(theta) (s (x - c) + c - p) + p)`.
-/// The rows then keep one arch, the lower never wider than the upper, and
-/// only open.
+/// The rows keep one arch, the lower never wider than the upper, and only
+/// open, as far as the lips do and the skin lets them.
 ///
-/// `upper` (`U`) and `lower` (`L`) are the rows' least-squares
-/// similarities, each fitted to the skin around its row. `s` is `L`'s scale
-/// relative to `U`'s, at most 1; `theta` is the least-squares angle (2D
-/// Procrustes in y-z about `p`) that carries the scaled lower teeth `x_k`
-/// (reference, shape k, cm) to where `U^-1 L` puts them in the upper row's
-/// frame; a negative (closing) angle becomes 0, ICT's own occlusion.
+/// `theta` is the turn about the hinge that carries the lower inner lip's
+/// landmark vertices from the reference to the head (seen in the upper
+/// row's frame), over ICT's own ratio of lip turn to teeth turn in jawOpen
+/// (`lip_turn_per_jaw_turn`); a negative (closing) turn becomes 0, ICT's
+/// occlusion; a turn that brings more of the lower teeth away from the
+/// opening within [`MIN_DEPTH_CM`] of `skin` than at 0 is bisected down
+/// until it does not. `s` is the scale of `lower` (the similarity of the
+/// skin that moves with the jaw) relative to `upper`'s, at most 1.
 ///
-/// The similarities alone gave the rows different sizes (1.07 and 0.78 of
-/// ICT's on dev 44), turned 6-23 degrees against each other, and rows
-/// closed into each other: 200 crossing triangle pairs between them in
-/// ICT's occlusion, up to 1,508 on dev 3 and 244 on dev 44's open mouth,
-/// whose lower incisors stood above the upper ones (docs/parts.md).
-fn as_jaw(upper: Affine, lower: Affine, lower_teeth: &[DVec3], pivot: DVec3) -> Affine {
-    if upper.linear.determinant().abs() < 1e-12 || lower_teeth.is_empty() {
+/// Each row following its own skin similarity gave the rows different
+/// sizes (1.07 and 0.78 of ICT's on dev 44), turned them 6-23 degrees
+/// against each other and closed them into each other: 200 crossing
+/// triangle pairs between them in ICT's occlusion, up to 1,508 on dev 3 and
+/// 244 on dev 44's open mouth, whose lower incisors stood above the upper
+/// ones. The skin's similarity is no measure of the jaw's turn either: on
+/// the bundled example, lips parted by 30 px, it turned the jaw 8.6 degrees
+/// shut; the lips' turn unlimited put the teeth through the chin
+/// (docs/parts.md).
+fn as_jaw(
+    upper: Affine,
+    lower: Affine,
+    model: &PartsModel,
+    head_in_world: &[DVec3],
+    skin: &SkinGrid,
+) -> Affine {
+    if upper.linear.determinant().abs() < 1e-12 || model.lower_teeth.is_empty() {
         return lower;
     }
     let to_upper = upper.linear.inverse();
-    let relative = to_upper * lower.linear;
-    let size = (relative.determinant().abs().cbrt()).clamp(1e-3, 1.0);
-    let centre = lower_teeth.iter().copied().sum::<DVec3>() / lower_teeth.len() as f64;
-    let sized = |x: DVec3| (x - centre) * size + centre;
-    let (mut dot, mut cross) = (0.0, 0.0);
-    for &x in lower_teeth {
-        let y = to_upper * (lower.apply(x) - upper.translation);
-        let u = sized(x) - pivot;
-        let v = y - pivot;
-        dot += u.y * v.y + u.z * v.z;
-        cross += u.y * v.z - u.z * v.y;
+    let size = (to_upper * lower.linear)
+        .determinant()
+        .abs()
+        .cbrt()
+        .clamp(1e-3, 1.0);
+    let lips: Vec<(DVec3, DVec3)> = model
+        .lower_lip
+        .iter()
+        .map(|&v| {
+            let v = v as usize;
+            (
+                model.head_reference[v],
+                to_upper * (head_in_world[v] - upper.translation),
+            )
+        })
+        .collect();
+    let pivot = model.jaw_pivot;
+    let centre = model.lower_teeth.iter().copied().sum::<DVec3>() / model.lower_teeth.len() as f64;
+    let turned = |theta: f64| {
+        let hinge = glam::DMat3::from_rotation_x(theta);
+        Affine {
+            linear: upper.linear * hinge * size,
+            translation: upper.linear * (hinge * (centre * (1.0 - size) - pivot) + pivot)
+                + upper.translation,
+        }
+    };
+    // Teeth within `MIN_DEPTH_CM` of the skin or through it.
+    let near_skin = |jaw: &Affine| {
+        model
+            .lower_teeth_checked
+            .iter()
+            .filter(|&&k| {
+                skin.height(jaw.apply(model.lower_teeth[k as usize]))
+                    .is_some_and(|h| h > -MIN_DEPTH_CM)
+            })
+            .count()
+    };
+    let wanted = (turn_about(pivot, &lips) / model.lip_turn_per_jaw_turn).max(0.0);
+    let at_rest = near_skin(&turned(0.0));
+    if near_skin(&turned(wanted)) <= at_rest {
+        return turned(wanted);
     }
-    // Opening turns the front (+z) of the jaw down (-y): a positive turn
-    // about +x (y' = y cos - z sin).
-    let theta = cross.atan2(dot).max(0.0);
-    let hinge = glam::DMat3::from_rotation_x(theta);
-    // x -> upper(hinge (size (x - c) + c - p) + p)
-    let linear = hinge * size;
-    let translation = hinge * (centre * (1.0 - size) - pivot) + pivot;
-    Affine {
-        linear: upper.linear * linear,
-        translation: upper.linear * translation + upper.translation,
+    let (mut lo, mut hi) = (0.0, wanted);
+    for _ in 0..16 {
+        let mid = 0.5 * (lo + hi);
+        if near_skin(&turned(mid)) <= at_rest {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
     }
+    turned(lo)
 }
 
 /// Places every part of `model` on the head `head_in_world` (shape 11248,
@@ -161,6 +202,8 @@ pub fn place_parts(
     let pick = |set: &[u32], from: &[DVec3]| -> Vec<DVec3> {
         set.iter().map(|&v| from[v as usize]).collect()
     };
+    let head_normals = crate::mesh::vertex_normals(head_in_world, &model.head_triangles);
+    let skin = SkinGrid::new(head_in_world, &head_normals, &model.mouth_skin);
     let carriers = Carriers {
         eyes: [0, 1].map(|side| {
             let ring = fit_ring_affine(
@@ -183,13 +226,12 @@ pub fn place_parts(
         lower_teeth: as_jaw(
             carriers.upper_jaw,
             carriers.lower_jaw,
-            &model.lower_teeth,
-            model.jaw_pivot,
+            model,
+            head_in_world,
+            &skin,
         ),
         ..carriers
     };
-    let head_normals = crate::mesh::vertex_normals(head_in_world, &model.head_triangles);
-    let skin = SkinGrid::new(head_in_world, &head_normals, &model.mouth_skin);
     let mut placed = Vec::with_capacity(model.parts.len());
     for part in &model.parts {
         let g = &part.geometry;

@@ -128,6 +128,16 @@ impl<'a> SkinGrid<'a> {
     }
 }
 
+impl SkinGrid<'_> {
+    /// How far `p` (cm) lies above the skin of its nearest skin vertex
+    /// within [`SKIN_RADIUS_CM`], along that vertex's outward normal
+    /// (negative: under the skin); `None` with no skin vertex that near.
+    pub fn height(&self, p: DVec3) -> Option<f64> {
+        self.nearest(p)
+            .map(|v| (p - self.head[v as usize]).dot(self.normals[v as usize]))
+    }
+}
+
 /// Moves the `checked` vertices of `positions` (a placed part, shape
 /// n_part, cm) that lie less than [`MIN_DEPTH_CM`] under the skin of their
 /// nearest vertex of `skin`, when one is within [`SKIN_RADIUS_CM`], in to
