@@ -14,6 +14,14 @@ pub const JAW_OPEN_MESH: &str = "jawOpen";
 /// Head vertices within this distance (cm) of a tooth row's reference
 /// centroid drive that row.
 pub const JAW_DRIVER_RADIUS_CM: f64 = 5.0;
+
+/// The jaw's opening is checked against the skin at every this-many-th of
+/// the 1,516 lower-teeth vertices away from the mouth opening (ICT numbers
+/// them along the teeth, about a millimetre apart): each check looks up
+/// their nearest skin vertex, and checking all of them in the opening's
+/// bisection made placing the parts ten times slower (2 -> 20-30 ms, for
+/// every expression target too).
+pub const JAW_SKIN_CHECK_STRIDE: usize = 8;
 /// A soft part's vertex follows the residual motion of the rim vertices
 /// within this distance (cm), fading to none at it.
 pub const RIM_FALLOFF_CM: f64 = 1.5;
@@ -112,8 +120,9 @@ pub struct PartsModel {
     /// The lower teeth's reference positions (cm; ICT 19247..21450), which
     /// placing keeps from closing into the upper row.
     pub lower_teeth: Vec<DVec3>,
-    /// The lower teeth (indices into `lower_teeth`) away from the mouth
-    /// opening: the jaw opens no further than keeps them under the skin.
+    /// Every [`JAW_SKIN_CHECK_STRIDE`]th of the lower teeth (indices into
+    /// `lower_teeth`) away from the mouth opening: the jaw opens no further
+    /// than keeps them under the skin.
     pub lower_teeth_checked: Vec<u32>,
     /// The reference head's triangles (for its vertex normals).
     pub head_triangles: Vec<[u32; 3]>,
@@ -438,8 +447,11 @@ impl PartsModel {
         } else {
             1.0
         };
-        let lower_teeth_checked =
-            super::skin_clearance::away_from_opening(&lower_teeth_reference, &head, &mouth_rim);
+        let lower_teeth_checked: Vec<u32> =
+            super::skin_clearance::away_from_opening(&lower_teeth_reference, &head, &mouth_rim)
+                .into_iter()
+                .step_by(JAW_SKIN_CHECK_STRIDE)
+                .collect();
         Ok(Self {
             head_reference: head,
             parts,

@@ -136,26 +136,39 @@ fn as_jaw(
                 + upper.translation,
         }
     };
-    // Teeth within `MIN_DEPTH_CM` of the skin or through it.
-    let near_skin = |jaw: &Affine| {
-        model
-            .lower_teeth_checked
-            .iter()
-            .filter(|&&k| {
-                skin.height(jaw.apply(model.lower_teeth[k as usize]))
-                    .is_some_and(|h| h > -MIN_DEPTH_CM)
-            })
-            .count()
+    // Whether no more of the checked teeth than `most` lie within
+    // `MIN_DEPTH_CM` of the skin or through it (stops counting past it).
+    let under_skin = |jaw: &Affine, most: usize| {
+        let mut near = 0;
+        for &k in &model.lower_teeth_checked {
+            let h = skin.height(jaw.apply(model.lower_teeth[k as usize]));
+            if h.is_some_and(|h| h > -MIN_DEPTH_CM) {
+                near += 1;
+                if near > most {
+                    return false;
+                }
+            }
+        }
+        true
     };
     let wanted = (turn_about(pivot, &lips) / model.lip_turn_per_jaw_turn).max(0.0);
-    let at_rest = near_skin(&turned(0.0));
-    if near_skin(&turned(wanted)) <= at_rest {
+    let rest = turned(0.0);
+    let at_rest = model
+        .lower_teeth_checked
+        .iter()
+        .filter(|&&k| {
+            skin.height(rest.apply(model.lower_teeth[k as usize]))
+                .is_some_and(|h| h > -MIN_DEPTH_CM)
+        })
+        .count();
+    if wanted == 0.0 || under_skin(&turned(wanted), at_rest) {
         return turned(wanted);
     }
+    // Ten halvings: the turn to within 1/1024 of the lips'.
     let (mut lo, mut hi) = (0.0, wanted);
-    for _ in 0..16 {
+    for _ in 0..10 {
         let mid = 0.5 * (lo + hi);
-        if near_skin(&turned(mid)) <= at_rest {
+        if under_skin(&turned(mid), at_rest) {
             lo = mid;
         } else {
             hi = mid;
