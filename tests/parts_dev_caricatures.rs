@@ -423,3 +423,38 @@ fn the_rows_of_teeth_do_not_close_into_each_other() {
          or a lower row larger than the upper (dev, pairs, sizes): {failures:?}"
     );
 }
+
+/// On ICT's own jawOpen head the lower teeth, placed as a jaw from the
+/// head alone (the lips' turn about the hinge), land where ICT's jawOpen
+/// puts its lower teeth: 0.9 mm RMS here against the 3.1 cm they move.
+#[test]
+fn on_icts_own_jaw_open_the_lower_teeth_move_as_icts() {
+    let model = common::face_model();
+    let parts = PartsModel::new(model).unwrap();
+    let all = model.load_all_positions("jawOpen").unwrap();
+    let head = &all[..caricature3d::face_model::KEPT_VERTICES];
+    let placed = caricature3d::parts::place_parts(&parts, head).unwrap();
+    let teeth = placed.iter().find(|p| p.kind == PartKind::Teeth).unwrap();
+    let range = PartKind::Teeth.ict_vertices();
+    let ict = &all[range.start as usize..range.end as usize];
+    let upper_len = caricature3d::parts::UPPER_TEETH.len();
+    let rms = |a: &[glam::DVec3], b: &[glam::DVec3]| {
+        (a.iter()
+            .zip(b)
+            .map(|(x, y)| x.distance_squared(*y))
+            .sum::<f64>()
+            / a.len() as f64)
+            .sqrt()
+    };
+    let neutral = &parts.part(PartKind::Teeth).unwrap().geometry.positions;
+    let moved = rms(&neutral[upper_len..], &ict[upper_len..]);
+    let off = rms(&teeth.positions[upper_len..], &ict[upper_len..]);
+    assert!(
+        moved > 2.0,
+        "ICT's jawOpen moves the lower teeth {moved} cm"
+    );
+    assert!(
+        off < 0.2,
+        "lower teeth {off} cm RMS from ICT's jawOpen (they move {moved} cm)"
+    );
+}
