@@ -22,6 +22,7 @@ pub const JAW_DRIVER_RADIUS_CM: f64 = 5.0;
 /// bisection made placing the parts ten times slower (2 -> 20-30 ms, for
 /// every expression target too).
 pub const JAW_SKIN_CHECK_STRIDE: usize = 8;
+
 /// A soft part's vertex follows the residual motion of the rim vertices
 /// within this distance (cm), fading to none at it.
 pub const RIM_FALLOFF_CM: f64 = 1.5;
@@ -117,8 +118,8 @@ pub struct PartsModel {
     /// How far ICT's jawOpen turns the lower inner lip about the hinge per
     /// radian it turns the lower teeth.
     pub lip_turn_per_jaw_turn: f64,
-    /// The lower teeth's reference positions (cm; ICT 19247..21450), which
-    /// placing keeps from closing into the upper row.
+    /// The lower teeth's reference positions (cm; ICT 19247..21450): what
+    /// the jaw turns, and what its turn is checked against the skin on.
     pub lower_teeth: Vec<DVec3>,
     /// Every [`JAW_SKIN_CHECK_STRIDE`]th of the lower teeth (indices into
     /// `lower_teeth`) away from the mouth opening: the jaw opens no further

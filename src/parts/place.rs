@@ -136,39 +136,32 @@ fn as_jaw(
                 + upper.translation,
         }
     };
-    // Whether no more of the checked teeth than `most` lie within
-    // `MIN_DEPTH_CM` of the skin or through it (stops counting past it).
-    let under_skin = |jaw: &Affine, most: usize| {
+    // How many of the checked teeth lie within `MIN_DEPTH_CM` of the skin
+    // or through it, counted up to one past `most`.
+    let near_skin = |jaw: &Affine, most: usize| {
         let mut near = 0;
         for &k in &model.lower_teeth_checked {
             let h = skin.height(jaw.apply(model.lower_teeth[k as usize]));
             if h.is_some_and(|h| h > -MIN_DEPTH_CM) {
                 near += 1;
                 if near > most {
-                    return false;
+                    break;
                 }
             }
         }
-        true
+        near
     };
     let wanted = (turn_about(pivot, &lips) / model.lip_turn_per_jaw_turn).max(0.0);
-    let rest = turned(0.0);
-    let at_rest = model
-        .lower_teeth_checked
-        .iter()
-        .filter(|&&k| {
-            skin.height(rest.apply(model.lower_teeth[k as usize]))
-                .is_some_and(|h| h > -MIN_DEPTH_CM)
-        })
-        .count();
-    if wanted == 0.0 || under_skin(&turned(wanted), at_rest) {
+    let at_rest = near_skin(&turned(0.0), usize::MAX);
+    let under_skin = |theta: f64| near_skin(&turned(theta), at_rest) <= at_rest;
+    if wanted == 0.0 || under_skin(wanted) {
         return turned(wanted);
     }
     // Ten halvings: the turn to within 1/1024 of the lips'.
     let (mut lo, mut hi) = (0.0, wanted);
     for _ in 0..10 {
         let mid = 0.5 * (lo + hi);
-        if under_skin(&turned(mid), at_rest) {
+        if under_skin(mid) {
             lo = mid;
         } else {
             hi = mid;
@@ -187,8 +180,8 @@ fn as_jaw(
 ///   lids in proportion.
 /// - Teeth: the upper row by the least-squares similarity of the head
 ///   vertices around it that stay still in ICT's jawOpen, the lower row by
-///   [`as_jaw`]: the upper row's transform turned about the jaw's hinge, as
-///   far as the similarity of the skin that moves with the jaw suggests.
+///   [`as_jaw`]: the upper row's transform turned about the jaw's hinge as
+///   far as the lips have parted and the skin lets the teeth go.
 /// - Gums and tongue: each vertex blends the two rows' transforms by its
 ///   jawOpen weight (linear blend skinning), then follows the residual
 ///   motion of the nearby inner-lip rim vertices. The mouth socket the
@@ -217,6 +210,14 @@ pub fn place_parts(
     };
     let head_normals = crate::mesh::vertex_normals(head_in_world, &model.head_triangles);
     let skin = SkinGrid::new(head_in_world, &head_normals, &model.mouth_skin);
+    let upper_jaw = fit_similarity(
+        &pick(&model.upper_jaw, reference),
+        &pick(&model.upper_jaw, head_in_world),
+    );
+    let lower_jaw = fit_similarity(
+        &pick(&model.lower_jaw, reference),
+        &pick(&model.lower_jaw, head_in_world),
+    );
     let carriers = Carriers {
         eyes: [0, 1].map(|side| {
             let ring = fit_ring_affine(
@@ -225,25 +226,9 @@ pub fn place_parts(
             );
             behind_the_lids(ring, &model.eye_clearance[side], head_in_world)
         }),
-        upper_jaw: fit_similarity(
-            &pick(&model.upper_jaw, reference),
-            &pick(&model.upper_jaw, head_in_world),
-        ),
-        lower_jaw: fit_similarity(
-            &pick(&model.lower_jaw, reference),
-            &pick(&model.lower_jaw, head_in_world),
-        ),
-        lower_teeth: Affine::IDENTITY,
-    };
-    let carriers = Carriers {
-        lower_teeth: as_jaw(
-            carriers.upper_jaw,
-            carriers.lower_jaw,
-            model,
-            head_in_world,
-            &skin,
-        ),
-        ..carriers
+        upper_jaw,
+        lower_jaw,
+        lower_teeth: as_jaw(upper_jaw, lower_jaw, model, head_in_world, &skin),
     };
     let mut placed = Vec::with_capacity(model.parts.len());
     for part in &model.parts {
