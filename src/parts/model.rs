@@ -178,13 +178,8 @@ pub fn hinge_pivot(pairs: &[(DVec3, DVec3)]) -> DVec3 {
     let n = pairs.len().max(1) as f64;
     let c0 = pairs.iter().map(|p| p.0).sum::<DVec3>() / n;
     let c1 = pairs.iter().map(|p| p.1).sum::<DVec3>() / n;
-    let (mut dot, mut cross) = (0.0, 0.0);
-    for (a, b) in pairs {
-        let (u, v) = ((a.y - c0.y, a.z - c0.z), (b.y - c1.y, b.z - c1.z));
-        dot += u.0 * v.0 + u.1 * v.1;
-        cross += u.0 * v.1 - u.1 * v.0;
-    }
-    let angle = cross.atan2(dot);
+    let centred: Vec<(DVec3, DVec3)> = pairs.iter().map(|(a, b)| (*a - c0, *b - c1)).collect();
+    let angle = turn_about(DVec3::ZERO, &centred);
     if angle.abs() < 1e-6 {
         return c0;
     }
