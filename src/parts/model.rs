@@ -420,29 +420,25 @@ impl PartsModel {
                 skin_checked,
             });
         }
-        let jaw_pivot = hinge_pivot(
-            &lower_teeth
-                .clone()
-                .map(|v| (neutral_all[v as usize], jaw_open[v as usize]))
-                .collect::<Vec<_>>(),
-        );
-        let lower_lip: Vec<u32> = (65..68).map(|k| landmarks[k]).collect();
-        let lower_teeth_reference: Vec<DVec3> = lower_teeth
+        // Each lower tooth's neutral and jawOpen position.
+        let teeth_open: Vec<(DVec3, DVec3)> = lower_teeth
             .clone()
-            .map(|v| neutral_all[v as usize])
+            .map(|v| (neutral_all[v as usize], jaw_open[v as usize]))
             .collect();
-        let turn_of = |vertices: &mut dyn Iterator<Item = usize>| {
-            let pairs: Vec<(DVec3, DVec3)> =
-                vertices.map(|v| (neutral_all[v], jaw_open[v])).collect();
-            turn_about(jaw_pivot, &pairs)
-        };
-        let teeth_turn = turn_of(&mut lower_teeth.clone().map(|v| v as usize));
-        let lip_turn = turn_of(&mut lower_lip.iter().map(|&v| v as usize));
+        let jaw_pivot = hinge_pivot(&teeth_open);
+        let lower_lip: Vec<u32> = (65..68).map(|k| landmarks[k]).collect();
+        let lips_open: Vec<(DVec3, DVec3)> = lower_lip
+            .iter()
+            .map(|&v| (neutral_all[v as usize], jaw_open[v as usize]))
+            .collect();
+        let teeth_turn = turn_about(jaw_pivot, &teeth_open);
+        let lip_turn = turn_about(jaw_pivot, &lips_open);
         let lip_turn_per_jaw_turn = if teeth_turn > 1e-6 && lip_turn > 1e-6 {
             lip_turn / teeth_turn
         } else {
             1.0
         };
+        let lower_teeth_reference: Vec<DVec3> = teeth_open.iter().map(|p| p.0).collect();
         let lower_teeth_checked: Vec<u32> =
             super::skin_clearance::away_from_opening(&lower_teeth_reference, &head, &mouth_rim)
                 .into_iter()

@@ -152,9 +152,12 @@ fn as_jaw(
         near
     };
     let wanted = (turn_about(pivot, &lips) / model.lip_turn_per_jaw_turn).max(0.0);
+    if wanted == 0.0 {
+        return turned(0.0);
+    }
     let at_rest = near_skin(&turned(0.0), usize::MAX);
     let under_skin = |theta: f64| near_skin(&turned(theta), at_rest) <= at_rest;
-    if wanted == 0.0 || under_skin(wanted) {
+    if under_skin(wanted) {
         return turned(wanted);
     }
     // Ten halvings: the turn to within 1/1024 of the lips'.

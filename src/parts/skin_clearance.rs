@@ -133,8 +133,15 @@ impl SkinGrid<'_> {
     /// within [`SKIN_RADIUS_CM`], along that vertex's outward normal
     /// (negative: under the skin); `None` with no skin vertex that near.
     pub fn height(&self, p: DVec3) -> Option<f64> {
-        self.nearest(p)
-            .map(|v| (p - self.head[v as usize]).dot(self.normals[v as usize]))
+        self.height_and_normal(p).map(|(h, _)| h)
+    }
+
+    /// [`Self::height`] and the outward normal it is measured along.
+    fn height_and_normal(&self, p: DVec3) -> Option<(f64, DVec3)> {
+        self.nearest(p).map(|v| {
+            let n = self.normals[v as usize];
+            ((p - self.head[v as usize]).dot(n), n)
+        })
     }
 }
 
@@ -145,12 +152,10 @@ impl SkinGrid<'_> {
 pub fn keep_under_skin(positions: &mut [DVec3], checked: &[u32], skin: &SkinGrid) {
     for &k in checked {
         let p = positions[k as usize];
-        if let Some(v) = skin.nearest(p) {
-            let (h, n) = (skin.head[v as usize], skin.normals[v as usize]);
-            let height = (p - h).dot(n);
-            if height > -MIN_DEPTH_CM {
-                positions[k as usize] = p - n * (height + MIN_DEPTH_CM);
-            }
+        if let Some((height, n)) = skin.height_and_normal(p)
+            && height > -MIN_DEPTH_CM
+        {
+            positions[k as usize] = p - n * (height + MIN_DEPTH_CM);
         }
     }
 }
