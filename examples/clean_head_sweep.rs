@@ -11,6 +11,7 @@
 //! `ITER`, `EPS` (the fit's settings), `IMAGES=1,13` (a subset),
 //! `DRAGS=1` with `DRAG_MAG` (face widths, default 0.25) and `DRAG_LMS`
 //! (landmarks, default jaw, chin, nose, mouth corners, eye corners, brows),
+//! `REACH=0` (the reach limit off),
 //! `DIAG=1` (where the crossings are, on P' and on the weights' face),
 //! `WSTEPS=1` (each w-step's iterations), `STRETCH_DIAG=1` (a failing
 //! drag's most stretched edges: their reference length and nearest
@@ -269,6 +270,7 @@ fn main() -> anyhow::Result<()> {
     let settings = FitSettings {
         lambda: env_or("LAMBDA", 0.01),
         weight_ridge: env_or("RIDGE", DEFAULT_WEIGHT_RIDGE),
+        reach_limit: env_or("REACH", 1) != 0,
         iterations: env_or("ITER", 4),
         epsilon: env_or("EPS", 1e-2),
         p_step: match std::env::var("PSTEP").as_deref() {
@@ -291,6 +293,9 @@ fn main() -> anyhow::Result<()> {
     let (mut drag_count, mut drag_failures, mut drag_ms) = (0usize, 0usize, 0.0);
     // Drags that keep the drawing plausible, and their failures.
     let (mut plausible_count, mut plausible_failures) = (0usize, 0usize);
+    // Drags the reach limit held back: count, worst RMS over all 68, and
+    // how short of its drag the moved landmark stopped (fraction).
+    let (mut held_count, mut held_rms_all, mut held_off) = (0usize, 0.0f64, Vec::new());
     for (n, txt) in &names {
         let landmarks = Landmarks::read(txt)?;
         let (w, h) = image::image_dimensions(dir.join(format!("{n}.jpg")))?;
@@ -349,6 +354,23 @@ fn main() -> anyhow::Result<()> {
                 drag_count += 1;
                 plausible_count += usize::from(plausible);
                 drag_ms += rd.timing_ms.total_ms;
+                if let Some(reach) = &rd.reach_limit {
+                    let p = rd.projected_px[k];
+                    let off = (p[0] - moved.points[k][0]).hypot(p[1] - moved.points[k][1]);
+                    held_count += 1;
+                    held_rms_all = held_rms_all.max(rd.rms_px.all);
+                    held_off.push(off / step);
+                    println!(
+                        "     drag {k:>2} ({dx:+.1},{dy:+.1}) held {:?} at {:.1} px ({} crossing pairs before, {} after, {} P'-steps): rms {:.3}/{:.3} px, landmark {k} {off:.1} px short of its {step:.1} px drag",
+                        reach.held,
+                        reach.cap_px.unwrap_or(f64::INFINITY),
+                        reach.crossing_before,
+                        reach.crossing_after,
+                        reach.solves,
+                        rd.rms_px.inner,
+                        rd.rms_px.all,
+                    );
+                }
                 if std::env::var_os("STRETCH_DIAG").is_some() && qd.stretch > 2.0 * q.stretch {
                     print_stretched_edges(&space, &rd.positions, &r.positions);
                 }
@@ -388,6 +410,12 @@ fn main() -> anyhow::Result<()> {
         println!(
             "drags: {drag_failures} of {drag_count} cross or stretch over twice the undragged; mean time {:.0} ms",
             drag_ms / drag_count.max(1) as f64
+        );
+        held_off.sort_by(f64::total_cmp);
+        println!(
+            "  the reach limit held back {held_count}: RMS over all 68 at most {held_rms_all:.2} px; the moved landmark stopped short of its drag by a median {:.0}%, at most {:.0}%",
+            100.0 * held_off.get(held_off.len() / 2).copied().unwrap_or(0.0),
+            100.0 * held_off.last().copied().unwrap_or(0.0)
         );
         println!(
             "  of them {plausible_failures} of the {plausible_count} drags that keep the drawing plausible (no landmark segment crossing another, no point entering another eye or the mouth)"

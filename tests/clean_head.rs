@@ -54,21 +54,16 @@ fn quality(r: &FitResult) -> Quality {
 }
 
 fn fit_dev(n: u32, landmarks: &Landmarks) -> FitResult {
+    fit_dev_with(n, landmarks, &FitSettings::default())
+}
+
+fn fit_dev_with(n: u32, landmarks: &Landmarks, settings: &FitSettings) -> FitResult {
     let space = common::space();
     static PRE: std::sync::OnceLock<FitPrecomputation> = std::sync::OnceLock::new();
     let pre = PRE.get_or_init(|| FitPrecomputation::new(space));
     let (image, _) = common::dev_caricature(n);
     let (w, h) = image::image_dimensions(image).expect("image size");
-    fit(
-        space,
-        pre,
-        landmarks,
-        [w, h],
-        &FitSettings::default(),
-        None,
-        &|| false,
-    )
-    .expect("fit")
+    fit(space, pre, landmarks, [w, h], settings, None, &|| false).expect("fit")
 }
 
 #[test]
@@ -263,5 +258,58 @@ fn far_drags_that_fold_space_are_carried_by_the_flow() {
         for &(_, k, direction) in cases.iter().filter(|c| c.0 == n) {
             assert_drag_clean(n, &landmarks, &undragged, k, direction, step);
         }
+    }
+}
+
+/// Drags that ask for skin squeezed thinner than the mesh can follow (an eye
+/// corner into its eye, a brow point onto its neighbour, each by 10% of the
+/// face width): with the reach limit off, Eq. 15 meets the moved landmark
+/// and the head crosses itself away from the lips; with it on (the
+/// default), the head is clean, the landmarks away from the crossing are
+/// met as before, and the moved landmark follows at least half of its drag
+/// (docs/fitting.md, "The reach limit").
+#[test]
+fn drags_the_skin_cannot_follow_are_held_back_to_a_clean_head() {
+    let cases: [(u32, usize, (f64, f64)); 5] = [
+        (1, 19, (1.0, 0.0)),
+        (1, 39, (0.0, -1.0)),
+        (6, 39, (-1.0, 0.0)),
+        (6, 42, (1.0, 0.0)),
+        (3, 36, (1.0, 0.0)),
+    ];
+    let unlimited = FitSettings {
+        reach_limit: false,
+        ..FitSettings::default()
+    };
+    for (n, k, (dx, dy)) in cases {
+        let (_, txt) = common::dev_caricature(n);
+        let mut moved = Landmarks::read(&txt).expect("landmarks");
+        let [x0, _, x1, _] = moved.bounding_box();
+        let step = 0.1 * (x1 - x0);
+        moved.points[k][0] += dx * step;
+        moved.points[k][1] += dy * step;
+        let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
+        let met = fit_dev_with(n, &moved, &unlimited);
+        assert!(met.reach_limit.is_none(), "{what}: limit off");
+        let crossing_met = quality(&met).crossing;
+        assert!(crossing_met > 0, "{what}: the drag no longer crosses");
+        let r = fit_dev(n, &moved);
+        assert_eq!(quality(&r).crossing, 0, "{what}: crossing pairs");
+        let reach = r.reach_limit.as_ref().expect("the reach limit acted");
+        assert_eq!(reach.crossing_before, crossing_met, "{what}");
+        assert_eq!(reach.crossing_after, 0, "{what}");
+        assert!(reach.held.contains(&k), "{what}: held {:?}", reach.held);
+        let off = |k: usize| {
+            let (p, q) = (r.projected_px[k], moved.points[k]);
+            (p[0] - q[0]).hypot(p[1] - q[1])
+        };
+        for j in (0..68).filter(|j| !reach.held.contains(j)) {
+            assert!(off(j) <= 0.5, "{what}: landmark {j} off by {} px", off(j));
+        }
+        assert!(
+            off(k) <= 0.5 * step,
+            "{what}: the moved landmark stopped {} px short",
+            off(k)
+        );
     }
 }

@@ -85,6 +85,10 @@ pub struct ImagePanel {
     pub hovered: Option<usize>,
     /// Dragging on empty image draws a face box (else it selects).
     pub face_box_mode: bool,
+    /// Landmarks the fit held back to keep the head clean (the reach
+    /// limit), with where the head's landmark vertex lands instead (image
+    /// pixels, y down): drawn as a line from the point to a ring.
+    pub held_back_in_image: Vec<(usize, [f64; 2])>,
     last_rect: Rect,
 }
 
@@ -99,6 +103,7 @@ impl Default for ImagePanel {
             drag: None,
             hovered: None,
             face_box_mode: false,
+            held_back_in_image: Vec::new(),
             last_rect: Rect::NOTHING,
         }
     }
@@ -371,6 +376,19 @@ impl ImagePanel {
                 points.push(points[0]);
             }
             painter.add(egui::Shape::line(points, line));
+        }
+        let held = Stroke::new(1.5, Color32::from_rgb(255, 150, 30));
+        for &(k, reached) in self
+            .held_back_in_image
+            .iter()
+            .filter(|(k, _)| *k < landmarks.points.len())
+        {
+            let (from, to) = (
+                self.screen_from_image(landmarks.points[k]),
+                self.screen_from_image(reached),
+            );
+            painter.line_segment([from, to], held);
+            painter.circle_stroke(to, 3.0, held);
         }
         for (k, p) in landmarks.points.iter().enumerate() {
             let centre = self.screen_from_image(*p);

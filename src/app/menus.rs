@@ -233,6 +233,20 @@ pub fn status_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand>
                     rms.all, rms.inner, rms.jaw
                 ));
             }
+            if let Some(reach) = view.last_mesh().and_then(|m| m.fit.reach_limit.as_ref())
+                && !reach.held.is_empty()
+            {
+                ui.separator();
+                let points: Vec<String> = reach.held.iter().map(|k| k.to_string()).collect();
+                ui.label(format!(
+                    "points {} held back to keep the head clean (orange)",
+                    points.join(", ")
+                ))
+                .on_hover_text(
+                    "Where a point is dragged farther than the skin can follow, the fit \
+                     stops it short (orange line: from the point to where the head reaches).",
+                );
+            }
         }
         if let (Some(k), Some(editor)) = (view.image_panel().hovered, view.landmark_editor()) {
             ui.separator();

@@ -265,8 +265,14 @@ impl EditorApp {
         open_recording
     }
 
-    /// Draws the image with the landmarks and does what the user did there.
+    /// Draws the image with the landmarks and does what the user did there;
+    /// landmarks the fit held back show where the head reached.
     fn image_column_ui(&mut self, ui: &mut egui::Ui) {
+        self.image_panel.held_back_in_image = self
+            .solve
+            .last_mesh()
+            .map(|mesh| held_back_in_image(&mesh.fit))
+            .unwrap_or_default();
         let actions = match self.document.editor() {
             Some(editor) => {
                 let landmarks = editor.landmarks().clone();
@@ -364,4 +370,17 @@ impl eframe::App for EditorApp {
     fn on_exit(&mut self) {
         self.autosave(true);
     }
+}
+
+/// The landmarks `fit` held back (the reach limit) that its head does not
+/// meet, each with where its landmark vertex projects (image pixels).
+fn held_back_in_image(fit: &crate::fitting::FitResult) -> Vec<(usize, [f64; 2])> {
+    let Some(reach) = &fit.reach_limit else {
+        return Vec::new();
+    };
+    reach
+        .held
+        .iter()
+        .filter_map(|&k| Some((k, *fit.projected_px.get(k)?)))
+        .collect()
 }

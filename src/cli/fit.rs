@@ -42,6 +42,10 @@ pub struct FitOptions {
     /// Keep the jaw-line landmarks on fixed vertices (no silhouette update)
     #[arg(long)]
     pub no_silhouette: bool,
+    /// Meet every landmark as Eq. 15 does, even where the head's triangles
+    /// then cross (the reach limit off: docs/fitting.md, "The reach limit")
+    #[arg(long)]
+    pub no_reach_limit: bool,
     /// Write the head alone (ICT vertices 0-11247), without the eyes, teeth,
     /// gums, tongue and mouth and eye sockets
     #[arg(long)]
@@ -132,6 +136,7 @@ impl FitOptions {
             iterations: self.iterations,
             epsilon: self.epsilon,
             silhouette: !self.no_silhouette,
+            reach_limit: !self.no_reach_limit,
             ..base
         })
     }

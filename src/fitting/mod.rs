@@ -17,6 +17,9 @@ pub mod camera;
 mod kernel_sum;
 mod outline_weight;
 pub mod p_step;
+pub mod reach_limit;
+mod result;
+mod settings;
 pub mod silhouette;
 pub mod space_correction;
 pub mod stop;
@@ -25,127 +28,24 @@ mod texture_fill;
 pub mod warm_start;
 
 use glam::{DVec2, DVec3};
-use serde::Serialize;
+pub use result::{FitResult, IterationReport, Rms, Timing, landmark_rms};
+pub use settings::{
+    CANONICAL_FACE_PIXELS, CameraLandmarks, DEFAULT_WEIGHT_RIDGE, FitSettings, PStepMethod,
+};
 use std::time::Instant;
 pub use stop::{FitPhase, StopCheck, StopToken, Termination};
 pub use warm_start::FitStart;
 
 use crate::deformation::extract_weights::{
-    BlendMemo, DeformationTarget, QuasiNewton, WStepMethod, WeightProblem, deformation_energy,
+    BlendMemo, DeformationTarget, QuasiNewton, WeightProblem, deformation_energy,
 };
 use crate::deformation::reconstruct::deformation_rhs;
 use crate::deformation::{DeformationSpace, SpaceError, Weights};
 use crate::landmarks::{InvalidLandmarks, Landmarks};
-use crate::lm::{LmReport, LmSettings, levenberg_marquardt};
+use crate::lm::{LmSettings, levenberg_marquardt};
 pub use camera::{Camera, CameraReport, estimate_camera};
 use p_step::{GreenColumns, LandmarkTerm, p_step_refactor, p_step_woodbury};
 use silhouette::{JAW_LANDMARKS, SilhouetteLines};
-
-/// Canonical face width in pixels for normalising `E_lan`.
-pub const CANONICAL_FACE_PIXELS: f64 = 1000.0;
-
-/// How the P'-step is solved.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PStepMethod {
-    /// Woodbury update of the fixed factorisation.
-    Woodbury,
-    /// Assemble and factor the full 3n x 3n matrix every iteration.
-    Refactor,
-    /// Over smooth space deformations of the weights' face
-    /// (`space_correction`; docs/fitting.md, "The clean head").
-    Space,
-}
-
-/// Which landmarks the camera update fits.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CameraLandmarks {
-    /// All 68 (the paper).
-    All,
-    /// The inner landmarks (17-67): the jaw line is a silhouette that moves
-    /// with the pose and the jaw with expression, and fitting the pose to it
-    /// biases the pose (docs/fitting.md, "Camera from the weights' face": rotation error 2.1-3.3 degrees with
-    /// all 68, 2.4-2.8 with these).
-    Inner,
-    /// Brows, nose and eyes (17-47).
-    UpperFace,
-}
-
-impl CameraLandmarks {
-    pub fn indices(self) -> std::ops::Range<usize> {
-        match self {
-            Self::All => 0..68,
-            Self::Inner => 17..68,
-            Self::UpperFace => 17..48,
-        }
-    }
-}
-
-/// Default `gamma / W^2` of the w-step's ridge (docs/fitting.md, "The clean head": crossing
-/// triangles and folds against gamma).
-pub const DEFAULT_WEIGHT_RIDGE: f64 = 3e-2;
-
-/// Settings of Algorithm 1.
-#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
-pub struct FitSettings {
-    /// `lambda` of Eq. 14 (paper: 0.01), on the normalised energies.
-    pub lambda: f64,
-    /// Maximum iterations (paper: 4).
-    pub iterations: usize,
-    /// Stop when `|Delta E_def|` (normalised) falls below this (paper: 1e-2).
-    pub epsilon: f64,
-    /// Update the jaw-line landmarks along the silhouette (Sec. 5.1).
-    pub silhouette: bool,
-    /// The landmarks the camera update fits.
-    pub camera_landmarks: CameraLandmarks,
-    pub p_step: PStepMethod,
-    pub w_step: WStepMethod,
-    /// LM iterations allowed in one w-step.
-    pub w_step_iterations: usize,
-    /// A w-step's LM stops when an accepted step lowers E_def by less than
-    /// this fraction.
-    pub w_step_tolerance: f64,
-    /// `gamma / W^2`: the w-step minimises `E_def + gamma |w|^2` (on the
-    /// normalised energy); 0 is the paper's w-step.
-    pub weight_ridge: f64,
-    /// Run the fit's split passes (blend, pull-back, space correction) on
-    /// the calling thread alone instead of two threads: for fits run side by
-    /// side (`batch`'s workers). The results are bit-identical either way, so
-    /// it is not written into reports.
-    #[serde(skip)]
-    pub single_thread: bool,
-}
-
-impl Default for FitSettings {
-    fn default() -> Self {
-        Self {
-            lambda: 0.01,
-            iterations: 4,
-            epsilon: 1e-2,
-            silhouette: true,
-            camera_landmarks: CameraLandmarks::Inner,
-            p_step: PStepMethod::Space,
-            w_step: WStepMethod::Bfgs,
-            w_step_iterations: 30,
-            w_step_tolerance: 1e-4,
-            weight_ridge: DEFAULT_WEIGHT_RIDGE,
-            single_thread: false,
-        }
-    }
-}
-
-impl FitSettings {
-    /// The plain path: the dense-Jacobian LM w-step (the same P'-step as the
-    /// default, so both solve the same problem; the benchmarks' ratio).
-    pub fn plain() -> Self {
-        Self {
-            p_step: PStepMethod::Space,
-            w_step: WStepMethod::DenseJacobian,
-            ..Self::default()
-        }
-    }
-}
 
 /// Errors of fitting.
 #[derive(Debug, thiserror::Error)]
@@ -160,77 +60,6 @@ pub enum FitError {
     Settings(String),
     #[error("the fit diverged (non-finite result)")]
     NonFinite,
-}
-
-/// Per-iteration figures.
-#[derive(Clone, Debug, Serialize)]
-pub struct IterationReport {
-    /// Normalised `E_def` after the P'-step.
-    pub e_def: f64,
-    /// Normalised `E_lan` after the P'-step.
-    pub e_lan: f64,
-    /// Landmark RMS after the P'-step (pixels).
-    pub rms_px: f64,
-    pub camera_ms: f64,
-    pub p_step_ms: f64,
-    pub w_step_ms: f64,
-    pub time_ms: f64,
-    /// The w-step's LM outcome (none on the last iteration).
-    pub w_step: Option<LmReport>,
-}
-
-/// Landmark RMS (pixels).
-#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
-pub struct Rms {
-    pub all: f64,
-    /// Landmarks 17-67.
-    pub inner: f64,
-    /// Landmarks 0-16.
-    pub jaw: f64,
-}
-
-/// Time spent in a fit (milliseconds; the report's `timing_ms` object keeps
-/// the plain keys `total`, `camera`, `p_step`, `w_step`).
-#[derive(Clone, Copy, Debug, Serialize, Default, PartialEq)]
-pub struct Timing {
-    /// The whole fit.
-    #[serde(rename = "total")]
-    pub total_ms: f64,
-    /// Camera updates (Eq. 11-13), all iterations.
-    #[serde(rename = "camera")]
-    pub camera_ms: f64,
-    /// P'-steps (Eq. 15), all iterations.
-    #[serde(rename = "p_step")]
-    pub p_step_ms: f64,
-    /// w-steps (Eq. 9-10), all iterations.
-    #[serde(rename = "w_step")]
-    pub w_step_ms: f64,
-}
-
-/// The fitted caricature.
-#[derive(Clone, Debug)]
-pub struct FitResult {
-    /// P' (shape n, cm, ICT numbering), in the camera's world frame.
-    pub positions: Vec<DVec3>,
-    pub weights: Weights,
-    pub camera: Camera,
-    /// The 68 landmark vertices at the end (after the silhouette update).
-    pub landmark_vertices: [u32; 68],
-    /// Projected landmark vertices (image pixels, y down).
-    pub projected_px: Vec<[f64; 2]>,
-    pub rms_px: Rms,
-    pub iterations: Vec<IterationReport>,
-    pub timing_ms: Timing,
-    /// Why the fit ended.
-    pub termination: Termination,
-    pub image_size: [u32; 2],
-}
-
-impl FitResult {
-    /// Whether the fit's [`StopCheck`] cut it short.
-    pub fn stopped(&self) -> bool {
-        matches!(self.termination, Termination::Stopped { .. })
-    }
 }
 
 /// Everything about the space that fitting reuses between fits.
@@ -259,34 +88,6 @@ impl FitPrecomputation {
             space_basis,
         }
     }
-}
-
-fn rms_of(projected: &[[f64; 2]], targets: &[[f64; 2]], range: std::ops::Range<usize>) -> f64 {
-    let n = range.len().max(1) as f64;
-    (range
-        .map(|k| {
-            (projected[k][0] - targets[k][0]).powi(2) + (projected[k][1] - targets[k][1]).powi(2)
-        })
-        .sum::<f64>()
-        / n)
-        .sqrt()
-}
-
-/// Landmark RMS of `projected` against `targets` (image pixels, 68 each).
-pub fn landmark_rms(projected: &[[f64; 2]], targets: &[[f64; 2]]) -> Result<Rms, FitError> {
-    for (what, points) in [("projected", projected), ("target", targets)] {
-        if points.len() != 68 {
-            return Err(FitError::Landmarks(InvalidLandmarks(format!(
-                "landmark RMS needs 68 {what} points, got {}",
-                points.len()
-            ))));
-        }
-    }
-    Ok(Rms {
-        all: rms_of(projected, targets, 0..68),
-        inner: rms_of(projected, targets, 17..68),
-        jaw: rms_of(projected, targets, 0..17),
-    })
 }
 
 /// Runs Algorithm 1. `landmarks` are image pixels (y down) of an image of
@@ -335,7 +136,32 @@ pub fn fit_from(
     start: Option<&FitStart>,
     stop: &dyn StopCheck,
 ) -> Result<FitResult, FitError> {
-    let run = || fit_on_threads(space, pre, landmarks, image_size, settings, start, stop);
+    let run = || {
+        let job = FitJob {
+            space,
+            pre,
+            landmarks,
+            image_size,
+            settings,
+            from: start,
+            stop,
+        };
+        let once = |each_step| fit_on_threads(&job, each_step);
+        let first = once(false)?;
+        // The weights' face itself crossed, so holding landmarks back on the
+        // final P'-step could not clear it: the w-steps had fitted heads
+        // that crossed. Fit again holding back on every P'-step.
+        let crossed = |r: &FitResult| r.reach_limit.as_ref().map_or(0, |l| l.crossing_after);
+        if crossed(&first) == 0 || first.stopped() {
+            return Ok(first);
+        }
+        let mut second = once(true)?;
+        if crossed(&second) >= crossed(&first) {
+            return Ok(first);
+        }
+        second.timing_ms.total_ms += first.timing_ms.total_ms;
+        Ok(second)
+    };
     if settings.single_thread {
         crate::util::on_one_thread(run)
     } else {
@@ -343,15 +169,30 @@ pub fn fit_from(
     }
 }
 
-fn fit_on_threads(
-    space: &DeformationSpace,
-    pre: &FitPrecomputation,
-    landmarks: &Landmarks,
+/// The inputs of one run of Algorithm 1 (as [`fit_from`] takes them).
+#[derive(Clone, Copy)]
+struct FitJob<'a> {
+    space: &'a DeformationSpace,
+    pre: &'a FitPrecomputation,
+    landmarks: &'a Landmarks,
     image_size: [u32; 2],
-    settings: &FitSettings,
-    from: Option<&FitStart>,
-    stop: &dyn StopCheck,
-) -> Result<FitResult, FitError> {
+    settings: &'a FitSettings,
+    from: Option<&'a FitStart>,
+    stop: &'a dyn StopCheck,
+}
+
+/// Algorithm 1 on `job`; `limit_each_step`: the reach limit on every
+/// P'-step rather than on the final one alone.
+fn fit_on_threads(job: &FitJob, limit_each_step: bool) -> Result<FitResult, FitError> {
+    let FitJob {
+        space,
+        pre,
+        landmarks,
+        image_size,
+        settings,
+        from,
+        stop,
+    } = *job;
     landmarks.validate(image_size[0], image_size[1])?;
     if !(settings.lambda.is_finite() && settings.lambda > 0.0) {
         return Err(FitError::Settings(format!(
@@ -412,6 +253,20 @@ fn fit_on_threads(
     let mut timing = Timing::default();
     let mut reports = Vec::new();
     let mut previous_e_def: Option<f64> = None;
+    // The final P'-step's weights' face, `lambda_e` and `E_lan`'s pixel
+    // normalisation, for the reach limit.
+    let mut last_space_step: Option<(Vec<DVec3>, f64, f64)> = None;
+    let mut reach = None;
+    // With the limit on every P'-step: the last clean head and what it was
+    // fitted with (positions, camera, landmark vertices, weights, limit).
+    type CleanState = (
+        Vec<DVec3>,
+        Camera,
+        [u32; 68],
+        Weights,
+        Option<reach_limit::ReachLimit>,
+    );
+    let mut last_clean: Option<CleanState> = None;
     // The first phase in which `stop` said stop (it may say so again later).
     let stopped_in = std::cell::Cell::new(None::<FitPhase>);
     let should_stop = |phase: FitPhase| {
@@ -488,6 +343,9 @@ fn fit_on_threads(
             )
         };
         let anchor_target = positions[space.anchor()];
+        if settings.p_step == PStepMethod::Space {
+            last_space_step = Some((shape.to_vec(), lambda_e, lan_norm));
+        }
         positions = match settings.p_step {
             PStepMethod::Woodbury => {
                 p_step_woodbury(space, &pre.green, rhs(), anchor_target, &term)
@@ -497,6 +355,27 @@ fn fit_on_threads(
                 space_correction::p_step_space(space, &pre.space_basis, shape, &term)
             }
         };
+        if let (true, Some((base, ..))) =
+            (limit_each_step && settings.reach_limit, &last_space_step)
+        {
+            let limited = reach_limit::limit_reach(space, &pre.space_basis, base, &term, positions);
+            let still_crossed = limited.1.as_ref().is_some_and(|r| r.crossing_after > 0);
+            if let (true, Some(clean)) = (still_crossed, last_clean.take()) {
+                // This iteration's weights' face crosses: keep the last
+                // clean head, with the camera and weights it was fitted for.
+                (positions, camera, vertices, weights, reach) = clean;
+                termination = Termination::KeptClean;
+                break;
+            }
+            (positions, reach) = limited;
+            last_clean = Some((
+                positions.clone(),
+                camera,
+                vertices,
+                weights.clone(),
+                reach.clone(),
+            ));
+        }
         if positions.iter().any(|p| !p.is_finite()) {
             return Err(FitError::NonFinite);
         }
@@ -579,6 +458,35 @@ fn fit_on_threads(
             break;
         }
     }
+    // The reach limit on the P'-step that gave the head returned.
+    if let (true, false, Some((base, weight, lan_norm))) =
+        (settings.reach_limit, limit_each_step, &last_space_step)
+    {
+        let t = Instant::now();
+        let term = LandmarkTerm {
+            camera: &camera,
+            vertices: &vertices,
+            targets_up: &targets_up,
+            weight: *weight,
+        };
+        let (limited, report) =
+            reach_limit::limit_reach(space, &pre.space_basis, base, &term, positions);
+        positions = limited;
+        if let (Some(_), Some(last)) = (&report, reports.last_mut()) {
+            let target = DeformationTarget::new(space, &positions);
+            last.e_def = deformation_energy(space, &gradients, &target) / w_norm2;
+            let e_lan_px: f64 = (0..68)
+                .map(|k| {
+                    let [x, y] = camera.project(positions[vertices[k] as usize]);
+                    (x - landmarks.points[k][0]).powi(2) + (y - landmarks.points[k][1]).powi(2)
+                })
+                .sum();
+            last.e_lan = e_lan_px * lan_norm;
+            last.rms_px = (e_lan_px / 68.0).sqrt();
+        }
+        timing.p_step_ms += t.elapsed().as_secs_f64() * 1e3;
+        reach = report;
+    }
     let projected_px: Vec<[f64; 2]> = vertices
         .iter()
         .map(|&v| camera.project(positions[v as usize]))
@@ -596,5 +504,6 @@ fn fit_on_threads(
         timing_ms: timing,
         termination,
         image_size,
+        reach_limit: reach,
     })
 }

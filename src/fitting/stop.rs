@@ -75,6 +75,10 @@ pub enum Termination {
     Converged,
     /// All `iterations` ran.
     MaxIterations,
+    /// Fitted again with the reach limit on every P'-step, a weights' face
+    /// crossed its own triangles away from the lips: the last clean head
+    /// (the previous iteration's) is the result.
+    KeptClean,
     /// The [`StopCheck`] said stop, first in this phase (the result is the
     /// last completed step).
     Stopped { phase: FitPhase },

@@ -22,6 +22,7 @@ use serde::Serialize;
 use crate::deformation::DeformationSpace;
 use crate::export::ExportError;
 use crate::expressions::ExpressionError;
+use crate::fitting::reach_limit::ReachLimit;
 use crate::fitting::{
     CameraReport, FitError, FitPrecomputation, FitResult, FitSettings, IterationReport, Rms,
     Timing, fit,
@@ -42,6 +43,8 @@ pub struct FitReport<'a> {
     pub iterations: &'a [IterationReport],
     pub weights: WeightsReport<'a>,
     pub timing_ms: Timing,
+    /// What the reach limit held back (`null` where the head did not cross).
+    pub reach_limit: Option<&'a ReachLimit>,
 }
 
 #[derive(Serialize)]
@@ -73,6 +76,7 @@ pub fn fit_report<'a>(
             scale: &result.weights.scale,
         },
         timing_ms: result.timing_ms,
+        reach_limit: result.reach_limit.as_ref(),
     }
 }
 

@@ -3,6 +3,8 @@
 
 use glam::DVec3;
 
+pub mod triangle_crossing;
+
 /// A triangle mesh. `positions[k]` is ICT vertex `k` (model units, centimetres,
 /// +y up, +z out of the face); `triangles` index into `positions` and are
 /// oriented counter-clockwise seen from outside the head.
@@ -136,22 +138,9 @@ pub fn outer(a: DVec3, b: DVec3) -> glam::DMat3 {
     glam::DMat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
-/// Whether segment `p q` crosses triangle `a b c` (strictly inside both).
-fn segment_crosses_triangle(p: DVec3, q: DVec3, a: DVec3, b: DVec3, c: DVec3) -> bool {
-    let n = (b - a).cross(c - a);
-    let dp = n.dot(p - a);
-    let dq = n.dot(q - a);
-    if dp * dq >= 0.0 {
-        return false;
-    }
-    let x = p + (q - p) * (dp / (dp - dq));
-    let inside = |u: DVec3, v: DVec3| n.dot((v - u).cross(x - u)) > 0.0;
-    inside(a, b) && inside(b, c) && inside(c, a)
-}
-
 /// Number of pairs of triangles that cross each other (share no vertex and
 /// one's edge passes through the other), skipping triangles for which `skip`
-/// is true. A uniform grid of cells of the mean edge length finds candidates.
+/// is true ([`crossing_triangle_pairs`]).
 pub fn count_crossing_triangle_pairs(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
@@ -160,69 +149,7 @@ pub fn count_crossing_triangle_pairs(
     crossing_triangle_pairs(positions, triangles, skip).len()
 }
 
-/// The pairs `(s, t)`, `s < t`, of [`count_crossing_triangle_pairs`], sorted.
-pub fn crossing_triangle_pairs(
-    positions: &[DVec3],
-    triangles: &[[u32; 3]],
-    skip: &dyn Fn(usize) -> bool,
-) -> Vec<(usize, usize)> {
-    use std::collections::{HashMap, HashSet};
-    let kept: Vec<usize> = (0..triangles.len()).filter(|&t| !skip(t)).collect();
-    if kept.is_empty() {
-        return Vec::new();
-    }
-    let mut edge_sum = 0.0;
-    for &t in &kept {
-        let [a, b, c] = triangles[t].map(|i| positions[i as usize]);
-        edge_sum += a.distance(b) + b.distance(c) + c.distance(a);
-    }
-    let cell = (2.0 * edge_sum / (3.0 * kept.len() as f64)).max(1e-9);
-    let key = |v: DVec3| {
-        (
-            (v.x / cell).floor() as i64,
-            (v.y / cell).floor() as i64,
-            (v.z / cell).floor() as i64,
-        )
-    };
-    let mut grid: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
-    for &t in &kept {
-        let [a, b, c] = triangles[t].map(|i| positions[i as usize]);
-        let (lo, hi) = (key(a.min(b).min(c)), key(a.max(b).max(c)));
-        for x in lo.0..=hi.0 {
-            for y in lo.1..=hi.1 {
-                for z in lo.2..=hi.2 {
-                    grid.entry((x, y, z)).or_default().push(t);
-                }
-            }
-        }
-    }
-    let mut pairs: HashSet<(usize, usize)> = HashSet::new();
-    for list in grid.values() {
-        for (k, &s) in list.iter().enumerate() {
-            for &t in &list[k + 1..] {
-                let (s, t) = (s.min(t), s.max(t));
-                let (ts, tt) = (triangles[s], triangles[t]);
-                if ts.iter().any(|v| tt.contains(v)) || pairs.contains(&(s, t)) {
-                    continue;
-                }
-                let [a, b, c] = ts.map(|i| positions[i as usize]);
-                let [d, e, f] = tt.map(|i| positions[i as usize]);
-                let crosses = segment_crosses_triangle(a, b, d, e, f)
-                    || segment_crosses_triangle(b, c, d, e, f)
-                    || segment_crosses_triangle(c, a, d, e, f)
-                    || segment_crosses_triangle(d, e, a, b, c)
-                    || segment_crosses_triangle(e, f, a, b, c)
-                    || segment_crosses_triangle(f, d, a, b, c);
-                if crosses {
-                    pairs.insert((s, t));
-                }
-            }
-        }
-    }
-    let mut pairs: Vec<(usize, usize)> = pairs.into_iter().collect();
-    pairs.sort_unstable();
-    pairs
-}
+pub use triangle_crossing::crossing_triangle_pairs;
 
 /// Triangles near the lips: those with a vertex closer than
 /// `fraction * mouth_width` to one of the lip landmark vertices
