@@ -210,8 +210,9 @@ fn assert_drag_clean(
 /// (the landmarks' bounding-box width) in five directions: no crossing
 /// triangles away from the lips, landmarks met, and no spike (no edge
 /// stretched more than twice the undragged fit's largest stretch). Eye
-/// corners, brows, the nose and the mouth corners are not yet robust to such drags
-/// (docs/fitting.md, "Known limits: dragging one landmark far").
+/// corners and brows are held back where they would cross (the next
+/// tests); mouth corners and the nose base can still stretch past the
+/// bound (docs/fitting.md, "The reach limit").
 #[test]
 fn dragged_landmarks_keep_the_head_clean() {
     for n in [1u32, 6, 30] {

@@ -569,3 +569,62 @@ fn expressions_dir_writes_one_obj_per_target() {
     let moved = jaw.iter().zip(&neutral).filter(|(a, b)| a != b).count();
     assert!(moved > 1000, "jawOpen moved {moved} vertices");
 }
+
+/// A brow point dragged onto its neighbour (dev 1's 19, 10% of the face
+/// width toward 20): the report names it among the landmarks the reach
+/// limit held back, with no crossing left; `--no-reach-limit` meets it and
+/// reports no limit (docs/fitting.md, "The reach limit").
+#[test]
+fn the_report_says_which_landmarks_the_reach_limit_held_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let (image, txt) = common::dev_caricature(1);
+    let mut landmarks = caricature3d::landmarks::Landmarks::read(&txt).unwrap();
+    let [x0, _, x1, _] = landmarks.bounding_box();
+    landmarks.points[19][0] += 0.1 * (x1 - x0);
+    let moved = dir.path().join("moved.txt");
+    let lines: String = landmarks
+        .points
+        .iter()
+        .map(|p| format!("{} {}\n", p[0], p[1]))
+        .collect();
+    std::fs::write(&moved, lines).unwrap();
+    let mut reports = Vec::new();
+    for extra in [None, Some("--no-reach-limit")] {
+        let out = dir.path().join("face.obj");
+        let report = dir.path().join("face.json");
+        let mut args = vec![
+            "fit",
+            "--head-only",
+            "--image",
+            image.to_str().unwrap(),
+            "--landmarks",
+            moved.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let (ok, stderr) = run(&args);
+        assert!(ok, "{stderr}");
+        let r: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+        reports.push(r);
+    }
+    let held = &reports[0]["reach_limit"];
+    assert_eq!(reports[0]["settings"]["reach_limit"], true);
+    assert!(
+        held["held"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|k| k.as_u64() == Some(19)),
+        "{held}"
+    );
+    assert!(held["crossing_before"].as_u64().unwrap() > 0, "{held}");
+    assert_eq!(held["crossing_after"], 0, "{held}");
+    assert!(held["cap_px"].as_f64().unwrap() >= 0.0, "{held}");
+    assert_eq!(reports[1]["settings"]["reach_limit"], false);
+    assert!(reports[1]["reach_limit"].is_null());
+    assert!(reports[1]["rms_px"]["all"].as_f64().unwrap() <= 0.5);
+}

@@ -41,13 +41,15 @@ impl SolveKey {
 }
 
 /// The fit settings: while a point is dragged, a preview of
-/// [`DRAG_ITERATIONS`] (camera and P'-step from the previous solution) so
-/// that it keeps up; otherwise the final fit with the settings
+/// [`DRAG_ITERATIONS`] (camera and P'-step from the previous solution)
+/// without the reach limit's check (7-11 ms, more than the preview itself),
+/// so that it keeps up; otherwise the final fit with the settings
 /// `caricature3d fit` takes.
 pub fn solve_settings(settings: &EditorSettings, dragging: bool) -> (SolveKind, FitSettings) {
     let mut fit = settings.fit_settings();
     if dragging {
         fit.iterations = DRAG_ITERATIONS.min(fit.iterations);
+        fit.reach_limit = false;
         (SolveKind::Preview, fit)
     } else {
         (SolveKind::Final, fit)
