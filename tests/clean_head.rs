@@ -314,3 +314,36 @@ fn drags_the_skin_cannot_follow_are_held_back_to_a_clean_head() {
         );
     }
 }
+
+/// Drags of 25% of the face width after which even the weights' face
+/// crosses (the w-steps fitted heads that crossed), so holding landmarks
+/// back on the final P'-step alone cannot clear the head: the fit runs
+/// again holding back on every P'-step (docs/fitting.md, "The reach
+/// limit", step 3). Limit off, each crosses; on, none does, and the
+/// landmarks not held are met.
+#[test]
+fn drags_whose_weights_face_crosses_are_fitted_again_holding_back_every_step() {
+    let unlimited = FitSettings {
+        reach_limit: false,
+        ..FitSettings::default()
+    };
+    for (n, k, (dx, dy)) in [(30u32, 36usize, (-1.0, 0.0)), (13, 42, (1.0, 0.0))] {
+        let (_, txt) = common::dev_caricature(n);
+        let mut moved = Landmarks::read(&txt).expect("landmarks");
+        let [x0, _, x1, _] = moved.bounding_box();
+        let step = 0.25 * (x1 - x0);
+        moved.points[k][0] += dx * step;
+        moved.points[k][1] += dy * step;
+        let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
+        let crossing_met = quality(&fit_dev_with(n, &moved, &unlimited)).crossing;
+        assert!(crossing_met > 0, "{what}: the drag no longer crosses");
+        let r = fit_dev(n, &moved);
+        assert_eq!(quality(&r).crossing, 0, "{what}: crossing pairs");
+        let held = r.reach_limit.as_ref().map_or(&[][..], |l| &l.held[..]);
+        for j in (0..68).filter(|j| !held.contains(j)) {
+            let (p, q) = (r.projected_px[j], moved.points[j]);
+            let off = (p[0] - q[0]).hypot(p[1] - q[1]);
+            assert!(off <= 0.5, "{what}: landmark {j} off by {off} px");
+        }
+    }
+}
