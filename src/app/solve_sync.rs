@@ -42,7 +42,7 @@ impl SolveKey {
 
 /// The fit settings: while a point is dragged, a preview of
 /// [`DRAG_ITERATIONS`] (camera and P'-step from the previous solution)
-/// without the reach limit's check (7-11 ms, more than the preview itself),
+/// without the reach limit's check (5-8 ms, near the preview's own solve),
 /// so that it keeps up; otherwise the final fit with the settings
 /// `caricature3d fit` takes.
 pub fn solve_settings(settings: &EditorSettings, dragging: bool) -> (SolveKind, FitSettings) {

@@ -3,11 +3,14 @@
 //! triangles" in the docs, the tests and the fit's reach limit.
 //!
 //! Candidates come from a dense uniform grid (cells twice the mean edge
-//! length) filled by counting sort; a pair is tested only in the cell that
-//! holds the low corner of its two bounding boxes' overlap, so each pair is
-//! tested once and no set of seen pairs is kept. On the 22k-triangle head
-//! this takes a few milliseconds where a hashed grid with a seen-pair set
-//! took 50-110 ms (docs/fitting.md, "The reach limit").
+//! length) filled by counting sort, each cell's entries sorted by their
+//! boxes' low x so a scan stops at the first box that starts past the
+//! current one; a pair is tested only in the cell that holds the low corner
+//! of its two bounding boxes' overlap, so each pair is tested once and no
+//! set of seen pairs is kept. The cells are split between two threads by
+//! their work (entries squared). On the head (19k triangles away from the
+//! lips) this takes 5-8 ms where a hashed grid with a seen-pair set took
+//! 50-130 ms (docs/fitting.md, "The reach limit").
 
 use glam::DVec3;
 
@@ -104,22 +107,26 @@ pub fn crossing_triangle_pairs(
             (c.z.max(0.0) as usize).min(dims[2] - 1),
         ]
     };
-    let index = |c: [usize; 3]| (c[2] * dims[1] + c[1]) * dims[0] + c[0];
-    let for_cells = |(a, b): &(DVec3, DVec3), f: &mut dyn FnMut(usize)| {
-        let (l, h) = (cell_of(*a), cell_of(*b));
-        for z in l[2]..=h[2] {
-            for y in l[1]..=h[1] {
-                for x in l[0]..=h[0] {
-                    f(index([x, y, z]));
-                }
-            }
-        }
+    // Each box's cells, from its low corner's to its high corner's.
+    let spans: Vec<([usize; 3], [usize; 3])> = boxes
+        .iter()
+        .map(|(a, b)| (cell_of(*a), cell_of(*b)))
+        .collect();
+    let cells_of = |&(l, h): &([usize; 3], [usize; 3])| {
+        (l[2]..=h[2]).flat_map(move |z| {
+            (l[1]..=h[1]).flat_map(move |y| {
+                let row = (z * dims[1] + y) * dims[0];
+                (l[0]..=h[0]).map(move |x| row + x)
+            })
+        })
     };
     // Counting sort of (cell, kept triangle) entries.
     let cells = dims[0] * dims[1] * dims[2];
     let mut start = vec![0u32; cells + 1];
-    for b in &boxes {
-        for_cells(b, &mut |c| start[c + 1] += 1);
+    for span in &spans {
+        for c in cells_of(span) {
+            start[c + 1] += 1;
+        }
     }
     for c in 0..cells {
         start[c + 1] += start[c];
@@ -129,18 +136,49 @@ pub fn crossing_triangle_pairs(
     // keeps every pair whose f64 boxes overlap.
     let mut fill = start.clone();
     let mut entries = vec![Entry::default(); start[cells] as usize];
-    for (k, b) in boxes.iter().enumerate() {
+    for (k, (b, span)) in boxes.iter().zip(&spans).enumerate() {
         let entry = Entry {
             triangle: kept[k] as u32,
             vertices: triangles[kept[k]],
             lo: b.0.as_vec3().to_array(),
             hi: b.1.as_vec3().to_array(),
-            low_cell: cell_of(b.0).map(|c| c as u16),
+            low_cell: span.0.map(|c| c as u16),
         };
-        for_cells(b, &mut |c| {
+        for c in cells_of(span) {
             entries[fill[c] as usize] = entry;
             fill[c] += 1;
-        });
+        }
+    }
+    // Each cell's entries by the low x of their boxes, so a pass over the
+    // ones after an entry stops at the first that starts beyond its end.
+    let sort_cells = |cells: std::ops::Range<usize>, part: &mut [Entry]| {
+        let base = start[cells.start] as usize;
+        for c in cells {
+            let (a, b) = (start[c] as usize - base, start[c + 1] as usize - base);
+            part[a..b].sort_unstable_by(|p, q| p.lo[0].total_cmp(&q.lo[0]));
+        }
+    };
+    // Two threads over halves of the work, the pairs within cells (one
+    // thread inside `util::on_one_thread`); the sort of the pairs found
+    // makes the result independent of the split.
+    let mut work = 0u64;
+    let work_before: Vec<u64> = (0..=cells)
+        .map(|c| {
+            let before = work;
+            if c < cells {
+                work += u64::from(start[c + 1] - start[c]).pow(2);
+            }
+            before
+        })
+        .collect();
+    let middle = work_before.partition_point(|&w| w < work / 2).min(cells);
+    {
+        let (low, high) = entries.split_at_mut(start[middle] as usize);
+        crate::util::join(
+            "crossing-sort",
+            || sort_cells(0..middle, low),
+            || sort_cells(middle..cells, high),
+        );
     }
     let pairs_in = |cells: std::ops::Range<usize>| {
         let mut pairs = Vec::new();
@@ -153,7 +191,7 @@ pub fn crossing_triangle_pairs(
             ];
             let here = here.map(|x| x as u16);
             for (i, ep) in list.iter().enumerate() {
-                for eq in &list[i + 1..] {
+                for eq in list[i + 1..].iter().take_while(|e| e.lo[0] <= ep.hi[0]) {
                     // Tested only in the cell of the overlap's low corner
                     // (`cell_of` is monotone on each axis).
                     if !ep.overlaps(eq)
@@ -171,12 +209,6 @@ pub fn crossing_triangle_pairs(
         }
         pairs
     };
-    // Two threads over halves of the entries (one inside
-    // `util::on_one_thread`); the sort makes the result independent of the
-    // split.
-    let middle = start
-        .partition_point(|&e| (e as usize) < entries.len() / 2)
-        .min(cells);
     let (mut pairs, upper) = crate::util::join(
         "crossing-pairs",
         || pairs_in(0..middle),
