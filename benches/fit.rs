@@ -91,6 +91,15 @@ fn benches(c: &mut Criterion) {
             .expect("fit")
         })
     });
+    // The same fit without the reach limit's check (one crossing-pair pass
+    // over the head; dev 1's head has none, so nothing is held back).
+    let unlimited = FitSettings {
+        reach_limit: false,
+        ..FitSettings::default()
+    };
+    group.bench_function("full_fit_dev1_without_reach_limit", |b| {
+        b.iter(|| fit(&space, &pre, &landmarks, size, &unlimited, None, &|| false).expect("fit"))
+    });
     let targets: Vec<DVec2> = landmarks
         .points
         .iter()
