@@ -1250,3 +1250,112 @@ fn the_toolbar_fits_a_1280_pixel_window() {
     // Narrower, the sliders wrap onto further rows.
     toolbar_labels_fit(900.0);
 }
+
+/// A brow point dragged onto its neighbour (dev 1's 19, 10% of the face
+/// width toward 20): after the drag the fit holds it back to keep the head
+/// clean (the reach limit), the status line names the held points, the
+/// image panel draws an orange line from the point to where the head
+/// reaches, and the viewport shows what `caricature3d fit` writes.
+#[test]
+fn a_point_dragged_farther_than_the_skin_can_follow_is_shown_held_back() {
+    use caricature3d::fitting::{FitPrecomputation, FitSettings};
+    use caricature3d::pipeline::fit_for_export;
+
+    let space = common::shared_space();
+    let mut harness = dev_harness();
+    wait_idle(&mut harness);
+    assert!(
+        harness
+            .state()
+            .view()
+            .image_panel()
+            .held_back_in_image
+            .is_empty()
+    );
+    let before = harness.state().view().landmarks().unwrap().clone();
+    let [x0, _, x1, _] = before.bounding_box();
+    let zoom = harness.state().view().image_panel().zoom();
+    drag_point(
+        &mut harness,
+        19,
+        Vec2::new((0.1 * (x1 - x0)) as f32 * zoom, 0.0),
+    );
+    wait_idle(&mut harness);
+    let after = harness.state().view().landmarks().unwrap().clone();
+    let image_size = harness.state().view().image_size().unwrap();
+    let pre = FitPrecomputation::new(&space);
+    let settings = FitSettings::default();
+    let expected = fit_for_export(&space, &pre, &after, image_size, &settings, &|| false).unwrap();
+    let reach = expected
+        .reach_limit
+        .as_ref()
+        .expect("the fit holds points back");
+    assert!(reach.held.contains(&19), "held {:?}", reach.held);
+
+    let shown = harness.state().view().last_mesh().unwrap();
+    assert!(shown.is_final());
+    assert_eq!(shown.fit.reach_limit, expected.reach_limit);
+    let worst = expected
+        .positions
+        .iter()
+        .zip(&shown.face().positions_in_world)
+        .map(|(p, q)| p.distance(glam::DVec3::from_array(q.map(f64::from))))
+        .fold(0.0, f64::max);
+    assert!(
+        worst <= 1e-4 * space.face_width(),
+        "{worst} cm off the export"
+    );
+    assert!(
+        harness
+            .query_by_label_contains("held back to keep the head clean")
+            .is_some()
+    );
+    let held: Vec<usize> = harness
+        .state()
+        .view()
+        .image_panel()
+        .held_back_in_image
+        .iter()
+        .map(|(k, _)| *k)
+        .collect();
+    assert_eq!(held, reach.held);
+
+    // The orange line: pixels of its colour between the point and where
+    // the head reaches.
+    let (_, reached) = harness.state().view().image_panel().held_back_in_image
+        [held.iter().position(|&k| k == 19).unwrap()];
+    let panel = harness.state().view().image_panel();
+    let (from, to) = (
+        panel.screen_from_image(after.points[19]),
+        panel.screen_from_image(reached),
+    );
+    eprintln!(
+        "19 at {:?} px, the head reaches {reached:?} px; {} points on screen",
+        after.points[19],
+        from.distance(to)
+    );
+    assert!(
+        from.distance(to) > 2.0,
+        "19 stops {} points short",
+        from.distance(to)
+    );
+    let full = harness.render().expect("kittest render");
+    full.save(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/app_held_back.png"))
+        .expect("save the render");
+    let ppp = full.width() as f32 / SIZE[0];
+    let orange = |p: Pos2| {
+        let (x, y) = ((p.x * ppp) as i64, (p.y * ppp) as i64);
+        (-2..=2).any(|dy| {
+            (-2..=2).any(|dx| {
+                let (px, py) = (x + dx, y + dy);
+                if px < 0 || py < 0 || px >= full.width() as i64 || py >= full.height() as i64 {
+                    return false;
+                }
+                let c = full.get_pixel(px as u32, py as u32).0;
+                c[0] > 200 && (110..190).contains(&c[1]) && c[2] < 90
+            })
+        })
+    };
+    let middle = from + (to - from) * 0.5;
+    assert!(orange(middle), "no orange line between {from:?} and {to:?}");
+}

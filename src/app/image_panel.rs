@@ -377,19 +377,6 @@ impl ImagePanel {
             }
             painter.add(egui::Shape::line(points, line));
         }
-        let held = Stroke::new(1.5, Color32::from_rgb(255, 150, 30));
-        for &(k, reached) in self
-            .held_back_in_image
-            .iter()
-            .filter(|(k, _)| *k < landmarks.points.len())
-        {
-            let (from, to) = (
-                self.screen_from_image(landmarks.points[k]),
-                self.screen_from_image(reached),
-            );
-            painter.line_segment([from, to], held);
-            painter.circle_stroke(to, 3.0, held);
-        }
         for (k, p) in landmarks.points.iter().enumerate() {
             let centre = self.screen_from_image(*p);
             let selected = selection.contains(&k);
@@ -400,6 +387,20 @@ impl ImagePanel {
             };
             let radius = if Some(k) == self.hovered { 5.5 } else { 3.5 };
             painter.circle(centre, radius, fill, Stroke::new(1.0, Color32::BLACK));
+        }
+        // Over the points: where the head reaches each held-back point.
+        let held = Stroke::new(2.0, Color32::from_rgb(255, 150, 30));
+        for &(k, reached) in self
+            .held_back_in_image
+            .iter()
+            .filter(|(k, _)| *k < landmarks.points.len())
+        {
+            let (from, to) = (
+                self.screen_from_image(landmarks.points[k]),
+                self.screen_from_image(reached),
+            );
+            painter.line_segment([from, to], held);
+            painter.circle_stroke(to, 4.5, held);
         }
         if let Some(b) = box_in_screen {
             let colour = if matches!(self.drag, Some(Drag::FaceBox { .. })) {

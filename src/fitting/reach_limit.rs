@@ -39,8 +39,9 @@ pub struct ReachLimit {
     /// Crossing triangle pairs away from the lips of the P'-step as Eq. 15
     /// solves it.
     pub crossing_before: usize,
-    /// The landmarks held back (0-67, ascending); empty when the weights'
-    /// face itself crosses and holding back cannot help.
+    /// The landmarks held back (0-67, ascending): those whose residual the
+    /// cap shortened; empty when the weights' face itself crosses and
+    /// holding back cannot help.
     pub held: Vec<usize>,
     /// The held landmarks' residuals on the weights' face were capped at
     /// this length (pixels); `None` where nothing was held.
@@ -117,7 +118,7 @@ pub fn limit_reach(
         .iter()
         .map(|&radius| landmarks_near(space, &before, lm.vertices, radius))
         .chain(std::iter::once((0..lm.vertices.len()).collect::<Vec<_>>()));
-    let (held, mut clean) = loop {
+    let (mut held, mut clean) = loop {
         let Some(held) = tiers.next() else {
             let report = ReachLimit {
                 crossing_before: before.len(),
@@ -148,6 +149,9 @@ pub fn limit_reach(
             hi = mid;
         }
     }
+    // Held are those the cap shortened; the rest of the tier kept their
+    // targets.
+    held.retain(|&k| residual(k).length() > lo);
     let report = ReachLimit {
         crossing_before: before.len(),
         held,
