@@ -262,6 +262,25 @@ fn far_drags_that_fold_space_are_carried_by_the_flow() {
     }
 }
 
+/// Dev caricature `n`'s landmarks with landmark `k` moved by `(dx, dy)`
+/// times `fraction` of the face width (the landmarks' bounding-box width):
+/// the landmarks, that step (pixels) and a description for messages.
+fn dev_landmarks_moved(
+    n: u32,
+    k: usize,
+    (dx, dy): (f64, f64),
+    fraction: f64,
+) -> (Landmarks, f64, String) {
+    let (_, txt) = common::dev_caricature(n);
+    let mut moved = Landmarks::read(&txt).expect("landmarks");
+    let [x0, _, x1, _] = moved.bounding_box();
+    let step = fraction * (x1 - x0);
+    moved.points[k][0] += dx * step;
+    moved.points[k][1] += dy * step;
+    let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
+    (moved, step, what)
+}
+
 /// Drags that ask for skin squeezed thinner than the mesh can follow (an eye
 /// corner into its eye, a brow point onto its neighbour, each by 10% of the
 /// face width): with the reach limit off, Eq. 15 meets the moved landmark
@@ -283,13 +302,7 @@ fn drags_the_skin_cannot_follow_are_held_back_to_a_clean_head() {
         ..FitSettings::default()
     };
     for (n, k, (dx, dy)) in cases {
-        let (_, txt) = common::dev_caricature(n);
-        let mut moved = Landmarks::read(&txt).expect("landmarks");
-        let [x0, _, x1, _] = moved.bounding_box();
-        let step = 0.1 * (x1 - x0);
-        moved.points[k][0] += dx * step;
-        moved.points[k][1] += dy * step;
-        let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
+        let (moved, step, what) = dev_landmarks_moved(n, k, (dx, dy), 0.1);
         let met = fit_dev_with(n, &moved, &unlimited);
         assert!(met.reach_limit.is_none(), "{what}: limit off");
         let crossing_met = quality(&met).crossing;
@@ -328,13 +341,7 @@ fn drags_whose_weights_face_crosses_are_fitted_again_holding_back_every_step() {
         ..FitSettings::default()
     };
     for (n, k, (dx, dy)) in [(30u32, 36usize, (-1.0, 0.0)), (13, 42, (1.0, 0.0))] {
-        let (_, txt) = common::dev_caricature(n);
-        let mut moved = Landmarks::read(&txt).expect("landmarks");
-        let [x0, _, x1, _] = moved.bounding_box();
-        let step = 0.25 * (x1 - x0);
-        moved.points[k][0] += dx * step;
-        moved.points[k][1] += dy * step;
-        let what = format!("dev {n}, landmark {k} moved ({dx}, {dy}) x {step:.0} px");
+        let (moved, _, what) = dev_landmarks_moved(n, k, (dx, dy), 0.25);
         let crossing_met = quality(&fit_dev_with(n, &moved, &unlimited)).crossing;
         assert!(crossing_met > 0, "{what}: the drag no longer crosses");
         let r = fit_dev(n, &moved);
