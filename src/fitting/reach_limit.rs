@@ -85,6 +85,8 @@ pub fn limit_reach(
     positions: Vec<DVec3>,
 ) -> (Vec<DVec3>, Option<ReachLimit>) {
     let crossing = |p: &[DVec3]| crossings_away_from_lips(space, basis, p);
+    // A trial is kept only when finite and free of crossings.
+    let is_clean = |p: &[DVec3]| p.iter().all(|x| x.is_finite()) && crossing(p).is_empty();
     let before = crossing(&positions);
     if before.is_empty() {
         return (positions, None);
@@ -130,7 +132,7 @@ pub fn limit_reach(
             return (positions, Some(report));
         };
         let clean = capped_step(&held, 0.0);
-        if crossing(&clean).is_empty() {
+        if is_clean(&clean) {
             break (held, clean);
         }
     };
@@ -143,7 +145,7 @@ pub fn limit_reach(
     for _ in 0..CAP_HALVINGS {
         let mid = 0.5 * (lo + hi);
         let trial = capped_step(&held, mid);
-        if crossing(&trial).is_empty() {
+        if is_clean(&trial) {
             (lo, clean) = (mid, trial);
         } else {
             hi = mid;
