@@ -1219,7 +1219,13 @@ fn toolbar_labels_fit(width: f32) {
         harness.step();
     }
     let window = egui::Rect::from_min_size(Pos2::ZERO, Vec2::new(width, height));
-    for label in ["exaggeration k", "lambda", "iterations", "Fit image"] {
+    for label in [
+        "exaggeration k",
+        "lambda",
+        "iterations",
+        "Fit image",
+        "Clean head",
+    ] {
         let nodes: Vec<_> = harness
             .get_all(
                 egui_kittest::kittest::By::new()
@@ -1228,7 +1234,9 @@ fn toolbar_labels_fit(width: f32) {
                     .predicate(|n| {
                         matches!(
                             n.role(),
-                            egui::accesskit::Role::Label | egui::accesskit::Role::Button
+                            egui::accesskit::Role::Label
+                                | egui::accesskit::Role::Button
+                                | egui::accesskit::Role::CheckBox
                         )
                     }),
             )
@@ -1358,4 +1366,27 @@ fn a_point_dragged_farther_than_the_skin_can_follow_is_shown_held_back() {
     };
     let middle = from + (to - from) * 0.5;
     assert!(orange(middle), "no orange line between {from:?} and {to:?}");
+
+    // "Clean head" off: the refit meets every point, as `fit
+    // --no-reach-limit`, and nothing is held back.
+    harness.get_by_label("Clean head").click();
+    harness.step();
+    wait_idle(&mut harness);
+    assert!(!harness.state().settings.reach_limit);
+    let shown = harness.state().view().last_mesh().unwrap();
+    assert!(shown.fit.reach_limit.is_none());
+    let p = shown.fit.projected_px[19];
+    let off = (p[0] - after.points[19][0]).hypot(p[1] - after.points[19][1]);
+    assert!(
+        off <= 0.5,
+        "19 is {off} px from its point with the limit off"
+    );
+    assert!(
+        harness
+            .state()
+            .view()
+            .image_panel()
+            .held_back_in_image
+            .is_empty()
+    );
 }

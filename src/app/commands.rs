@@ -44,6 +44,8 @@ pub enum EditorCommand {
     SetIterations(usize),
     /// The exaggeration factor k.
     SetExaggeration(f64),
+    /// Hold back points the skin cannot follow (the reach limit).
+    SetReachLimit(bool),
     /// Remove error line `index`.
     DismissError(usize),
     /// The answer to "Unsaved changes".
@@ -92,6 +94,7 @@ impl EditorApp {
             EditorCommand::SetLambda(lambda) => self.settings.lambda = lambda,
             EditorCommand::SetIterations(iterations) => self.settings.iterations = iterations,
             EditorCommand::SetExaggeration(k) => self.settings.exaggeration = k,
+            EditorCommand::SetReachLimit(on) => self.settings.reach_limit = on,
             EditorCommand::DismissError(index) => self.notices.dismiss(index),
             EditorCommand::AnswerUnsaved(answer) => match self.unsaved.answer(answer) {
                 AfterAnswer::Nothing => {}

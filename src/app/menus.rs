@@ -205,6 +205,19 @@ pub fn toolbar_ui(ui: &mut egui::Ui, view: &EditorView<'_>) -> Vec<EditorCommand
         if wrapped_slider_ui(ui, slider, "exaggeration k").changed() {
             c.push(EditorCommand::SetExaggeration(exaggeration));
         }
+        let mut reach_limit = settings.reach_limit;
+        if ui
+            .checkbox(&mut reach_limit, "Clean head")
+            .on_hover_text(
+                "Hold back a point dragged farther than the skin can follow, so the \
+                 head never crosses itself (orange: where the head stops). Off: every \
+                 point is met, as the paper's fit meets it (caricature3d fit \
+                 --no-reach-limit).",
+            )
+            .changed()
+        {
+            c.push(EditorCommand::SetReachLimit(reach_limit));
+        }
     });
     commands
 }

@@ -26,6 +26,14 @@ pub struct EditorSettings {
     pub exaggeration: f64,
     /// The symmetry switch of the landmark editor.
     pub symmetry: bool,
+    /// Hold back points the skin cannot follow (`FitSettings::reach_limit`;
+    /// sessions from before it have it on).
+    #[serde(default = "reach_limit_on")]
+    pub reach_limit: bool,
+}
+
+fn reach_limit_on() -> bool {
+    true
 }
 
 impl Default for EditorSettings {
@@ -36,16 +44,19 @@ impl Default for EditorSettings {
             iterations: fit.iterations,
             exaggeration: 1.0,
             symmetry: false,
+            reach_limit: fit.reach_limit,
         }
     }
 }
 
 impl EditorSettings {
-    /// The fit settings (defaults apart from lambda and the iterations).
+    /// The fit settings (defaults apart from lambda, the iterations and
+    /// the reach limit).
     pub fn fit_settings(&self) -> FitSettings {
         FitSettings {
             lambda: self.lambda,
             iterations: self.iterations,
+            reach_limit: self.reach_limit,
             ..FitSettings::default()
         }
     }
@@ -283,6 +294,35 @@ mod tests {
         short.landmarks.pop();
         short.write(&path).unwrap();
         assert!(Session::read(&path).is_err());
+    }
+
+    /// The clean-head switch (the reach limit) is kept by a session and
+    /// reaches the fit; a session written before it existed reads as on.
+    #[test]
+    fn the_clean_head_switch_round_trips_and_older_sessions_have_it_on() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(format!("a{SESSION_SUFFIX}"));
+        let landmarks = Landmarks {
+            points: (0..68).map(|k| [k as f64, 2.0 * k as f64]).collect(),
+        };
+        let off = EditorSettings {
+            reach_limit: false,
+            ..EditorSettings::default()
+        };
+        assert!(!off.fit_settings().reach_limit);
+        Session::new(None, &landmarks, off.clone())
+            .write(&path)
+            .unwrap();
+        assert_eq!(Session::read(&path).unwrap().settings, off);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let older = text
+            .replace("\"reach_limit\": false,", "")
+            .replace(",\n    \"reach_limit\": false", "");
+        assert!(!older.contains("reach_limit"), "{older}");
+        std::fs::write(&path, older).unwrap();
+        let back = Session::read(&path).unwrap().settings;
+        assert!(back.reach_limit);
+        assert!(back.fit_settings().reach_limit);
     }
 
     #[test]

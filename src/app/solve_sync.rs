@@ -27,6 +27,8 @@ pub struct SolveKey {
     pub iterations: usize,
     /// A preview while a point is dragged, else the final fit.
     pub dragging: bool,
+    /// The reach limit on the final fit.
+    pub reach_limit: bool,
 }
 
 impl SolveKey {
@@ -36,6 +38,7 @@ impl SolveKey {
             lambda: settings.lambda,
             iterations: settings.iterations,
             dragging: editor.is_dragging(),
+            reach_limit: settings.reach_limit,
         }
     }
 }
