@@ -10,11 +10,14 @@
 //! crossing triangles are held back: each one's residual on the weights'
 //! face `P_w` (its target minus `P_w`'s projection, pixels) is capped at a
 //! length found by bisection, the largest of [`CAP_HALVINGS`] halvings whose
-//! P'-step has no crossing. A cap of 0 leaves those landmarks where the
+//! P'-step has no crossing; then up to [`RELEASE_TRIALS`] of them, the
+//! least shortened first, get their targets back where the head stays
+//! clean without holding them. A cap of 0 leaves those landmarks where the
 //! weights' face puts them; if even that crosses, the landmarks within the
 //! next radius are held back, then all of them, and if `P_w` itself
-//! crosses, nothing is held and the crossings are reported. Landmarks farther from the crossings are met as
-//! before, and a head with no crossing is returned untouched.
+//! crosses, nothing is held and the crossings are reported. Landmarks
+//! farther from the crossings are met as before, and a head with no
+//! crossing is returned untouched.
 
 use glam::{DVec2, DVec3};
 use serde::Serialize;
@@ -28,6 +31,10 @@ use crate::mesh::{crossing_triangle_pairs, near_lips};
 /// widths, on the reference) of a crossing triangle's vertex are held back;
 /// where holding them back entirely still crosses, those within the next.
 pub const HOLD_RADII: [f64; 2] = [0.1, 0.2];
+
+/// Held landmarks tried for release after the bisection (the least
+/// shortened first), each one P'-step.
+pub const RELEASE_TRIALS: usize = 8;
 
 /// Halvings of the bisection on the residual cap.
 pub const CAP_HALVINGS: usize = 7;
@@ -154,6 +161,19 @@ pub fn limit_reach(
     // Held are those the cap shortened; the rest of the tier kept their
     // targets.
     held.retain(|&k| residual(k).length() > lo);
+    // Then each held landmark, the least shortened first, is given its
+    // target back where the head stays clean without it.
+    let mut by_residual = held.clone();
+    by_residual.sort_by(|&a, &b| residual(a).length().total_cmp(&residual(b).length()));
+    if held.len() > 1 {
+        for &k in by_residual.iter().take(RELEASE_TRIALS) {
+            let without: Vec<usize> = held.iter().copied().filter(|&j| j != k).collect();
+            let trial = capped_step(&without, lo);
+            if is_clean(&trial) {
+                (held, clean) = (without, trial);
+            }
+        }
+    }
     let report = ReachLimit {
         crossing_before: before.len(),
         held,
