@@ -1164,12 +1164,8 @@ fn after_a_chin_drag_the_viewport_shows_what_caricature3d_fit_writes() {
     let tolerance = 1e-4 * space.face_width();
     for (object, shown) in objects.iter().zip(shown) {
         assert_eq!(shown.mesh.vertex_count(), object.positions.len());
-        let worst = object
-            .positions
-            .iter()
-            .zip(&shown.mesh.positions_in_world)
-            .map(|(p, q)| p.distance(glam::DVec3::from_array(q.map(f64::from))))
-            .fold(0.0, f64::max);
+        let worst =
+            common::farthest_shown_vertex_cm(&object.positions, &shown.mesh.positions_in_world);
         assert!(
             worst <= tolerance,
             "{}: a shown vertex is {worst} cm from the export's (tolerance {tolerance} cm)",
@@ -1303,12 +1299,8 @@ fn a_point_dragged_farther_than_the_skin_can_follow_is_shown_held_back() {
     let shown = harness.state().view().last_mesh().unwrap();
     assert!(shown.is_final());
     assert_eq!(shown.fit.reach_limit, expected.reach_limit);
-    let worst = expected
-        .positions
-        .iter()
-        .zip(&shown.face().positions_in_world)
-        .map(|(p, q)| p.distance(glam::DVec3::from_array(q.map(f64::from))))
-        .fold(0.0, f64::max);
+    let worst =
+        common::farthest_shown_vertex_cm(&expected.positions, &shown.face().positions_in_world);
     assert!(
         worst <= 1e-4 * space.face_width(),
         "{worst} cm off the export"

@@ -186,12 +186,8 @@ fn final_fits_and_exports_are_what_caricature3d_fit_writes_after_previews() {
         false
     })
     .unwrap();
-    let worst = expected
-        .positions
-        .iter()
-        .zip(&shown.face().positions_in_world)
-        .map(|(p, q)| p.distance(glam::DVec3::from_array(q.map(f64::from))))
-        .fold(0.0, f64::max);
+    let worst =
+        common::farthest_shown_vertex_cm(&expected.positions, &shown.face().positions_in_world);
     assert!(worst <= 1e-4 * space.face_width(), "{worst} cm off");
 
     // The editor's export is byte for byte what the CLI's pipeline writes.

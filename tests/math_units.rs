@@ -272,7 +272,8 @@ fn levenberg_marquardt_solves_rosenbrock_and_reports_why_it_stopped() {
 #[test]
 fn crossing_triangle_pairs_are_counted() {
     use caricature3d::mesh::count_crossing_triangle_pairs;
-    // Two triangles piercing each other, and one far away.
+    // Two triangles piercing each other, one far away, and one that
+    // pierces the first but shares a vertex with it (not counted).
     let p = vec![
         DVec3::new(0.0, 0.0, 0.0),
         DVec3::new(2.0, 0.0, 0.0),
@@ -284,7 +285,7 @@ fn crossing_triangle_pairs_are_counted() {
         DVec3::new(11.0, 10.0, 10.0),
         DVec3::new(10.0, 11.0, 10.0),
     ];
-    let t = vec![[0, 1, 2], [3, 4, 5], [6, 7, 8]];
+    let t = vec![[0, 1, 2], [3, 4, 5], [6, 7, 8], [0, 3, 4]];
     assert_eq!(count_crossing_triangle_pairs(&p, &t, &|_| false), 1);
     assert_eq!(count_crossing_triangle_pairs(&p, &t, &|k| k == 1), 0);
     // A flat grid crosses nothing.

@@ -343,7 +343,7 @@ fn fit_on_threads(job: &FitJob, limit_each_step: bool) -> Result<FitResult, FitE
             )
         };
         let anchor_target = positions[space.anchor()];
-        if settings.p_step == PStepMethod::Space {
+        if settings.reach_limit && settings.p_step == PStepMethod::Space {
             last_space_step = Some((shape.to_vec(), lambda_e, lan_norm));
         }
         positions = match settings.p_step {
@@ -355,9 +355,7 @@ fn fit_on_threads(job: &FitJob, limit_each_step: bool) -> Result<FitResult, FitE
                 space_correction::p_step_space(space, &pre.space_basis, shape, &term)
             }
         };
-        if let (true, Some((base, ..))) =
-            (limit_each_step && settings.reach_limit, &last_space_step)
-        {
+        if let (true, Some((base, ..))) = (limit_each_step, &last_space_step) {
             let limited = reach_limit::limit_reach(space, &pre.space_basis, base, &term, positions);
             let still_crossed = limited.1.as_ref().is_some_and(|r| r.crossing_after > 0);
             if let (true, Some(clean)) = (still_crossed, last_clean.take()) {
@@ -386,11 +384,7 @@ fn fit_on_threads(job: &FitJob, limit_each_step: bool) -> Result<FitResult, FitE
             .iter()
             .map(|&v| camera.project(positions[v as usize]))
             .collect();
-        let e_lan_px: f64 = projected
-            .iter()
-            .zip(&landmarks.points)
-            .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2))
-            .sum();
+        let e_lan_px = result::squared_error_px(&projected, &landmarks.points, 0..68);
         let e_lan = e_lan_px * lan_norm;
         let rms_px = (e_lan_px / 68.0).sqrt();
         let converged =
@@ -458,10 +452,10 @@ fn fit_on_threads(job: &FitJob, limit_each_step: bool) -> Result<FitResult, FitE
             break;
         }
     }
-    // The reach limit on the P'-step that gave the head returned.
-    if let (true, false, Some((base, weight, lan_norm))) =
-        (settings.reach_limit, limit_each_step, &last_space_step)
-    {
+    // The reach limit on the P'-step that gave the head returned; where it
+    // changed the head, the last iteration's figures are of the new head.
+    let mut limited_lan_norm = None;
+    if let (false, Some((base, weight, lan_norm))) = (limit_each_step, &last_space_step) {
         let t = Instant::now();
         let term = LandmarkTerm {
             camera: &camera,
@@ -472,17 +466,8 @@ fn fit_on_threads(job: &FitJob, limit_each_step: bool) -> Result<FitResult, FitE
         let (limited, report) =
             reach_limit::limit_reach(space, &pre.space_basis, base, &term, positions);
         positions = limited;
-        if let (Some(_), Some(last)) = (&report, reports.last_mut()) {
-            let target = DeformationTarget::new(space, &positions);
-            last.e_def = deformation_energy(space, &gradients, &target) / w_norm2;
-            let e_lan_px: f64 = (0..68)
-                .map(|k| {
-                    let [x, y] = camera.project(positions[vertices[k] as usize]);
-                    (x - landmarks.points[k][0]).powi(2) + (y - landmarks.points[k][1]).powi(2)
-                })
-                .sum();
-            last.e_lan = e_lan_px * lan_norm;
-            last.rms_px = (e_lan_px / 68.0).sqrt();
+        if report.is_some() {
+            limited_lan_norm = Some(*lan_norm);
         }
         timing.p_step_ms += t.elapsed().as_secs_f64() * 1e3;
         reach = report;
@@ -491,6 +476,13 @@ fn fit_on_threads(job: &FitJob, limit_each_step: bool) -> Result<FitResult, FitE
         .iter()
         .map(|&v| camera.project(positions[v as usize]))
         .collect();
+    if let (Some(lan_norm), Some(last)) = (limited_lan_norm, reports.last_mut()) {
+        let target = DeformationTarget::new(space, &positions);
+        last.e_def = deformation_energy(space, &gradients, &target) / w_norm2;
+        let e_lan_px = result::squared_error_px(&projected_px, &landmarks.points, 0..68);
+        last.e_lan = e_lan_px * lan_norm;
+        last.rms_px = (e_lan_px / 68.0).sqrt();
+    }
     let rms_px = landmark_rms(&projected_px, &landmarks.points)?;
     timing.total_ms = start.elapsed().as_secs_f64() * 1e3;
     Ok(FitResult {

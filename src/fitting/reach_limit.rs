@@ -55,7 +55,7 @@ pub struct ReachLimit {
     pub cap_px: Option<f64>,
     /// Crossing pairs away from the lips of the head returned.
     pub crossing_after: usize,
-    /// P'-steps solved for the bisection.
+    /// P'-steps the limit solved (the bisection and the release).
     pub solves: usize,
 }
 
@@ -163,9 +163,9 @@ pub fn limit_reach(
     held.retain(|&k| residual(k).length() > lo);
     // Then each held landmark, the least shortened first, is given its
     // target back where the head stays clean without it.
-    let mut by_residual = held.clone();
-    by_residual.sort_by(|&a, &b| residual(a).length().total_cmp(&residual(b).length()));
     if held.len() > 1 {
+        let mut by_residual = held.clone();
+        by_residual.sort_by(|&a, &b| residual(a).length().total_cmp(&residual(b).length()));
         for &k in by_residual.iter().take(RELEASE_TRIALS) {
             let without: Vec<usize> = held.iter().copied().filter(|&j| j != k).collect();
             let trial = capped_step(&without, lo);

@@ -86,15 +86,23 @@ impl FitResult {
     }
 }
 
-fn rms_of(projected: &[[f64; 2]], targets: &[[f64; 2]], range: std::ops::Range<usize>) -> f64 {
-    let n = range.len().max(1) as f64;
-    (range
+/// `sum_k |projected_k - targets_k|^2` over `range` (pixels^2): `E_lan` of
+/// Eq. 14 before normalisation.
+pub(super) fn squared_error_px(
+    projected: &[[f64; 2]],
+    targets: &[[f64; 2]],
+    range: std::ops::Range<usize>,
+) -> f64 {
+    range
         .map(|k| {
             (projected[k][0] - targets[k][0]).powi(2) + (projected[k][1] - targets[k][1]).powi(2)
         })
-        .sum::<f64>()
-        / n)
-        .sqrt()
+        .sum()
+}
+
+fn rms_of(projected: &[[f64; 2]], targets: &[[f64; 2]], range: std::ops::Range<usize>) -> f64 {
+    let n = range.len().max(1) as f64;
+    (squared_error_px(projected, targets, range) / n).sqrt()
 }
 
 /// Landmark RMS of `projected` against `targets` (image pixels, 68 each).

@@ -83,14 +83,14 @@ impl SpaceCorrectionBasis {
         }
     }
 
-    /// Computes (and keeps) the columns of `vertices`, the affine ones and
-    /// their Gram entries.
     /// Per vertex (shape n): farther than `LIP_MARGIN` mouth widths from
     /// every lip landmark vertex on the reference.
     pub fn away_from_lips(&self) -> &[bool] {
         &self.away_from_lips
     }
 
+    /// Computes (and keeps) the columns of `vertices`, the affine ones and
+    /// their Gram entries.
     pub fn prepare(&self, space: &DeformationSpace, vertices: &[u32]) {
         let columns: Vec<Column> = (0..4)
             .map(Column::Affine)

@@ -216,7 +216,6 @@ pub fn crossing_triangle_pairs(
     );
     pairs.extend(upper);
     pairs.sort_unstable();
-    pairs.dedup();
     pairs
 }
 
@@ -284,25 +283,6 @@ mod tests {
         assert_eq!(
             crossing_triangle_pairs(&positions, &triangles, &skip_first_half),
             kept
-        );
-    }
-
-    #[test]
-    fn triangles_sharing_a_vertex_or_apart_do_not_count() {
-        let positions = [
-            DVec3::new(0.0, 0.0, 0.0),
-            DVec3::new(1.0, 0.0, 0.0),
-            DVec3::new(0.0, 1.0, 0.0),
-            DVec3::new(0.2, 0.2, -0.5),
-            DVec3::new(0.2, 0.2, 0.5),
-            DVec3::new(3.0, 3.0, 0.0),
-            DVec3::new(5.0, 5.0, 5.0),
-        ];
-        // 0: flat; 1: pierces 0; 2: shares vertex 0 and pierces; 3: far.
-        let triangles = [[0, 1, 2], [3, 4, 5], [0, 3, 4], [4, 5, 6]];
-        assert_eq!(
-            crossing_triangle_pairs(&positions, &triangles, &|_| false),
-            vec![(0, 1)]
         );
     }
 }

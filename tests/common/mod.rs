@@ -68,3 +68,14 @@ pub fn dev_caricature(n: u32) -> (PathBuf, PathBuf) {
     let dir = shared_dir().join("caricature-data/dev");
     (dir.join(format!("{n}.jpg")), dir.join(format!("{n}.txt")))
 }
+
+/// The largest distance between a vertex the viewport shows (`shown`, f32
+/// positions in the world frame, cm) and the same vertex of `expected`
+/// (cm), pairwise.
+pub fn farthest_shown_vertex_cm(expected: &[glam::DVec3], shown: &[[f32; 3]]) -> f64 {
+    expected
+        .iter()
+        .zip(shown)
+        .map(|(p, q)| p.distance(glam::DVec3::from_array(q.map(f64::from))))
+        .fold(0.0, f64::max)
+}
