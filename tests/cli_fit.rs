@@ -226,10 +226,11 @@ fn obj_and_gltf_outputs_come_with_their_files() {
     assert_eq!(found, expected);
     let total: usize = expected.iter().map(|e| e.1).sum();
     assert_eq!(obj.lines().filter(|l| l.starts_with("vn ")).count(), total);
-    // Texture coordinates: the head's and the two eyeballs'.
+    // Texture coordinates: the head's, the two eyeballs' and the mouth
+    // parts' (socket, gums and tongue, teeth).
     assert_eq!(
         obj.lines().filter(|l| l.starts_with("vt ")).count(),
-        11248 + 2 * 1570
+        11248 + 2 * 1570 + 2046 + 2977 + 4412
     );
     assert_eq!(obj.lines().filter(|l| l.starts_with("g ")).count(), 8);
     assert_eq!(obj.lines().filter(|l| l.starts_with("usemtl ")).count(), 8);
@@ -241,7 +242,13 @@ fn obj_and_gltf_outputs_come_with_their_files() {
             "{name} has no material"
         );
     }
-    for f in ["face_eye_left.png", "face_eye_right.png"] {
+    for f in [
+        "face_eye_left.png",
+        "face_eye_right.png",
+        "face_mouth_socket.png",
+        "face_gums_tongue.png",
+        "face_teeth.png",
+    ] {
         assert!(dir.path().join(f).is_file(), "{f} missing");
         assert!(mtl.contains(&format!("map_Kd {f}")));
     }

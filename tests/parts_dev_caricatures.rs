@@ -13,6 +13,7 @@ use caricature3d::io::image_file::load_image;
 use caricature3d::landmarks::Landmarks;
 use caricature3d::parts::{
     CameraRays, EYE_LANDMARKS, INNER_LIP_LANDMARKS, OUTER_LIP_LANDMARKS, PartKind, PartsModel,
+    RayHit,
 };
 use caricature3d::pipeline::{AssembledHead, assemble_head};
 use glam::DVec2;
@@ -122,6 +123,44 @@ fn fit_each() -> Vec<Fitted> {
         .collect()
 }
 
+/// The texel (sRGB) of `object`'s texture at `hit` (a hit on one of its
+/// triangles).
+fn texel_at(object: &caricature3d::pipeline::NamedObject, hit: &RayHit) -> [u8; 3] {
+    let t = object.triangles[hit.triangle];
+    let uv = object.uv.as_ref().unwrap();
+    let (mut u, mut v) = (0.0, 0.0);
+    for k in 0..3 {
+        u += hit.barycentric[k] * uv[t[k] as usize][0] as f64;
+        v += hit.barycentric[k] * uv[t[k] as usize][1] as f64;
+    }
+    let tex = object.material.texture.as_ref().unwrap();
+    let p = tex
+        .get_pixel(
+            ((u * tex.width() as f64) as u32).min(tex.width() - 1),
+            (((1.0 - v) * tex.height() as f64) as u32).min(tex.height() - 1),
+        )
+        .0;
+    [p[0], p[1], p[2]]
+}
+
+/// Whether `colour` lies within 20 of the range of the image's colours in
+/// the 5x5 pixels around `q` (image pixels).
+fn near_image_colour(image: &image::RgbaImage, q: DVec2, colour: [u8; 3]) -> bool {
+    let (mut lo, mut hi) = ([255u8; 3], [0u8; 3]);
+    for dy in -2i64..=2 {
+        for dx in -2i64..=2 {
+            let x = (q.x as i64 + dx).clamp(0, image.width() as i64 - 1) as u32;
+            let y = (q.y as i64 + dy).clamp(0, image.height() as i64 - 1) as u32;
+            let p = image.get_pixel(x, y).0;
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    }
+    (0..3).all(|k| colour[k] as i32 >= lo[k] as i32 - 20 && colour[k] as i32 <= hi[k] as i32 + 20)
+}
+
 fn rays_of(f: &Fitted) -> (CameraRays, Vec<&str>) {
     let objects: Vec<(&[glam::DVec3], &[[u32; 3]])> = f
         .head
@@ -205,41 +244,9 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
             let hit = rays.first_hit(c.to_array()).unwrap();
             let object = &f.head.objects[hit.object];
             if object.name == eyeball {
-                let t = object.triangles[hit.triangle];
-                let uv = object.uv.as_ref().unwrap();
-                let (mut u, mut v) = (0.0, 0.0);
-                for k in 0..3 {
-                    u += hit.barycentric[k] * uv[t[k] as usize][0] as f64;
-                    v += hit.barycentric[k] * uv[t[k] as usize][1] as f64;
-                }
-                let tex = object.material.texture.as_ref().unwrap();
-                let texel = tex
-                    .get_pixel(
-                        ((u * tex.width() as f64) as u32).min(tex.width() - 1),
-                        (((1.0 - v) * tex.height() as f64) as u32).min(tex.height() - 1),
-                    )
-                    .0;
-                // The image's colour range in the 5x5 pixels around the centre.
-                let (mut lo, mut hi) = ([255u8; 3], [0u8; 3]);
-                for dy in -2i64..=2 {
-                    for dx in -2i64..=2 {
-                        let x = (c.x as i64 + dx).clamp(0, f.image.width() as i64 - 1) as u32;
-                        let y = (c.y as i64 + dy).clamp(0, f.image.height() as i64 - 1) as u32;
-                        let p = f.image.get_pixel(x, y).0;
-                        for k in 0..3 {
-                            lo[k] = lo[k].min(p[k]);
-                            hi[k] = hi[k].max(p[k]);
-                        }
-                    }
-                }
-                let within = (0..3).all(|k| {
-                    texel[k] as i32 >= lo[k] as i32 - 20 && texel[k] as i32 <= hi[k] as i32 + 20
-                });
-                eprintln!(
-                    "{}: {eyeball} centre texel {:?}, image {lo:?}..{hi:?}",
-                    f.n,
-                    &texel[..3]
-                );
+                let texel = texel_at(object, &hit);
+                let within = near_image_colour(&f.image, c, texel);
+                eprintln!("{}: {eyeball} centre texel {:?}", f.n, &texel[..3]);
                 if !within {
                     texel_failures.push((f.n, eyeball));
                 }
@@ -325,6 +332,64 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
     assert!(
         texel_failures.is_empty(),
         "eye centre texels: {texel_failures:?}"
+    );
+}
+
+/// An open drawn mouth shows what is drawn there: where a ray through the
+/// drawn opening meets a mouth part, that part's texel is the image's
+/// colour at the ray (within 20 of the 5x5 pixels around it) for at least
+/// 95% of the rays. A mouth drawn open without teeth (dev 44, a baby) shows
+/// no white teeth from any side: before the mouth parts took the drawing's
+/// colours, ICT's teeth (luminance 230) filled its front and side views.
+#[test]
+fn open_mouths_show_the_drawing_on_the_mouth_parts() {
+    let (mut total, mut ok) = (0, 0);
+    for f in fit_all() {
+        let inner: Vec<DVec2> = INNER_LIP_LANDMARKS.map(|k| f.landmarks[k]).collect();
+        let outer: Vec<DVec2> = OUTER_LIP_LANDMARKS.map(|k| f.landmarks[k]).collect();
+        if polygon_area(&inner) / polygon_area(&outer) <= 0.15 {
+            continue;
+        }
+        let (rays, names) = rays_of(f);
+        let (mut t, mut k) = (0, 0);
+        for q in points_inside(&scaled(&inner, 0.7)) {
+            let Some(hit) = rays.first_hit(q.to_array()) else {
+                continue;
+            };
+            if !matches!(names[hit.object], "mouth_socket" | "gums_tongue" | "teeth") {
+                continue;
+            }
+            t += 1;
+            if near_image_colour(&f.image, q, texel_at(&f.head.objects[hit.object], &hit)) {
+                k += 1;
+            }
+        }
+        eprintln!("{}: mouth texels like the drawing {k}/{t}", f.n);
+        total += t;
+        ok += k;
+        if f.n == 44 {
+            // ICT's teeth colour, within 20 on each channel.
+            let ict = caricature3d::pipeline::part_colour(PartKind::Teeth);
+            let like_ict = |p: [u8; 3]| (0..3).all(|k| (p[k] as i32 - ict[k] as i32).abs() <= 20);
+            let teeth = f.head.object("teeth").unwrap();
+            let tex = teeth.material.texture.as_ref().unwrap();
+            let white = tex
+                .pixels()
+                .filter(|p| like_ict([p[0], p[1], p[2]]))
+                .count();
+            let share = white as f64 / (tex.width() * tex.height()) as f64;
+            eprintln!(
+                "44: teeth texels like ICT's teeth {share:.4}, plain colour {:?}",
+                teeth.material.base_colour_srgb
+            );
+            assert!(share < 0.01, "dev 44 shows white teeth: {share:.4}");
+            assert!(!like_ict(teeth.material.base_colour_srgb));
+        }
+    }
+    assert!(total > 100, "too few rays met the mouth parts: {total}");
+    assert!(
+        ok as f64 >= 0.95 * total as f64,
+        "mouth texels like the drawing: {ok}/{total}"
     );
 }
 

@@ -67,46 +67,65 @@ pub fn inside_polygon(polygon: &[DVec2], q: DVec2) -> bool {
     inside
 }
 
+/// The pixels of `image` inside `polygon` (image pixels, y down): their
+/// luminance (0-255) and sRGB colour.
+pub fn pixels_inside(image: &image::RgbaImage, polygon: &[DVec2]) -> Vec<(f64, [u8; 3])> {
+    let mut pixels = Vec::new();
+    if polygon.len() < 3 || image.width() == 0 || image.height() == 0 {
+        return pixels;
+    }
+    let (lo, hi) = polygon.iter().fold(
+        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    if !(lo.is_finite() && hi.is_finite()) {
+        return pixels;
+    }
+    let x0 = lo.x.floor().max(0.0) as u32;
+    let y0 = lo.y.floor().max(0.0) as u32;
+    let x1 = (hi.x.ceil().max(0.0) as u32).min(image.width() - 1);
+    let y1 = (hi.y.ceil().max(0.0) as u32).min(image.height() - 1);
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            if inside_polygon(polygon, DVec2::from(pixel_centre(x, y))) {
+                let [r, g, b, _] = image.get_pixel(x, y).0;
+                pixels.push((luminance([r, g, b].map(f64::from)), [r, g, b]));
+            }
+        }
+    }
+    pixels
+}
+
+/// Rec. 601 luminance of an sRGB colour (0-255).
+pub fn luminance(c: [f64; 3]) -> f64 {
+    0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2]
+}
+
+/// The mean colour of the brightest quarter of `pixels` (from
+/// [`pixels_inside`]), `None` for none.
+pub fn brightest_quarter(mut pixels: Vec<(f64, [u8; 3])>) -> Option<[f64; 3]> {
+    if pixels.is_empty() {
+        return None;
+    }
+    pixels.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let top = &pixels[..pixels.len().div_ceil(4)];
+    Some(std::array::from_fn(|k| {
+        top.iter().map(|p| p.1[k] as f64).sum::<f64>() / top.len() as f64
+    }))
+}
+
 /// The sclera colour of a drawing: the mean of the brightest quarter of the
 /// pixels inside both drawn eyes (`eyes_px`: each eye's landmark polygon,
 /// image pixels), or [`OFF_WHITE`] when that is darker than
 /// [`MIN_SCLERA_LUMINANCE`] (eyes drawn as dark slits).
 pub fn sclera_colour(image: &image::RgbaImage, eyes_px: &[Vec<DVec2>]) -> [u8; 3] {
-    let mut pixels: Vec<(f64, [u8; 3])> = Vec::new();
-    for eye in eyes_px {
-        if eye.len() < 3 {
-            continue;
-        }
-        let (lo, hi) = eye.iter().fold(
-            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-        );
-        let x0 = lo.x.floor().max(0.0) as u32;
-        let y0 = lo.y.floor().max(0.0) as u32;
-        let x1 = (hi.x.ceil().max(0.0) as u32).min(image.width().saturating_sub(1));
-        let y1 = (hi.y.ceil().max(0.0) as u32).min(image.height().saturating_sub(1));
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                if inside_polygon(eye, DVec2::from(pixel_centre(x, y))) {
-                    let [r, g, b, _] = image.get_pixel(x, y).0;
-                    let l = 0.299 * r as f64 + 0.587 * g as f64 + 0.114 * b as f64;
-                    pixels.push((l, [r, g, b]));
-                }
-            }
-        }
-    }
-    if pixels.is_empty() {
-        return OFF_WHITE;
-    }
-    pixels.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let top = &pixels[..pixels.len().div_ceil(4)];
-    let mean: [f64; 3] =
-        std::array::from_fn(|k| top.iter().map(|p| p.1[k] as f64).sum::<f64>() / top.len() as f64);
-    let l = 0.299 * mean[0] + 0.587 * mean[1] + 0.114 * mean[2];
-    if l < MIN_SCLERA_LUMINANCE {
-        OFF_WHITE
-    } else {
-        mean.map(|c| c.round() as u8)
+    let pixels: Vec<(f64, [u8; 3])> = eyes_px
+        .iter()
+        .flat_map(|eye| pixels_inside(image, eye))
+        .collect();
+    match brightest_quarter(pixels) {
+        Some(mean) if luminance(mean) >= MIN_SCLERA_LUMINANCE => mean.map(|c| c.round() as u8),
+        _ => OFF_WHITE,
     }
 }
 

@@ -15,11 +15,14 @@
 //!   soup (first hit per image point).
 //! - [`bake_eye_texture`] (eye_texture.rs): an eyeball's texture from the
 //!   image where the camera sees it through the eye opening.
+//! - [`bake_mouth_texture`] (mouth_texture.rs): the mouth parts' texture
+//!   from the image where the camera sees them through the mouth opening.
 //! - transform.rs: the least-squares similarity and constrained affine fits.
 
 pub mod eye_texture;
 pub mod eyeball_extent;
 pub mod model;
+pub mod mouth_texture;
 pub mod place;
 pub mod ray;
 pub mod skin_clearance;
@@ -29,6 +32,7 @@ use std::ops::Range;
 
 pub use eye_texture::{EyeBake, bake_eye_texture, sclera_colour};
 pub use model::{PartsModel, ReferencePart};
+pub use mouth_texture::{MouthWindow, bake_mouth_texture, hidden_teeth_colour};
 pub use place::{PlacedPart, place_parts};
 pub use ray::{CameraRays, RayHit};
 

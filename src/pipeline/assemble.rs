@@ -1,6 +1,6 @@
 //! The head and its parts as named objects with their materials
 //! ([`assemble_head`]): the texture bake, ICT's eyes, teeth and sockets placed
-//! on the fitted head, the eyeball bake.
+//! on the fitted head, the eyeball and mouth bakes.
 
 use super::{FACE_OBJECT, PipelineError, head_positions};
 use std::time::Instant;
@@ -11,7 +11,8 @@ use crate::deformation::DeformationSpace;
 use crate::fitting::FitResult;
 use crate::fitting::texture::bake_texture;
 use crate::parts::{
-    EYE_LANDMARKS, PartKind, PartsModel, bake_eye_texture, eye_texture, place_parts, sclera_colour,
+    EYE_LANDMARKS, INNER_LIP_LANDMARKS, MouthWindow, PartKind, PartsModel, bake_eye_texture,
+    bake_mouth_texture, eye_texture, hidden_teeth_colour, place_parts, sclera_colour,
 };
 
 /// A material: a texture, or a plain base colour where there is none.
@@ -42,6 +43,7 @@ pub struct AssemblyTiming {
     pub head_texture_ms: f64,
     pub place_parts_ms: f64,
     pub bake_eyes_ms: f64,
+    pub bake_mouth_ms: f64,
 }
 
 /// Everything written for a fit: the head first (ICT vertices 0..11247,
@@ -218,6 +220,12 @@ pub fn assemble_head(
         })
         .collect();
     let sclera = sclera_colour(image, &eyes_px);
+    let mouth_px: Vec<glam::DVec2> = INNER_LIP_LANDMARKS
+        .map(|k| glam::DVec2::from(result.projected_px[k]))
+        .collect();
+    let mouth_window = MouthWindow::around(&mouth_px);
+    let teeth = hidden_teeth_colour(image, &mouth_px, part_colour(PartKind::Teeth));
+    let mut bake_mouth_ms = 0.0;
     for ((reference, fitted), placed) in parts.parts.iter().zip(&on_fitted).zip(placed) {
         let kind = reference.kind;
         let (uv, texture) = match kind.eye_side() {
@@ -233,7 +241,20 @@ pub fn assemble_head(
                 );
                 (Some(reference.uv.clone()), Some(tex))
             }
-            _ => (None, None),
+            _ => match mouth_window {
+                Some(window) if kind.is_mouth() => {
+                    let t = Instant::now();
+                    let uv = window.uv(&result.camera, &fitted.positions);
+                    let plain = match kind {
+                        PartKind::Teeth => teeth,
+                        _ => part_colour(kind),
+                    };
+                    let tex = bake_mouth_texture(&window, image, &mouth_px, plain);
+                    bake_mouth_ms += t.elapsed().as_secs_f64() * 1e3;
+                    (Some(uv), Some(tex))
+                }
+                _ => (None, None),
+            },
         };
         objects.push(NamedObject {
             name: kind.name().into(),
@@ -242,16 +263,17 @@ pub fn assemble_head(
             uv,
             material: ObjectMaterial {
                 name: kind.name().into(),
-                base_colour_srgb: if kind.is_eyeball() {
-                    sclera
-                } else {
-                    part_colour(kind)
+                base_colour_srgb: match kind {
+                    _ if kind.is_eyeball() => sclera,
+                    PartKind::Teeth => teeth,
+                    _ => part_colour(kind),
                 },
                 texture,
             },
         });
     }
-    timing.bake_eyes_ms = t2.elapsed().as_secs_f64() * 1e3;
+    timing.bake_eyes_ms = t2.elapsed().as_secs_f64() * 1e3 - bake_mouth_ms;
+    timing.bake_mouth_ms = bake_mouth_ms;
     Ok(AssembledHead {
         objects,
         timing_ms: timing,
