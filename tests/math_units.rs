@@ -5,7 +5,9 @@ use caricature3d::deformation::cotangent_weights::cotangent_weights;
 use caricature3d::face_model::topology::{TopologyError, check_manifold_with_boundary};
 use caricature3d::face_model::{parse_obj, triangulate};
 use caricature3d::geometry::polar::polar_decomposition;
-use caricature3d::geometry::rotation::{exp_rotation, log_rotation, right_jacobian, skew};
+use caricature3d::geometry::rotation::{
+    exp_rotation, log_rotation, right_jacobian, right_jacobian_transpose_apply, skew,
+};
 use glam::{DMat3, DVec3};
 
 fn pseudo_random(seed: u64) -> impl FnMut() -> f64 {
@@ -106,6 +108,23 @@ fn right_jacobian_matches_finite_differences() {
     let fd = (exp_rotation(phi + d * h) - exp_rotation(phi - d * h)) * (0.5 / h);
     let analytic = exp_rotation(phi) * skew(right_jacobian(phi) * d);
     assert!(max_abs(fd - analytic) < 1e-8);
+}
+
+/// The w-step's `J_r^T x` by cross products is the matrix's product, for
+/// large angles and for those small enough for the series.
+#[test]
+fn right_jacobian_transpose_by_cross_products_is_the_matrix_product() {
+    let x = DVec3::new(-0.8, 0.35, 1.2);
+    for phi in [
+        DVec3::new(0.4, -0.7, 0.2),
+        DVec3::new(2.5, 0.3, -1.1),
+        DVec3::new(1e-4, -2e-4, 5e-5),
+        DVec3::ZERO,
+    ] {
+        let by_matrix = right_jacobian(phi).transpose() * x;
+        let by_cross = right_jacobian_transpose_apply(phi, x);
+        assert!((by_matrix - by_cross).length() < 1e-14, "{phi:?}");
+    }
 }
 
 fn grid(n: usize) -> (Vec<DVec3>, Vec<[u32; 3]>) {

@@ -120,8 +120,10 @@ fn the_fast_f32_path_matches_the_f64_blend_and_gradient() {
 }
 
 /// The w-step's one-pass blend and pull-back (used at every trial point)
-/// gives exactly what the two separate passes give: the fit's results do
-/// not depend on which path computed a gradient.
+/// gives exactly what the two separate passes give, and the pull-back of a
+/// blend already made exactly what the one pass gives: the fit's results do
+/// not depend on which path computed a gradient. The energy summed in the
+/// pass is Eq. 9's (`deformation_energy`, summed in another order).
 #[test]
 fn the_one_pass_blend_and_gradient_equal_the_two_passes_bit_for_bit() {
     let space = common::space();
@@ -129,12 +131,21 @@ fn the_one_pass_blend_and_gradient_equal_the_two_passes_bit_for_bit() {
     let separate = space.compact().blend(&theta);
     let (g_phi, g_s) = local_gradients(space, &separate, &target);
     let g_separate = space.compact().pull_back(&g_phi, &g_s);
-    let local = |i: usize, v, r, s| local_gradient(space, &target, i, v, r, s);
-    let (fused, g_fused) = space.compact().blend_and_pull_back(&theta, &local);
+    let local = |i: usize, v, r, s| local_energy_gradient(space, &target, i, v, r, s);
+    let (fused, g_fused, e_fused) = space.compact().blend_and_pull_back(&theta, &local);
     assert_eq!(fused.gradients(), separate.gradients());
     assert_eq!(fused.rotation_vectors, separate.rotation_vectors);
     assert_eq!(g_fused, g_separate);
     assert!(g_fused.iter().any(|g| g.abs() > 0.0));
+    let (g_kept, e_kept) = space.compact().pull_back_local(&separate, &local);
+    assert_eq!((g_kept, e_kept), (g_fused.clone(), e_fused));
+    let e_def = deformation_energy(space, &separate.gradients(), &target);
+    let e_pass = (target.edge_energy + e_fused).max(0.0);
+    assert!(
+        (e_pass - e_def).abs() <= 1e-12 * e_def,
+        "{e_pass} against {e_def}"
+    );
+    assert!(e_def > 0.0);
 
     // Through the problem: a trial energy leaves the gradient that the
     // next linearisation uses, equal to the one it would compute.

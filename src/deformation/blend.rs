@@ -92,15 +92,27 @@ impl Blend {
     }
 
     /// Appends one vertex's rotation vector, rotation and stretch.
+    /// An empty blend for the vertex range `range` of `n` vertices, with
+    /// capacity for all `n` if it is the first range (which
+    /// [`Self::concat`] then extends in place).
+    pub(crate) fn with_capacity_for(range: &std::ops::Range<usize>, n: usize) -> Self {
+        Self::with_capacity(if range.start == 0 { n } else { range.len() })
+    }
+
     pub(crate) fn push(&mut self, v: DVec3, r: DMat3, s: DMat3) {
         self.rotation_vectors.push(v);
         self.rotations.push(r);
         self.stretches.push(s);
     }
 
-    /// The vertex ranges' blends, one after the other.
+    /// The vertex ranges' blends, one after the other (shape n in all). The
+    /// first part is extended in place: give it capacity for all `n`
+    /// ([`Self::with_capacity_for`]) and only the later parts are copied.
     pub(crate) fn concat(parts: impl IntoIterator<Item = Blend>, n: usize) -> Self {
-        let mut all = Self::with_capacity(n);
+        let mut parts = parts.into_iter();
+        let Some(mut all) = parts.next() else {
+            return Self::with_capacity(n);
+        };
         for p in parts {
             all.rotation_vectors.extend(p.rotation_vectors);
             all.rotations.extend(p.rotations);

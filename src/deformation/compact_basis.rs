@@ -30,6 +30,12 @@ pub struct CompactBasis {
     data: SharedArray<f32>,
 }
 
+/// A vertex's energy and gradients from its blend: `(i, v_i, R_i, S_i) ->
+/// (e_i, g_phi_i, g_s_i)` (rotation vector, rotation, stretch; the
+/// gradients as in [`CompactBasis::pull_back`]).
+pub type LocalEnergyGradient<'a> =
+    dyn Fn(usize, DVec3, glam::DMat3, glam::DMat3) -> (f64, [f64; 3], [f64; 6]) + Sync + 'a;
+
 fn ranges(n: usize) -> Vec<std::ops::Range<usize>> {
     let chunk = n.div_ceil(THREADS);
     (0..THREADS)
@@ -119,7 +125,7 @@ impl CompactBasis {
         let (wr, ws) = self.weight_rows(theta);
         let (wr, ws) = (&wr, &ws);
         let parts: Vec<Blend> = crate::util::map_parts(ranges(n), |range| {
-            let mut out = Blend::with_capacity(range.len());
+            let mut out = Blend::with_capacity_for(&range, n);
             for i in range {
                 let (v, r, s) = self.blend_vertex(i, wr, ws);
                 out.push(v, r, s);
@@ -150,35 +156,83 @@ impl CompactBasis {
 
     /// Eq. 5 and the pull-back in one pass over the basis: per vertex `i`
     /// the blend `(v_i, R_i, S_i)`, then `local(i, v_i, R_i, S_i)` gives the
-    /// per-vertex gradients `(g_phi_i, g_s_i)` (as in [`Self::pull_back`]),
-    /// which are pulled back while the vertex's rows are still in cache. The
-    /// basis is streamed once instead of twice; the results are bit for bit
-    /// those of [`Self::blend`] followed by [`Self::pull_back`] (same
-    /// vertex ranges, same order of sums).
+    /// vertex's energy and its gradients `(e_i, g_phi_i, g_s_i)` (as in
+    /// [`Self::pull_back`]), which are pulled back while the vertex's rows
+    /// are still in cache. The basis is streamed once instead of twice; the
+    /// blend and the pulled-back gradient are bit for bit those of
+    /// [`Self::blend`] followed by [`Self::pull_back`] (same vertex ranges,
+    /// same order of sums). Returns the blend, the gradient (shape 2m) and
+    /// `sum_i e_i` (summed in f64 in vertex order within each range, the
+    /// ranges in order).
     pub fn blend_and_pull_back(
         &self,
         theta: &[f64],
-        local: &(dyn Fn(usize, DVec3, glam::DMat3, glam::DMat3) -> ([f64; 3], [f64; 6]) + Sync),
-    ) -> (Blend, Vec<f64>) {
+        local: &LocalEnergyGradient<'_>,
+    ) -> (Blend, Vec<f64>, f64) {
         let (n, stride) = (self.vertex_count, self.stride);
         let (wr, ws) = self.weight_rows(theta);
         let (wr, ws) = (&wr, &ws);
-        let parts: Vec<(Blend, Vec<f64>)> = crate::util::map_parts(ranges(n), |range| {
-            let mut out = Blend::with_capacity(range.len());
+        let parts: Vec<(Blend, Vec<f64>, f64)> = crate::util::map_parts(ranges(n), |range| {
+            let mut out = Blend::with_capacity_for(&range, n);
             let mut total = vec![0.0f64; 2 * stride];
             let mut acc = vec![0.0f32; 2 * stride];
+            let mut energy = 0.0f64;
             for (count, i) in range.enumerate() {
                 let (v, r, s) = self.blend_vertex(i, wr, ws);
-                let (g_phi, g_s) = local(i, v, r, s);
+                let (e, g_phi, g_s) = local(i, v, r, s);
+                energy += e;
                 self.accumulate_vertex(i, &g_phi, &g_s, &mut acc);
                 flush_every_256(count, &mut acc, &mut total);
                 out.push(v, r, s);
             }
             flush(&mut acc, &mut total);
-            (out, total)
+            (out, total, energy)
         });
-        let (blends, sums): (Vec<Blend>, Vec<Vec<f64>>) = parts.into_iter().unzip();
-        (Blend::concat(blends, n), self.sum_parts(sums))
+        let mut energy = 0.0;
+        let mut blends = Vec::with_capacity(parts.len());
+        let mut sums = Vec::with_capacity(parts.len());
+        for (b, g, e) in parts {
+            blends.push(b);
+            sums.push(g);
+            energy += e;
+        }
+        (Blend::concat(blends, n), self.sum_parts(sums), energy)
+    }
+
+    /// [`Self::blend_and_pull_back`] for a blend already made (`blend`, of
+    /// this basis): the energies and gradients of `local` at its vertices,
+    /// pulled back in the same pass (gradient shape 2m, and `sum_i e_i`).
+    pub fn pull_back_local(
+        &self,
+        blend: &Blend,
+        local: &LocalEnergyGradient<'_>,
+    ) -> (Vec<f64>, f64) {
+        let (n, stride) = (self.vertex_count, self.stride);
+        let parts: Vec<(Vec<f64>, f64)> = crate::util::map_parts(ranges(n), |range| {
+            let mut total = vec![0.0f64; 2 * stride];
+            let mut acc = vec![0.0f32; 2 * stride];
+            let mut energy = 0.0f64;
+            for (count, i) in range.enumerate() {
+                let (e, g_phi, g_s) = local(
+                    i,
+                    blend.rotation_vectors[i],
+                    blend.rotations[i],
+                    blend.stretches[i],
+                );
+                energy += e;
+                self.accumulate_vertex(i, &g_phi, &g_s, &mut acc);
+                flush_every_256(count, &mut acc, &mut total);
+            }
+            flush(&mut acc, &mut total);
+            (total, energy)
+        });
+        let mut energy = 0.0;
+        let mut sums = Vec::with_capacity(parts.len());
+        for (g, e) in parts {
+            sums.push(g);
+            energy += e;
+        }
+        (self.sum_parts(sums), energy)
     }
 
     /// `theta = (w_R, w_S)` (shape 2m) as two zero-padded f32 rows.

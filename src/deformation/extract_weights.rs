@@ -21,7 +21,7 @@ use super::blend::{Blend, Weights, blend};
 use super::deformation_gradient::cross_moments;
 use super::space::DeformationSpace;
 use super::weight_hessian::{frob, local_basis, sym_basis};
-use crate::geometry::rotation::right_jacobian;
+use crate::geometry::rotation::right_jacobian_transpose_apply;
 use crate::geometry::symmetric_eigen::symmetric_eigen;
 use crate::lm::{LeastSquaresProblem, LmReport, LmSettings, levenberg_marquardt};
 
@@ -109,12 +109,31 @@ pub fn local_gradient(
     r: DMat3,
     s: DMat3,
 ) -> ([f64; 3], [f64; 6]) {
-    let g_t = (r * s * space.edge_moments()[i] - target.cross_moments[i]) * 2.0;
+    let (_, g_phi, g_s) = local_energy_gradient(space, target, i, v, r, s);
+    (g_phi, g_s)
+}
+
+/// Vertex `i`'s term of [`deformation_energy`] (Eq. 9 without the edge
+/// energy, `|T_i|^2_{A_i} - 2 <T_i, B_i>` with `T_i = R S`) and its
+/// [`local_gradient`], sharing `T_i A_i`.
+pub fn local_energy_gradient(
+    space: &DeformationSpace,
+    target: &DeformationTarget,
+    i: usize,
+    v: DVec3,
+    r: DMat3,
+    s: DMat3,
+) -> (f64, [f64; 3], [f64; 6]) {
+    let t = r * s;
+    let t_a = t * space.edge_moments()[i];
+    let e = frob(t_a, t) - 2.0 * frob(t, target.cross_moments[i]);
+    let g_t = (t_a - target.cross_moments[i]) * 2.0;
     let x = s * g_t.transpose() * r;
     let g_u = crate::geometry::rotation::vee_antisymmetric(x) * -2.0;
-    let g = right_jacobian(v).transpose() * g_u;
+    let g = right_jacobian_transpose_apply(v, g_u);
     let h = r.transpose() * g_t;
     (
+        e,
         g.to_array(),
         [
             h.x_axis.x,
@@ -175,10 +194,18 @@ pub struct WeightProblem<'a> {
     /// 0 for Eq. 9 as it stands). The fit's w-step uses it to keep the
     /// weights from extrapolating into folds (docs/fitting.md, "The clean head").
     pub ridge: f64,
-    /// The point of the last trial energy and `dE_def/dtheta` there (without
-    /// the ridge), computed in the same pass as its blend: for this
+    /// The point of the last evaluation, `E_def` and `dE_def/dtheta` there
+    /// (without the ridge), computed in the same pass as its blend: for this
     /// problem's `target` only, so start every problem with `None`.
-    pub gradient_memo: Option<(Vec<f64>, Vec<f64>)>,
+    pub gradient_memo: Option<Evaluation>,
+}
+
+/// `E_def` and its gradient (shape 2m, without the ridge) at `theta`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    pub theta: Vec<f64>,
+    pub e_def: f64,
+    pub gradient: Vec<f64>,
 }
 
 impl<'a> WeightProblem<'a> {
@@ -313,46 +340,67 @@ impl WeightProblem<'_> {
     }
 }
 
+impl WeightProblem<'_> {
+    /// `E_def` and its gradient at `theta` on the fast path: kept from the
+    /// last call at the same point, else one pass over the compact basis
+    /// (the blend too, unless the blend memo has it).
+    fn evaluate(&mut self, theta: &[f64]) -> &Evaluation {
+        let kept = self
+            .gradient_memo
+            .as_ref()
+            .is_some_and(|m| m.theta.as_slice() == theta);
+        if !kept {
+            let (space, target) = (self.space, self.target);
+            let local = |i: usize, v: DVec3, r: DMat3, s: DMat3| {
+                local_energy_gradient(space, target, i, v, r, s)
+            };
+            let (gradient, sum) = match self.memo.blend(self.method, theta) {
+                Some(b) => space.compact().pull_back_local(&b, &local),
+                None => {
+                    let (b, g, e) = space.compact().blend_and_pull_back(theta, &local);
+                    self.memo.keep(self.method, theta, std::sync::Arc::new(b));
+                    (g, e)
+                }
+            };
+            self.gradient_memo = Some(Evaluation {
+                theta: theta.to_vec(),
+                e_def: (target.edge_energy + sum).max(0.0),
+                gradient,
+            });
+        }
+        self.gradient_memo.as_ref().expect("kept just above")
+    }
+}
+
 impl LeastSquaresProblem for WeightProblem<'_> {
     fn dim(&self) -> usize {
         2 * self.space.basis_len()
     }
     fn energy(&mut self, theta: &[f64]) -> f64 {
-        let b = match self.method {
-            // The trial point's gradient comes with its blend in one pass over
-            // the basis (most trials are accepted, and LM linearises there
-            // next).
-            WStepMethod::Bfgs if self.memo.blend(self.method, theta).is_none() => {
-                let (space, target) = (self.space, self.target);
-                let local = |i: usize, v: DVec3, r: DMat3, s: DMat3| {
-                    local_gradient(space, target, i, v, r, s)
-                };
-                let (b, g) = space.compact().blend_and_pull_back(theta, &local);
-                let b = std::sync::Arc::new(b);
-                self.memo.keep(self.method, theta, b.clone());
-                self.gradient_memo = Some((theta.to_vec(), g));
-                b
+        let e = match self.method {
+            // The trial point's gradient comes with its blend and energy in
+            // one pass over the basis (most trials are accepted, and LM
+            // linearises there next).
+            WStepMethod::Bfgs => self.evaluate(theta).e_def,
+            WStepMethod::DenseJacobian => {
+                let b = self.blend_at(theta);
+                deformation_energy(self.space, &b.gradients(), self.target)
             }
-            _ => self.blend_at(theta),
         };
-        deformation_energy(self.space, &b.gradients(), self.target) + self.ridge_energy(theta)
+        e + self.ridge_energy(theta)
     }
     fn linearize(&mut self, theta: &[f64]) -> (f64, Vec<f64>, Mat<f64>) {
-        let b = self.blend_at(theta);
-        let e = deformation_energy(self.space, &b.gradients(), self.target);
         let (e, mut g, mut h) = match self.method {
             WStepMethod::Bfgs => {
-                let g = match self.gradient_memo.take() {
-                    Some((t, g)) if t.as_slice() == theta => g,
-                    _ => {
-                        let (g_phi, g_s) = local_gradients(self.space, &b, self.target);
-                        self.space.compact().pull_back(&g_phi, &g_s)
-                    }
-                };
-                let h = self.quasi_newton.update(theta, &g);
-                (e, g, h)
+                let Evaluation {
+                    e_def, gradient, ..
+                } = self.evaluate(theta).clone();
+                let h = self.quasi_newton.update(theta, &gradient);
+                (e_def, gradient, h)
             }
             WStepMethod::DenseJacobian => {
+                let b = self.blend_at(theta);
+                let e = deformation_energy(self.space, &b.gradients(), self.target);
                 let (r, _) = residuals(self.space, &b, self.target);
                 let j = residual_jacobian(self.space, &b, self.target);
                 let par = faer::get_global_parallelism();

@@ -82,3 +82,22 @@ pub fn right_jacobian(phi: DVec3) -> DMat3 {
     let k = skew(phi);
     DMat3::IDENTITY - k * a + k * k * b
 }
+
+/// `J_r(phi)^T x` for [`right_jacobian`]'s `J_r = I - a K + b K^2`
+/// (`K = [phi]_x`): since `K^T = -K`, it is
+/// `x + a (phi x x) + b (phi x (phi x x))`, two cross products instead of
+/// the matrix (the w-step's per-vertex gradient, Eq. 9).
+pub fn right_jacobian_transpose_apply(phi: DVec3, x: DVec3) -> DVec3 {
+    let theta2 = phi.length_squared();
+    let (a, b) = if theta2 < 1e-6 {
+        (0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
+    } else {
+        let theta = theta2.sqrt();
+        (
+            (1.0 - theta.cos()) / theta2,
+            (theta - theta.sin()) / (theta2 * theta),
+        )
+    };
+    let k_x = phi.cross(x);
+    x + k_x * a + phi.cross(k_x) * b
+}
