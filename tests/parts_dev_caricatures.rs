@@ -340,14 +340,23 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
 /// colour at the ray (within 20 of the 5x5 pixels around it) for at least
 /// 95% of the rays. A mouth drawn open without teeth (dev 44, a baby) shows
 /// no white teeth from any side: before the mouth parts took the drawing's
-/// colours, ICT's teeth (luminance 230) filled its front and side views.
+/// colours, ICT's teeth (luminance 230) filled its front and side views. A
+/// mouth drawn closed keeps its parts' plain colours (ICT's teeth, for an
+/// expression that opens the jaw).
 #[test]
 fn open_mouths_show_the_drawing_on_the_mouth_parts() {
-    let (mut total, mut ok) = (0, 0);
+    let (mut total, mut ok, mut closed) = (0, 0, 0);
     for f in fit_all() {
         let inner: Vec<DVec2> = INNER_LIP_LANDMARKS.map(|k| f.landmarks[k]).collect();
         let outer: Vec<DVec2> = OUTER_LIP_LANDMARKS.map(|k| f.landmarks[k]).collect();
         if polygon_area(&inner) / polygon_area(&outer) <= 0.15 {
+            let teeth = f.head.object("teeth").unwrap();
+            assert!(teeth.material.texture.is_none(), "dev {}: closed", f.n);
+            assert_eq!(
+                teeth.material.base_colour_srgb,
+                caricature3d::pipeline::part_colour(PartKind::Teeth)
+            );
+            closed += 1;
             continue;
         }
         let (rays, names) = rays_of(f);
@@ -386,6 +395,7 @@ fn open_mouths_show_the_drawing_on_the_mouth_parts() {
             assert!(!like_ict(teeth.material.base_colour_srgb));
         }
     }
+    assert!(closed >= 1, "no closed mouth among the dev caricatures");
     assert!(total > 100, "too few rays met the mouth parts: {total}");
     assert!(
         ok as f64 >= 0.95 * total as f64,

@@ -32,7 +32,7 @@ use std::ops::Range;
 
 pub use eye_texture::{EyeBake, bake_eye_texture, sclera_colour};
 pub use model::{PartsModel, ReferencePart};
-pub use mouth_texture::{MouthWindow, bake_mouth_texture, hidden_teeth_colour};
+pub use mouth_texture::{MouthWindow, bake_mouth_texture, hidden_teeth_colour, mouth_is_open};
 pub use place::{PlacedPart, place_parts};
 pub use ray::{CameraRays, RayHit};
 

@@ -13,7 +13,10 @@
 //! gums behind the teeth) share texels: they take the colour drawn in
 //! front of them, which only the three-quarter views show. The teeth the
 //! camera does not see take the drawn teeth's colour, or the drawn
-//! opening's where no teeth are drawn ([`hidden_teeth_colour`]).
+//! opening's where no teeth are drawn ([`hidden_teeth_colour`]). A mouth
+//! drawn closed ([`mouth_is_open`] false) shows nothing of them, so they
+//! keep their plain colours: an expression that opens the jaw then shows
+//! ICT's teeth, not the drawn lip line.
 
 use glam::{DVec2, DVec3};
 
@@ -28,6 +31,28 @@ pub const MOUTH_TEXTURE_SIZE: u32 = 256;
 const WINDOW_PER_EXTENT: f64 = 1.5;
 /// The smallest window side (image pixels), for an opening drawn as a point.
 const MIN_WINDOW_PX: f64 = 8.0;
+
+/// The inner lips' area over the outer lips' above which a drawn mouth is
+/// open (its parts show through it).
+pub const MIN_OPEN_AREA_RATIO: f64 = 0.15;
+
+/// Whether the mouth is drawn open: the inner lips' polygon (landmarks
+/// 60-67, image pixels) encloses more than [`MIN_OPEN_AREA_RATIO`] of the
+/// outer lips' (48-59).
+pub fn mouth_is_open(inner_px: &[DVec2], outer_px: &[DVec2]) -> bool {
+    let outer = polygon_area(outer_px);
+    outer > 0.0 && polygon_area(inner_px) > MIN_OPEN_AREA_RATIO * outer
+}
+
+/// The area of a simple polygon (image pixels squared).
+fn polygon_area(p: &[DVec2]) -> f64 {
+    let mut twice = 0.0;
+    for i in 0..p.len() {
+        let (a, b) = (p[i], p[(i + 1) % p.len()]);
+        twice += a.x * b.y - b.x * a.y;
+    }
+    0.5 * twice.abs()
+}
 
 /// The drawn opening's brightest quarter at least this bright (luminance,
 /// 0-255) means teeth are drawn.
@@ -166,6 +191,13 @@ mod tests {
         }
         assert_eq!(tex.get_pixel(128, 128).0, [10, 20, 30, 255]);
         assert!(MouthWindow::around(&[DVec2::new(f64::NAN, 0.0)]).is_none());
+        // Open: the inner square is a quarter of the outer one's area.
+        let outer = square(DVec2::new(100.0, 50.0), 20.0);
+        assert!(mouth_is_open(&opening, &outer));
+        assert!(!mouth_is_open(
+            &square(DVec2::new(100.0, 50.0), 5.0),
+            &outer
+        ));
         // A point-like opening still gets a window.
         assert_eq!(
             MouthWindow::around(&[DVec2::new(3.0, 4.0)])

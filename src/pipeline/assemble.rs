@@ -11,8 +11,9 @@ use crate::deformation::DeformationSpace;
 use crate::fitting::FitResult;
 use crate::fitting::texture::bake_texture;
 use crate::parts::{
-    EYE_LANDMARKS, INNER_LIP_LANDMARKS, MouthWindow, PartKind, PartsModel, bake_eye_texture,
-    bake_mouth_texture, eye_texture, hidden_teeth_colour, place_parts, sclera_colour,
+    EYE_LANDMARKS, INNER_LIP_LANDMARKS, MouthWindow, OUTER_LIP_LANDMARKS, PartKind, PartsModel,
+    bake_eye_texture, bake_mouth_texture, eye_texture, hidden_teeth_colour, mouth_is_open,
+    place_parts, sclera_colour,
 };
 
 /// A material: a texture, or a plain base colour where there is none.
@@ -223,8 +224,16 @@ pub fn assemble_head(
     let mouth_px: Vec<glam::DVec2> = INNER_LIP_LANDMARKS
         .map(|k| glam::DVec2::from(result.projected_px[k]))
         .collect();
-    let mouth_window = MouthWindow::around(&mouth_px);
-    let teeth = hidden_teeth_colour(image, &mouth_px, part_colour(PartKind::Teeth));
+    let outer_px: Vec<glam::DVec2> = OUTER_LIP_LANDMARKS
+        .map(|k| glam::DVec2::from(result.projected_px[k]))
+        .collect();
+    // A closed mouth shows none of its parts: they keep their plain colours.
+    let mouth_window =
+        MouthWindow::around(&mouth_px).filter(|_| mouth_is_open(&mouth_px, &outer_px));
+    let teeth = match mouth_window {
+        Some(_) => hidden_teeth_colour(image, &mouth_px, part_colour(PartKind::Teeth)),
+        None => part_colour(PartKind::Teeth),
+    };
     let mut bake_mouth_ms = 0.0;
     for ((reference, fitted), placed) in parts.parts.iter().zip(&on_fitted).zip(placed) {
         let kind = reference.kind;
