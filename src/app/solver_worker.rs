@@ -31,9 +31,9 @@
 //! - After a final fit that ran to its end (and after a new k on it), the
 //!   worker computes the head's morph targets for the Expressions panel
 //!   ([`SolvedExpressions`]) while no command waits; any command stops
-//!   that and it starts again once the worker is idle ([`expression_job`]).
+//!   that and it starts again once the worker is idle (`expression_job`).
 //!
-//! Files: [`messages`] (what goes to the thread and comes back), the
+//! Files: `messages` (what goes to the thread and comes back), the
 //! thread's loop (`worker_loop`: loading, draining, panics caught), the
 //! work it does (`solve`: fits, a new k, exports, the viewport's objects),
 //! and `expression_job` (the morph targets while idle).

@@ -16,7 +16,7 @@ const CHIP_MIN_SIDE: f64 = 80.0;
 const CHIP_MAX_SIDE: f64 = 600.0;
 
 /// Runs dlib's cascade from a placement (68 points, image pixels), e.g. from
-/// [`place_from_eyes`], and returns the refined 68 points (image pixels).
+/// [`crate::landmarks::template::place_from_eyes`], and returns the refined 68 points (image pixels).
 ///
 /// The face is first made upright: the similarity transform from the model's
 /// mean shape (box-normalised) to `initial` gives the face's rotation, scale

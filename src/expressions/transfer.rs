@@ -76,7 +76,7 @@ pub(super) struct HeldGap {
     green: Vec<f64>,
 }
 
-/// Rounds of [`FittedFrame::keep_gaps`] that look for closed gaps.
+/// Rounds of `FittedFrame::keep_gaps` that look for closed gaps.
 pub const GAP_ROUNDS: usize = 6;
 
 /// The most gaps one expression holds (each costs one solve with `K`).

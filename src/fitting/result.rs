@@ -80,7 +80,7 @@ pub struct FitResult {
 }
 
 impl FitResult {
-    /// Whether the fit's [`StopCheck`] cut it short.
+    /// Whether the fit's [`StopCheck`](super::StopCheck) cut it short.
     pub fn stopped(&self) -> bool {
         matches!(self.termination, Termination::Stopped { .. })
     }

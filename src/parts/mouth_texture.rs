@@ -95,7 +95,7 @@ pub struct MouthWindow {
 
 impl MouthWindow {
     /// The window centred on the bounding box of `opening_px` (the inner
-    /// lips' landmarks, image pixels), [`WINDOW_PER_EXTENT`] times its
+    /// lips' landmarks, image pixels), `WINDOW_PER_EXTENT` (1.5) times its
     /// larger extent. `None` when a point is not finite.
     pub fn around(opening_px: &[DVec2]) -> Option<Self> {
         if opening_px.is_empty() || !opening_px.iter().all(|p| p.is_finite()) {

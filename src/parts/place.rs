@@ -183,7 +183,7 @@ fn as_jaw(
 ///   lids in proportion.
 /// - Teeth: the upper row by the least-squares similarity of the head
 ///   vertices around it that stay still in ICT's jawOpen, the lower row by
-///   [`as_jaw`]: the upper row's transform turned about the jaw's hinge as
+///   `as_jaw`: the upper row's transform turned about the jaw's hinge as
 ///   far as the lips have parted and the skin lets the teeth go.
 /// - Gums and tongue: each vertex blends the two rows' transforms by its
 ///   jawOpen weight (linear blend skinning), then follows the residual

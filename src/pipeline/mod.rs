@@ -4,8 +4,8 @@
 //!
 //! Here: [`fit_for_export`] (the one fit of `fit`, `batch` and the editor's
 //! final solve), the exaggeration and the report. [`assemble`]: the head and
-//! its parts as named objects; [`write`]: OBJ / glTF with morph targets and
-//! animation; [`head_objects`]: what the editor's viewport shows (the same
+//! its parts as named objects; [`write`](mod@write): OBJ / glTF with morph targets and
+//! animation; [`head_objects`](mod@head_objects): what the editor's viewport shows (the same
 //! objects). Their items are re-exported here.
 
 pub mod assemble;
