@@ -354,3 +354,66 @@ fn drags_whose_weights_face_crosses_are_fitted_again_holding_back_every_step() {
         }
     }
 }
+
+/// Other annotators, other caricatures: every landmark of each dev
+/// caricature moved at random (Gaussian, sigma 1% of the face width, a
+/// fixed seed; five draws per image), as a held-out set of the same kind
+/// would differ. Every head stays clean (no crossing away from the lips:
+/// the reach limit holds back what the skin cannot follow) and the
+/// landmarks stay met: all 68 within 0.5 px RMS on every fit, the inner
+/// ones within 0.05 px RMS on average. Measured 2026-12-21: 3 of the 50
+/// fits held back one or two eye landmarks, worst RMS 0.32 px (inner) /
+/// 0.28 px (all 68).
+#[test]
+fn randomly_moved_landmarks_fit_clean_heads_that_meet_them() {
+    let mut seed = 12345u64;
+    let mut uniform = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut inner_sum, mut fits, mut held) = (0.0, 0, 0);
+    for n in DEV {
+        let (image, txt) = common::dev_caricature(n);
+        let base = Landmarks::read(&txt).unwrap();
+        let (w, h) = image::image_dimensions(image).unwrap();
+        let [x0, _, x1, _] = base.bounding_box();
+        let sigma = 0.01 * (x1 - x0);
+        for draw in 0..5 {
+            let mut moved = base.clone();
+            for p in &mut moved.points {
+                // Box-Muller.
+                let (u1, u2) = (uniform().max(1e-12), uniform());
+                let r = (-2.0 * u1.ln()).sqrt() * sigma;
+                p[0] += r * (std::f64::consts::TAU * u2).cos();
+                p[1] += r * (std::f64::consts::TAU * u2).sin();
+            }
+            if moved.validate(w, h).is_err() {
+                continue;
+            }
+            let r = fit_dev(n, &moved);
+            let q = quality(&r);
+            eprintln!(
+                "dev {n} draw {draw}: crossing {} rms inner {:.4} all {:.4} held {:?}",
+                q.crossing,
+                r.rms_px.inner,
+                r.rms_px.all,
+                r.reach_limit.as_ref().map(|l| &l.held)
+            );
+            assert_eq!(q.crossing, 0, "dev {n} draw {draw}: crossing triangles");
+            assert!(
+                r.rms_px.all <= 0.5,
+                "dev {n} draw {draw}: rms {:?}",
+                r.rms_px
+            );
+            inner_sum += r.rms_px.inner;
+            fits += 1;
+            held += usize::from(r.reach_limit.is_some());
+        }
+    }
+    assert!(fits >= 45, "only {fits} draws inside the images");
+    let mean = inner_sum / fits as f64;
+    eprintln!("{fits} fits, {held} held back, mean inner RMS {mean:.4} px");
+    assert!(mean <= 0.05, "mean inner RMS {mean}");
+}
