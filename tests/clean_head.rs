@@ -164,11 +164,12 @@ fn dev_caricatures_fit_clean_heads() {
     // reference head has 8. docs/fitting.md, "The clean head", has the figures.
     let mean_folds = folds.iter().sum::<usize>() as f64 / folds.len() as f64;
     assert!(mean_folds <= 30.0, "mean folds {mean_folds}: {folds:?}");
-    // Away from the lips (where the reference has none of its 8): 0-15,
-    // mean 3.8 with the defaults.
+    // Away from the lips (where the reference has none of its 8): 0-7, mean
+    // 2.4 with the defaults (3.2 with the kernels' tips not rounded, at the
+    // eye corners' landmark vertices; docs/fitting.md, "Where the folds are").
     let mean_away = folds_away.iter().sum::<usize>() as f64 / folds_away.len() as f64;
     assert!(
-        mean_away <= 5.0,
+        mean_away <= 3.0,
         "mean folds away from the lips {mean_away}: {folds_away:?}"
     );
 }
@@ -292,7 +293,7 @@ fn dev_landmarks_moved(
 fn drags_the_skin_cannot_follow_are_held_back_to_a_clean_head() {
     let cases: [(u32, usize, (f64, f64)); 5] = [
         (1, 19, (1.0, 0.0)),
-        (1, 39, (0.0, -1.0)),
+        (1, 42, (0.7, 0.7)),
         (6, 39, (-1.0, 0.0)),
         (6, 42, (1.0, 0.0)),
         (3, 36, (1.0, 0.0)),
@@ -361,9 +362,10 @@ fn drags_whose_weights_face_crosses_are_fitted_again_holding_back_every_step() {
 /// would differ. Every head stays clean (no crossing away from the lips:
 /// the reach limit holds back what the skin cannot follow) and the
 /// landmarks stay met: all 68 within 0.5 px RMS on every fit, the inner
-/// ones within 0.05 px RMS on average. Measured 2026-12-21: 3 of the 50
-/// fits held back one or two eye landmarks, worst RMS 0.32 px (inner) /
-/// 0.28 px (all 68).
+/// ones within 0.05 px RMS on average. Measured 2026-12-21: none of the
+/// 50 needed the reach limit, mean inner RMS 0.0088 px (with the kernels'
+/// tips not rounded 3 did, held back at one or two eye landmarks, worst RMS
+/// 0.32 px).
 #[test]
 fn randomly_moved_landmarks_fit_clean_heads_that_meet_them() {
     let mut seed = 12345u64;

@@ -1,8 +1,9 @@
-//! Evaluating a sum of 3D biharmonic kernels, `u(x) = sum_j b_j |x - c_j|`
-//! (centres `c_j` and points `x` in face widths, weights `b_j` in whatever
-//! unit the field has), and its Jacobian
-//! `J(x) = sum_j b_j (x - c_j)^T / |x - c_j|` (a kernel contributes nothing
-//! to `J` at its own centre), at many points: the space correction's field
+//! Evaluating a sum of 3D biharmonic kernels with rounded tips,
+//! `u(x) = sum_j b_j phi(x - c_j)`, `phi(d) = sqrt(|d|^2 + eps^2)`
+//! ([`TIP_RADIUS`]; centres `c_j` and points `x` in face widths, weights
+//! `b_j` in whatever unit the field has), and its Jacobian
+//! `J(x) = sum_j b_j (x - c_j)^T / phi(x - c_j)` (a kernel contributes
+//! nothing to `J` at its own centre), at many points: the space correction's field
 //! (the P'-step of Eq. 15 over space deformations) and its flow
 //! (`space_correction`) spend most of their time here.
 //!
@@ -14,6 +15,21 @@ use glam::{DMat3, DVec3};
 
 /// Lanes per step.
 const LANES: usize = 4;
+
+/// The kernel's tip rounded over this radius (face widths; 0.4 mm on ICT's
+/// head): `phi(x) = sqrt(|x - c|^2 + eps^2)` instead of the cone `|x - c|`,
+/// whose tip at a landmark vertex sharpened the creases there (the eye
+/// corners' lid margins) into folds. docs/fitting.md, "Where the folds
+/// are": 0.003 against 0 and 0.01.
+pub const TIP_RADIUS: f64 = 0.003;
+const TIP_RADIUS_SQUARED: f64 = TIP_RADIUS * TIP_RADIUS;
+
+/// The kernel at squared distance `d2` (face widths squared):
+/// `sqrt(d2 + eps^2)`.
+#[inline(always)]
+pub(super) fn kernel(d2: f64) -> f64 {
+    (d2 + TIP_RADIUS_SQUARED).sqrt()
+}
 
 /// The kernels' centres and weights in blocks of [`LANES`] (structure of
 /// arrays), the last padded with zero weights.
@@ -95,7 +111,7 @@ impl KernelSum {
                 _mm256_add_pd(_mm256_mul_pd(d[0], d[0]), _mm256_mul_pd(d[1], d[1])),
                 _mm256_mul_pd(d[2], d[2]),
             );
-            let r = _mm256_sqrt_pd(r2);
+            let r = _mm256_sqrt_pd(_mm256_add_pd(r2, _mm256_set1_pd(TIP_RADIUS_SQUARED)));
             let b = [
                 load(&block.weight[0]),
                 load(&block.weight[1]),
@@ -137,7 +153,11 @@ impl KernelSum {
                 std::array::from_fn(|k| std::array::from_fn(|l| x[k] - block.centre[k][l]));
             let mut r = [0.0f64; LANES];
             for l in 0..LANES {
-                r[l] = (d[0][l] * d[0][l] + d[1][l] * d[1][l] + d[2][l] * d[2][l]).sqrt();
+                r[l] = (d[0][l] * d[0][l]
+                    + d[1][l] * d[1][l]
+                    + d[2][l] * d[2][l]
+                    + TIP_RADIUS_SQUARED)
+                    .sqrt();
             }
             let b = &block.weight;
             for a in 0..3 {

@@ -14,7 +14,9 @@
 //! Here the same energy is minimised over corrections that are smooth
 //! fields of space rather than of the surface:
 //! `d_i = sum_j b_j phi_j(x_i)` with the 3D biharmonic kernel
-//! `phi_j(x) = |x - x_cj| / W` centred at the landmark vertices `c_j` and the
+//! `phi_j(x) = |x - x_cj| / W`, its tip rounded
+//! (`sqrt(|x - x_cj|^2 / W^2 + eps^2)`, `kernel_sum::TIP_RADIUS`),
+//! centred at the landmark vertices `c_j` and the
 //! affine functions `1, (x - xbar) / W`, all evaluated on the reference
 //! positions `x_i` (cm; W the reference face width). Points close in space
 //! then move together, so folds move as a whole. With `Phi` (n x m, m = the
@@ -33,7 +35,7 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use glam::{DVec2, DVec3};
 
-use super::kernel_sum::KernelSum;
+use super::kernel_sum::{KernelSum, kernel};
 use super::p_step::LandmarkTerm;
 use crate::deformation::DeformationSpace;
 
@@ -134,7 +136,10 @@ impl SpaceCorrectionBasis {
             Column::Affine(a) => self.scaled.iter().map(|p| p[a as usize - 1]).collect(),
             Column::Kernel(v) => {
                 let centre = self.scaled[v as usize];
-                self.scaled.iter().map(|p| p.distance(centre)).collect()
+                self.scaled
+                    .iter()
+                    .map(|p| kernel(p.distance_squared(centre)))
+                    .collect()
             }
         };
         let k_phi = apply_stiffness(space, &phi);
@@ -369,7 +374,8 @@ fn frobenius(m: &glam::DMat3) -> f64 {
 /// Moves the kernel centres (the landmark vertices) by `displacement_cm`
 /// (one per centre, in the order of `field`'s kernel columns) as a flow of
 /// `steps` smooth fields: each step interpolates an equal share of what is
-/// left with the 3D biharmonic spline (`|x - c|` plus affine terms, side
+/// left with the 3D biharmonic spline (`|x - c|`, its tip rounded as the
+/// field's, plus affine terms, side
 /// conditions `sum b = 0`, `sum b c = 0`) on the *current* positions, and
 /// moves every vertex along it. A composition of small smooth maps is
 /// one-to-one, so the skin ahead of a dragged landmark is pushed along
@@ -398,13 +404,13 @@ fn flow_to_targets(
     for step in 0..steps {
         let c: Vec<DVec3> = centres.iter().map(|&v| x[v as usize]).collect();
         let share = 1.0 / (steps - step) as f64;
-        // [A P; P^T 0] [b; a] = [delta; 0], A_jk = |c_j - c_k|, P = [1 c].
+        // [A P; P^T 0] [b; a] = [delta; 0], A_jk = phi(c_j - c_k), P = [1 c].
         let n = k + 4;
         let mut system = Mat::<f64>::zeros(n, n);
         let mut rhs = Mat::<f64>::zeros(n, 3);
         for j in 0..k {
             for l in 0..k {
-                system[(j, l)] = c[j].distance(c[l]);
+                system[(j, l)] = kernel(c[j].distance_squared(c[l]));
             }
             let row = [1.0, c[j].x, c[j].y, c[j].z];
             for (a, &r) in row.iter().enumerate() {
