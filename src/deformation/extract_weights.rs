@@ -85,7 +85,7 @@ pub fn local_gradients(
     let mut g_phi = Vec::with_capacity(n);
     let mut g_s = Vec::with_capacity(n);
     for i in 0..n {
-        let (a, b) = local_gradient(
+        let (_, a, b) = local_energy_gradient(
             space,
             target,
             i,
@@ -99,23 +99,10 @@ pub fn local_gradients(
     (g_phi, g_s)
 }
 
-/// [`local_gradients`] at one vertex `i`, for its blend: rotation vector
-/// `v`, `R = exp(v)` and `S`.
-pub fn local_gradient(
-    space: &DeformationSpace,
-    target: &DeformationTarget,
-    i: usize,
-    v: DVec3,
-    r: DMat3,
-    s: DMat3,
-) -> ([f64; 3], [f64; 6]) {
-    let (_, g_phi, g_s) = local_energy_gradient(space, target, i, v, r, s);
-    (g_phi, g_s)
-}
-
 /// Vertex `i`'s term of [`deformation_energy`] (Eq. 9 without the edge
 /// energy, `|T_i|^2_{A_i} - 2 <T_i, B_i>` with `T_i = R S`) and its
-/// [`local_gradient`], sharing `T_i A_i`.
+/// gradients as in [`local_gradients`], for its blend: rotation vector `v`,
+/// `R = exp(v)` and `S`. The energy shares `T_i A_i` with the gradient.
 pub fn local_energy_gradient(
     space: &DeformationSpace,
     target: &DeformationTarget,

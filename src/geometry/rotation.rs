@@ -69,8 +69,16 @@ pub fn log_rotation(r: DMat3) -> DVec3 {
 /// Right Jacobian of SO(3): `exp(phi + d) ~= exp(phi) exp(J_r(phi) d)` to first order.
 /// `J_r = I - (1 - cos t)/t^2 [phi]_x + (t - sin t)/t^3 [phi]_x^2`.
 pub fn right_jacobian(phi: DVec3) -> DMat3 {
+    let (a, b) = right_jacobian_coefficients(phi);
+    let k = skew(phi);
+    DMat3::IDENTITY - k * a + k * k * b
+}
+
+/// `(a, b)` of `J_r = I - a K + b K^2`: `(1 - cos t) / t^2` and
+/// `(t - sin t) / t^3` for `t = |phi|` (their series below `t^2 = 1e-6`).
+fn right_jacobian_coefficients(phi: DVec3) -> (f64, f64) {
     let theta2 = phi.length_squared();
-    let (a, b) = if theta2 < 1e-6 {
+    if theta2 < 1e-6 {
         (0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
     } else {
         let theta = theta2.sqrt();
@@ -78,9 +86,7 @@ pub fn right_jacobian(phi: DVec3) -> DMat3 {
             (1.0 - theta.cos()) / theta2,
             (theta - theta.sin()) / (theta2 * theta),
         )
-    };
-    let k = skew(phi);
-    DMat3::IDENTITY - k * a + k * k * b
+    }
 }
 
 /// `J_r(phi)^T x` for [`right_jacobian`]'s `J_r = I - a K + b K^2`
@@ -88,16 +94,7 @@ pub fn right_jacobian(phi: DVec3) -> DMat3 {
 /// `x + a (phi x x) + b (phi x (phi x x))`, two cross products instead of
 /// the matrix (the w-step's per-vertex gradient, Eq. 9).
 pub fn right_jacobian_transpose_apply(phi: DVec3, x: DVec3) -> DVec3 {
-    let theta2 = phi.length_squared();
-    let (a, b) = if theta2 < 1e-6 {
-        (0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
-    } else {
-        let theta = theta2.sqrt();
-        (
-            (1.0 - theta.cos()) / theta2,
-            (theta - theta.sin()) / (theta2 * theta),
-        )
-    };
+    let (a, b) = right_jacobian_coefficients(phi);
     let k_x = phi.cross(x);
     x + k_x * a + phi.cross(k_x) * b
 }
