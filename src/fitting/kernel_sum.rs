@@ -225,15 +225,19 @@ mod tests {
             .collect()
     }
 
-    /// The sums are the kernels' own, term by term, and the Jacobian is the
+    /// The sums are the kernels' own (the rounded tip's
+    /// `sqrt(|x - c|^2 + eps^2)`), term by term, and the Jacobian is the
     /// value's derivative (central differences); at a centre that kernel
-    /// adds nothing to the Jacobian.
+    /// adds nothing to the Jacobian, and its value there is `eps`, not 0.
     #[test]
     fn the_sums_are_the_kernels_and_the_jacobian_their_derivative() {
         let ks = kernels();
         let sum = KernelSum::new(ks.iter().copied());
         let x = DVec3::new(0.3, -0.2, 0.45);
-        let direct: DVec3 = ks.iter().map(|(c, b)| *b * x.distance(*c)).sum();
+        let direct: DVec3 = ks
+            .iter()
+            .map(|(c, b)| *b * (x.distance_squared(*c) + TIP_RADIUS * TIP_RADIUS).sqrt())
+            .sum();
         let (u, jac) = sum.value_and_jacobian(x);
         assert!((u - direct).length() < 1e-15, "{u} vs {direct}");
         assert_eq!(sum.value(x), u);
@@ -250,12 +254,18 @@ mod tests {
             .enumerate()
             .filter(|(k, _)| *k != 3)
             .map(|(_, (c, b))| {
-                let d = (at_centre - *c).normalize();
+                let d = (at_centre - *c) / kernel(at_centre.distance_squared(*c));
                 DMat3::from_cols(*b * d.x, *b * d.y, *b * d.z)
             })
             .fold(DMat3::ZERO, |a, m| a + m);
-        let (_, jc) = sum.value_and_jacobian(at_centre);
+        let (uc, jc) = sum.value_and_jacobian(at_centre);
         assert!(jc.abs_diff_eq(expected, 1e-12), "{jc} vs {expected}");
+        let own: DVec3 = ks
+            .iter()
+            .map(|(c, b)| *b * kernel(at_centre.distance_squared(*c)))
+            .sum();
+        assert!((uc - own).length() < 1e-15);
+        assert!((kernel(0.0) - TIP_RADIUS).abs() < 1e-18);
     }
 
     /// The AVX2 build (taken where the CPU has it) rounds exactly as the
