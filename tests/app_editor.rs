@@ -41,6 +41,19 @@ fn dev_harness() -> Harness<'static, EditorApp> {
     harness(&image, &landmarks, None)
 }
 
+/// [`dev_harness`] once the solver is idle with its first mesh, having
+/// reported no error.
+fn dev_harness_loaded() -> Harness<'static, EditorApp> {
+    let mut harness = dev_harness();
+    wait_idle(&mut harness);
+    assert!(
+        harness.state().view().errors().is_empty(),
+        "{:?}",
+        harness.state().view().errors()
+    );
+    harness
+}
+
 /// Steps until the solver is idle with a mesh for the current landmarks.
 fn wait_idle(harness: &mut Harness<'_, EditorApp>) {
     let start = Instant::now();
@@ -124,13 +137,7 @@ fn ctrl() -> Modifiers {
 
 #[test]
 fn dragging_a_landmark_moves_it_refits_the_mesh_and_undo_puts_it_back() {
-    let mut harness = dev_harness();
-    wait_idle(&mut harness);
-    assert!(
-        harness.state().view().errors().is_empty(),
-        "{:?}",
-        harness.state().view().errors()
-    );
+    let mut harness = dev_harness_loaded();
     let before: Landmarks = harness.state().view().landmarks().unwrap().clone();
     let mesh_before = harness
         .state()
@@ -1094,13 +1101,7 @@ fn after_a_chin_drag_the_viewport_shows_what_caricature3d_fit_writes() {
     use caricature3d::pipeline::{bake_head_textures, fit_for_export, head_objects};
 
     let space = common::shared_space();
-    let mut harness = dev_harness();
-    wait_idle(&mut harness);
-    assert!(
-        harness.state().view().errors().is_empty(),
-        "{:?}",
-        harness.state().view().errors()
-    );
+    let mut harness = dev_harness_loaded();
     // The editor fits with the settings `caricature3d fit` takes by default.
     assert_eq!(
         harness.state().settings.fit_settings(),

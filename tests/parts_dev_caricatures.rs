@@ -11,6 +11,7 @@ use caricature3d::face_model::FACE_AREA_VERTICES;
 use caricature3d::fitting::{FitPrecomputation, FitSettings, fit};
 use caricature3d::io::image_file::load_image;
 use caricature3d::landmarks::Landmarks;
+use caricature3d::parts::mouth_texture::polygon_area;
 use caricature3d::parts::{
     CameraRays, EYE_LANDMARKS, INNER_LIP_LANDMARKS, OUTER_LIP_LANDMARKS, PartKind, PartsModel,
     RayHit,
@@ -19,15 +20,6 @@ use caricature3d::pipeline::{AssembledHead, assemble_head};
 use glam::DVec2;
 
 const DEV: [u32; 10] = common::DEV_IDS;
-
-fn polygon_area(p: &[DVec2]) -> f64 {
-    let mut a = 0.0;
-    for i in 0..p.len() {
-        let (u, v) = (p[i], p[(i + 1) % p.len()]);
-        a += u.x * v.y - v.x * u.y;
-    }
-    0.5 * a.abs()
-}
 
 fn inside(polygon: &[DVec2], q: DVec2) -> bool {
     caricature3d::parts::eye_texture::inside_polygon(polygon, q)

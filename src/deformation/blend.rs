@@ -91,7 +91,6 @@ impl Blend {
         }
     }
 
-    /// Appends one vertex's rotation vector, rotation and stretch.
     /// An empty blend for the vertex range `range` of `n` vertices, with
     /// capacity for all `n` if it is the first range (which
     /// [`Self::concat`] then extends in place).
@@ -99,6 +98,7 @@ impl Blend {
         Self::with_capacity(if range.start == 0 { n } else { range.len() })
     }
 
+    /// Appends one vertex's rotation vector, rotation and stretch.
     pub(crate) fn push(&mut self, v: DVec3, r: DMat3, s: DMat3) {
         self.rotation_vectors.push(v);
         self.rotations.push(r);

@@ -140,18 +140,34 @@ impl CompactBasis {
     /// (`g_phi` shape n x 3, `g_s` shape n x 6), returned stacked (shape 2m).
     /// Sums run in f32 over blocks of 256 vertices and in f64 across blocks.
     pub fn pull_back(&self, g_phi: &[[f64; 3]], g_s: &[[f64; 6]]) -> Vec<f64> {
-        let (n, stride) = (self.vertex_count, self.stride);
-        let parts: Vec<Vec<f64>> = crate::util::map_parts(ranges(n), |range| {
-            let mut total = vec![0.0f64; 2 * stride];
-            let mut acc = vec![0.0f32; 2 * stride];
-            for (count, i) in range.enumerate() {
-                self.accumulate_vertex(i, &g_phi[i], &g_s[i], &mut acc);
-                flush_every_256(count, &mut acc, &mut total);
-            }
-            flush(&mut acc, &mut total);
-            total
+        let parts: Vec<Vec<f64>> = crate::util::map_parts(ranges(self.vertex_count), |range| {
+            self.pull_back_range(range, |i| (0.0, g_phi[i], g_s[i])).0
         });
         self.sum_parts(parts)
+    }
+
+    /// The pull-back over one vertex range: `local(i)` gives vertex `i`'s
+    /// energy and gradients `(e_i, g_phi_i, g_s_i)`, in vertex order; returns
+    /// the range's sums (shape 2 stride: f32 over blocks of 256 vertices,
+    /// f64 across blocks) and `sum e_i` (f64, vertex order).
+    #[inline(always)]
+    fn pull_back_range(
+        &self,
+        range: std::ops::Range<usize>,
+        mut local: impl FnMut(usize) -> (f64, [f64; 3], [f64; 6]),
+    ) -> (Vec<f64>, f64) {
+        let stride = self.stride;
+        let mut total = vec![0.0f64; 2 * stride];
+        let mut acc = vec![0.0f32; 2 * stride];
+        let mut energy = 0.0f64;
+        for (count, i) in range.enumerate() {
+            let (e, g_phi, g_s) = local(i);
+            energy += e;
+            self.accumulate_vertex(i, &g_phi, &g_s, &mut acc);
+            flush_every_256(count, &mut acc, &mut total);
+        }
+        flush(&mut acc, &mut total);
+        (total, energy)
     }
 
     /// Eq. 5 and the pull-back in one pass over the basis: per vertex `i`
@@ -169,34 +185,21 @@ impl CompactBasis {
         theta: &[f64],
         local: &LocalEnergyGradient<'_>,
     ) -> (Blend, Vec<f64>, f64) {
-        let (n, stride) = (self.vertex_count, self.stride);
+        let n = self.vertex_count;
         let (wr, ws) = self.weight_rows(theta);
         let (wr, ws) = (&wr, &ws);
-        let parts: Vec<(Blend, Vec<f64>, f64)> = crate::util::map_parts(ranges(n), |range| {
+        let parts: Vec<(Blend, (Vec<f64>, f64))> = crate::util::map_parts(ranges(n), |range| {
             let mut out = Blend::with_capacity_for(&range, n);
-            let mut total = vec![0.0f64; 2 * stride];
-            let mut acc = vec![0.0f32; 2 * stride];
-            let mut energy = 0.0f64;
-            for (count, i) in range.enumerate() {
+            let sums = self.pull_back_range(range, |i| {
                 let (v, r, s) = self.blend_vertex(i, wr, ws);
-                let (e, g_phi, g_s) = local(i, v, r, s);
-                energy += e;
-                self.accumulate_vertex(i, &g_phi, &g_s, &mut acc);
-                flush_every_256(count, &mut acc, &mut total);
                 out.push(v, r, s);
-            }
-            flush(&mut acc, &mut total);
-            (out, total, energy)
+                local(i, v, r, s)
+            });
+            (out, sums)
         });
-        let mut energy = 0.0;
-        let mut blends = Vec::with_capacity(parts.len());
-        let mut sums = Vec::with_capacity(parts.len());
-        for (b, g, e) in parts {
-            blends.push(b);
-            sums.push(g);
-            energy += e;
-        }
-        (Blend::concat(blends, n), self.sum_parts(sums), energy)
+        let (blends, sums): (Vec<Blend>, Vec<(Vec<f64>, f64)>) = parts.into_iter().unzip();
+        let (gradient, energy) = self.sum_parts_with_energy(sums);
+        (Blend::concat(blends, n), gradient, energy)
     }
 
     /// [`Self::blend_and_pull_back`] for a blend already made (`blend`, of
@@ -207,32 +210,18 @@ impl CompactBasis {
         blend: &Blend,
         local: &LocalEnergyGradient<'_>,
     ) -> (Vec<f64>, f64) {
-        let (n, stride) = (self.vertex_count, self.stride);
-        let parts: Vec<(Vec<f64>, f64)> = crate::util::map_parts(ranges(n), |range| {
-            let mut total = vec![0.0f64; 2 * stride];
-            let mut acc = vec![0.0f32; 2 * stride];
-            let mut energy = 0.0f64;
-            for (count, i) in range.enumerate() {
-                let (e, g_phi, g_s) = local(
-                    i,
-                    blend.rotation_vectors[i],
-                    blend.rotations[i],
-                    blend.stretches[i],
-                );
-                energy += e;
-                self.accumulate_vertex(i, &g_phi, &g_s, &mut acc);
-                flush_every_256(count, &mut acc, &mut total);
-            }
-            flush(&mut acc, &mut total);
-            (total, energy)
-        });
-        let mut energy = 0.0;
-        let mut sums = Vec::with_capacity(parts.len());
-        for (g, e) in parts {
-            sums.push(g);
-            energy += e;
-        }
-        (self.sum_parts(sums), energy)
+        let parts: Vec<(Vec<f64>, f64)> =
+            crate::util::map_parts(ranges(self.vertex_count), |range| {
+                self.pull_back_range(range, |i| {
+                    local(
+                        i,
+                        blend.rotation_vectors[i],
+                        blend.rotations[i],
+                        blend.stretches[i],
+                    )
+                })
+            });
+        self.sum_parts_with_energy(parts)
     }
 
     /// `theta = (w_R, w_S)` (shape 2m) as two zero-padded f32 rows.
@@ -281,6 +270,18 @@ impl CompactBasis {
             g_s[5] as f32,
         ];
         accumulate9(&self.data[i * block..(i + 1) * block], self.stride, &g, acc);
+    }
+
+    /// The per-range sums and energies of [`Self::pull_back_range`], each
+    /// added in range order: the gradient (shape 2m) and the energy.
+    fn sum_parts_with_energy(&self, parts: Vec<(Vec<f64>, f64)>) -> (Vec<f64>, f64) {
+        let mut energy = 0.0;
+        let mut sums = Vec::with_capacity(parts.len());
+        for (g, e) in parts {
+            sums.push(g);
+            energy += e;
+        }
+        (self.sum_parts(sums), energy)
     }
 
     /// The per-range sums (each shape 2 stride) added in range order

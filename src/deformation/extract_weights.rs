@@ -184,7 +184,7 @@ pub struct WeightProblem<'a> {
     /// The point of the last evaluation, `E_def` and `dE_def/dtheta` there
     /// (without the ridge), computed in the same pass as its blend: for this
     /// problem's `target` only, so start every problem with `None`.
-    pub gradient_memo: Option<Evaluation>,
+    pub evaluation_memo: Option<Evaluation>,
 }
 
 /// `E_def` and its gradient (shape 2m, without the ridge) at `theta`.
@@ -213,7 +213,7 @@ impl<'a> WeightProblem<'a> {
             stop: None,
             memo: BlendMemo::default(),
             ridge: 0.0,
-            gradient_memo: None,
+            evaluation_memo: None,
         }
     }
 
@@ -333,7 +333,7 @@ impl WeightProblem<'_> {
     /// (the blend too, unless the blend memo has it).
     fn evaluate(&mut self, theta: &[f64]) -> &Evaluation {
         let kept = self
-            .gradient_memo
+            .evaluation_memo
             .as_ref()
             .is_some_and(|m| m.theta.as_slice() == theta);
         if !kept {
@@ -349,13 +349,13 @@ impl WeightProblem<'_> {
                     (g, e)
                 }
             };
-            self.gradient_memo = Some(Evaluation {
+            self.evaluation_memo = Some(Evaluation {
                 theta: theta.to_vec(),
                 e_def: (target.edge_energy + sum).max(0.0),
                 gradient,
             });
         }
-        self.gradient_memo.as_ref().expect("kept just above")
+        self.evaluation_memo.as_ref().expect("kept just above")
     }
 }
 

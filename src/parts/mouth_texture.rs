@@ -44,8 +44,9 @@ pub fn mouth_is_open(inner_px: &[DVec2], outer_px: &[DVec2]) -> bool {
     outer > 0.0 && polygon_area(inner_px) > MIN_OPEN_AREA_RATIO * outer
 }
 
-/// The area of a simple polygon (image pixels squared).
-fn polygon_area(p: &[DVec2]) -> f64 {
+/// The area of a simple polygon (image pixels squared; the shoelace
+/// formula, either orientation).
+pub fn polygon_area(p: &[DVec2]) -> f64 {
     let mut twice = 0.0;
     for i in 0..p.len() {
         let (a, b) = (p[i], p[(i + 1) % p.len()]);

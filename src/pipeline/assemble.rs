@@ -237,6 +237,12 @@ pub fn assemble_head(
     let mut bake_mouth_ms = 0.0;
     for ((reference, fitted), placed) in parts.parts.iter().zip(&on_fitted).zip(placed) {
         let kind = reference.kind;
+        // The untextured colour, and a mouth texture's where unseen.
+        let plain = match kind {
+            _ if kind.is_eyeball() => sclera,
+            PartKind::Teeth => teeth,
+            _ => part_colour(kind),
+        };
         let (uv, texture) = match kind.eye_side() {
             Some(side) if kind.is_eyeball() => {
                 let tex = bake_eye_texture(
@@ -254,10 +260,6 @@ pub fn assemble_head(
                 Some(window) if kind.is_mouth() => {
                     let t = Instant::now();
                     let uv = window.uv(&result.camera, &fitted.positions);
-                    let plain = match kind {
-                        PartKind::Teeth => teeth,
-                        _ => part_colour(kind),
-                    };
                     let tex = bake_mouth_texture(&window, image, &mouth_px, plain);
                     bake_mouth_ms += t.elapsed().as_secs_f64() * 1e3;
                     (Some(uv), Some(tex))
@@ -272,11 +274,7 @@ pub fn assemble_head(
             uv,
             material: ObjectMaterial {
                 name: kind.name().into(),
-                base_colour_srgb: match kind {
-                    _ if kind.is_eyeball() => sclera,
-                    PartKind::Teeth => teeth,
-                    _ => part_colour(kind),
-                },
+                base_colour_srgb: plain,
                 texture,
             },
         });
