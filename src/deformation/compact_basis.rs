@@ -349,10 +349,38 @@ fn accumulate9(b: &[f32], stride: usize, g: &[f32; 9], acc: &mut [f32]) {
     accumulate9_baseline(b, stride, g, acc)
 }
 
+/// [`accumulate9_baseline`] eight lanes at a time: each accumulator chunk
+/// is loaded once, gets its rows' terms in row order (a multiply, then an
+/// add, as the baseline rounds them) and is stored once: a third of the
+/// instructions of nine row-by-row axpys, the same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn accumulate9_avx2(b: &[f32], stride: usize, g: &[f32; 9], acc: &mut [f32]) {
-    accumulate9_baseline(b, stride, g, acc)
+    use std::arch::x86_64::{
+        _mm256_add_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_storeu_ps,
+    };
+    assert!(stride % 8 == 0 && b.len() >= 9 * stride && acc.len() >= 2 * stride);
+    let gv = g.map(|x| _mm256_set1_ps(x));
+    let (rows, sums) = (b.as_ptr(), acc.as_mut_ptr());
+    let mut j = 0;
+    while j < stride {
+        // SAFETY: j + 8 <= stride; rows k < 9 lie within `b` and both
+        // halves of `acc` hold `stride` values (asserted above).
+        unsafe {
+            let x = |k: usize| _mm256_loadu_ps(rows.add(k * stride + j));
+            let mut r = _mm256_loadu_ps(sums.add(j));
+            r = _mm256_add_ps(r, _mm256_mul_ps(x(0), gv[0]));
+            r = _mm256_add_ps(r, _mm256_mul_ps(x(1), gv[1]));
+            r = _mm256_add_ps(r, _mm256_mul_ps(x(2), gv[2]));
+            _mm256_storeu_ps(sums.add(j), r);
+            let mut s = _mm256_loadu_ps(sums.add(stride + j));
+            for (k, gk) in gv.iter().enumerate().skip(3) {
+                s = _mm256_add_ps(s, _mm256_mul_ps(x(k), *gk));
+            }
+            _mm256_storeu_ps(sums.add(stride + j), s);
+        }
+        j += 8;
+    }
 }
 
 #[inline(always)]
