@@ -25,11 +25,10 @@ pub fn vee_antisymmetric(m: DMat3) -> DVec3 {
 /// `exp([phi]_x)` by Rodrigues' formula; `phi` is a rotation vector (radians).
 pub fn exp_rotation(phi: DVec3) -> DMat3 {
     let theta2 = phi.length_squared();
-    let (a, b) = if theta2 < 1e-8 {
-        // sin(t)/t and (1 - cos t)/t^2 by Taylor series.
+    let (a, b) = if theta2 < SERIES_LIMIT {
         (
-            1.0 - theta2 / 6.0 + theta2 * theta2 / 120.0,
-            0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0,
+            series(theta2, &SIN_OVER_THETA),
+            series(theta2, &ONE_MINUS_COS_OVER_THETA2),
         )
     } else {
         let theta = theta2.sqrt();
@@ -37,6 +36,45 @@ pub fn exp_rotation(phi: DVec3) -> DMat3 {
     };
     let k = skew(phi);
     DMat3::IDENTITY + k * a + k * k * b
+}
+
+/// Below this `theta^2` (rad^2) the rotation coefficients come from their
+/// power series in `theta^2`: ten terms leave a truncation error under
+/// `1 / 21! < 2e-19` there, and no `sin`/`cos` call (the w-step evaluates
+/// two sets of coefficients per vertex per pass; with the library's
+/// `sincos` they were a tenth of the pass's instructions). The closed
+/// forms above it, where their cancellation is harmless.
+const SERIES_LIMIT: f64 = 1.0;
+
+/// `sin(t) / t = sum_k (-1)^k t^2k / (2k+1)!`.
+const SIN_OVER_THETA: [f64; 10] = series_coefficients(1);
+/// `(1 - cos t) / t^2 = sum_k (-1)^k t^2k / (2k+2)!`.
+const ONE_MINUS_COS_OVER_THETA2: [f64; 10] = series_coefficients(2);
+/// `(t - sin t) / t^3 = sum_k (-1)^k t^2k / (2k+3)!`.
+const T_MINUS_SIN_OVER_THETA3: [f64; 10] = series_coefficients(3);
+
+/// `c_k = (-1)^k / (2k + first)!` for k < 10.
+const fn series_coefficients(first: u32) -> [f64; 10] {
+    let mut c = [0.0; 10];
+    let mut factorial = 1.0;
+    let mut n = 1;
+    while n < first {
+        n += 1;
+        factorial *= n as f64;
+    }
+    let mut k = 0;
+    while k < 10 {
+        c[k] = if k % 2 == 0 { 1.0 } else { -1.0 } / factorial;
+        factorial *= ((n + 1) * (n + 2)) as f64;
+        n += 2;
+        k += 1;
+    }
+    c
+}
+
+/// `sum_k c_k x^k` by Horner's rule.
+fn series(x: f64, c: &[f64; 10]) -> f64 {
+    c.iter().rev().fold(0.0, |acc, ck| acc * x + ck)
 }
 
 /// `log R` as a rotation vector with angle in `[0, pi]`.
@@ -78,8 +116,11 @@ pub fn right_jacobian(phi: DVec3) -> DMat3 {
 /// `(t - sin t) / t^3` for `t = |phi|` (their series below `t^2 = 1e-6`).
 fn right_jacobian_coefficients(phi: DVec3) -> (f64, f64) {
     let theta2 = phi.length_squared();
-    if theta2 < 1e-6 {
-        (0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
+    if theta2 < SERIES_LIMIT {
+        (
+            series(theta2, &ONE_MINUS_COS_OVER_THETA2),
+            series(theta2, &T_MINUS_SIN_OVER_THETA3),
+        )
     } else {
         let theta = theta2.sqrt();
         (
@@ -97,4 +138,69 @@ pub fn right_jacobian_transpose_apply(phi: DVec3, x: DVec3) -> DVec3 {
     let (a, b) = right_jacobian_coefficients(phi);
     let k_x = phi.cross(x);
     x + k_x * a + phi.cross(k_x) * b
+}
+
+#[cfg(test)]
+mod series_tests {
+    use super::*;
+
+    /// The series give the coefficients to rounding (against values to 20
+    /// digits), agree with the closed forms where those have little
+    /// cancellation, and meet them at the switch.
+    #[test]
+    fn the_series_match_the_closed_forms() {
+        let close = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * b.abs();
+        // theta, sin t / t, (1 - cos t) / t^2, (t - sin t) / t^3.
+        let exact = [
+            (
+                0.01,
+                0.999_983_333_416_666_468_25,
+                0.499_995_833_347_222_197_42,
+                0.166_665_833_335_317_457_56,
+            ),
+            (
+                0.5,
+                0.958_851_077_208_406_000_55,
+                0.489_669_752_438_509_135_53,
+                0.164_595_691_166_375_997_81,
+            ),
+            (
+                1.0 - 1e-16,
+                0.841_470_984_807_896_506_65,
+                0.459_697_694_131_860_282_6,
+                0.158_529_015_192_103_493_35,
+            ),
+        ];
+        for (t, a, b, c) in exact {
+            let x = t * t;
+            assert!(close(series(x, &SIN_OVER_THETA), a, 3e-16), "{t}");
+            assert!(
+                close(series(x, &ONE_MINUS_COS_OVER_THETA2), b, 3e-16),
+                "{t}"
+            );
+            assert!(close(series(x, &T_MINUS_SIN_OVER_THETA3), c, 5e-16), "{t}");
+        }
+        for k in 0..=300 {
+            let t = 0.7 + 0.001 * k as f64;
+            let x = t * t;
+            assert!(close(series(x, &SIN_OVER_THETA), t.sin() / t, 1e-15), "{t}");
+            let b = (1.0 - t.cos()) / x;
+            assert!(
+                close(series(x, &ONE_MINUS_COS_OVER_THETA2), b, 2e-15),
+                "{t}"
+            );
+            let c = (t - t.sin()) / (x * t);
+            assert!(close(series(x, &T_MINUS_SIN_OVER_THETA3), c, 2e-14), "{t}");
+        }
+        // Either side of the switch: the rotations agree to rounding.
+        let axis = DVec3::new(0.36, -0.48, 0.8);
+        let below = exp_rotation(axis * (1.0 - 1e-12));
+        let above = exp_rotation(axis * (1.0 + 1e-12));
+        assert!(
+            (below - above)
+                .to_cols_array()
+                .iter()
+                .all(|d| d.abs() < 1e-11)
+        );
+    }
 }
