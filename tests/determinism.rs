@@ -133,6 +133,54 @@ fn the_same_fit_twice_in_one_process_writes_the_same_bytes() {
     );
 }
 
+/// The space correction's Gram table kept beside the cache (built on first
+/// use, read after) gives a fit exactly what it computes without one; a
+/// table damaged on disk (a flipped byte, a truncated file) is not trusted
+/// but rebuilt.
+#[test]
+fn the_kept_gram_table_changes_no_bit_and_a_damaged_one_is_rebuilt() {
+    use caricature3d::fitting::gram_table::GramTable;
+    let space = common::space();
+    let (image_path, landmarks_path) = common::dev_caricature(1);
+    let (w, h) = image::image_dimensions(&image_path).unwrap();
+    let landmarks = Landmarks::read(&landmarks_path).unwrap();
+    let fit = |pre: &FitPrecomputation| {
+        let settings = FitSettings::default();
+        caricature3d::fitting::fit(space, pre, &landmarks, [w, h], &settings, None, &|| false)
+            .unwrap()
+            .positions
+    };
+    let without = fit(&FitPrecomputation::new(space));
+    let dir = tempfile::tempdir().unwrap();
+    let built = FitPrecomputation::cached(space, dir.path());
+    assert_eq!(fit(&built), without, "the table as built");
+    let path = GramTable::path(dir.path(), space, &built.silhouette);
+    assert!(GramTable::load(&path, space, &built.silhouette).is_some());
+    assert_eq!(
+        fit(&FitPrecomputation::cached(space, dir.path())),
+        without,
+        "the table read"
+    );
+    let good = std::fs::read(&path).unwrap();
+    let mut flipped = good.clone();
+    let middle = flipped.len() / 2;
+    flipped[middle] ^= 0x40;
+    for damaged in [
+        flipped,
+        good[..good.len() - 8].to_vec(),
+        b"C3DGRAMT".to_vec(),
+    ] {
+        std::fs::write(&path, &damaged).unwrap();
+        assert!(GramTable::load(&path, space, &built.silhouette).is_none());
+        assert_eq!(fit(&FitPrecomputation::cached(space, dir.path())), without);
+        assert_eq!(
+            std::fs::read(&path).unwrap(),
+            good,
+            "rebuilt and kept again"
+        );
+    }
+}
+
 fn caricature3d() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_caricature3d"));
     c.arg("--cache-dir").arg(common::test_cache_dir());

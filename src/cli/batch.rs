@@ -115,7 +115,7 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
         .with_context(|| format!("{}: cannot create", args.out.display()))?;
     let (model, space) = ctx.model_and_space()?;
     let model = super::LazyModel::imported(model);
-    let pre = FitPrecomputation::new(&space);
+    let pre = FitPrecomputation::cached(&space, &ctx.cache_dir);
     let parts = args.options.parts_model(&model)?;
     let format = Format::from_path(Path::new(&format!("x.{}", args.format)))?;
     let basis = args.options.expression_basis(&space, &model, format)?;

@@ -321,7 +321,7 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
         let (model, space) = ctx.model_and_space()?;
         (LazyModel::imported(model), space)
     };
-    let pre = FitPrecomputation::new(&space);
+    let pre = FitPrecomputation::cached(&space, &ctx.cache_dir);
     let size = [image.width(), image.height()];
     let result = fit_for_export(&space, &pre, &landmarks, size, &settings, &|| false)?;
     let parts = args.options.parts_model(&model)?;

@@ -359,7 +359,7 @@ fn accumulate9_avx2(b: &[f32], stride: usize, g: &[f32; 9], acc: &mut [f32]) {
     use std::arch::x86_64::{
         _mm256_add_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_ps, _mm256_storeu_ps,
     };
-    assert!(stride % 8 == 0 && b.len() >= 9 * stride && acc.len() >= 2 * stride);
+    assert!(stride.is_multiple_of(8) && b.len() >= 9 * stride && acc.len() >= 2 * stride);
     let gv = g.map(|x| _mm256_set1_ps(x));
     let (rows, sums) = (b.as_ptr(), acc.as_mut_ptr());
     let mut j = 0;

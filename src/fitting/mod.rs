@@ -14,6 +14,7 @@
 
 pub mod background;
 pub mod camera;
+pub mod gram_table;
 mod kernel_sum;
 mod outline_weight;
 pub mod p_step;
@@ -86,6 +87,25 @@ impl FitPrecomputation {
             silhouette,
             green,
             space_basis,
+        }
+    }
+
+    /// [`Self::new`] with the space correction's Gram entries read from
+    /// the [`gram_table::GramTable`] kept in `cache_dir` (built and kept
+    /// there on first use, about a second): a fresh process's first fit
+    /// then computes only the entries between jaw columns, with the same
+    /// results.
+    pub fn cached(space: &DeformationSpace, cache_dir: &std::path::Path) -> Self {
+        let silhouette = SilhouetteLines::new(
+            &space.reference().positions,
+            &space.landmark_sets().landmarks,
+        );
+        let basis = space_correction::SpaceCorrectionBasis::new(space);
+        let table = gram_table::GramTable::load_or_build(cache_dir, space, &basis, &silhouette);
+        Self {
+            silhouette,
+            green: GreenColumns::default(),
+            space_basis: basis.with_table(table),
         }
     }
 }

@@ -35,6 +35,7 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use glam::{DVec2, DVec3};
 
+use super::gram_table::GramTable;
 use super::kernel_sum::{KernelSum, kernel};
 use super::p_step::LandmarkTerm;
 use crate::deformation::DeformationSpace;
@@ -42,7 +43,7 @@ use crate::deformation::DeformationSpace;
 /// A column of `Phi`: the kernel of a landmark vertex, or an affine function
 /// (0: the constant, 1-3: x, y, z).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-enum Column {
+pub(super) enum Column {
     Affine(u8),
     Kernel(u32),
 }
@@ -53,9 +54,11 @@ struct ColumnData {
     k_phi: Vec<f64>,
 }
 
-/// The columns of `Phi` and their Gram entries `phi_a^T K phi_b`, computed on
-/// first use and kept (the inner landmark vertices never change, and the
-/// jaw line's silhouette vertices come from a few hundred candidates).
+/// The columns of `Phi` and their Gram entries `phi_a^T K phi_b`: from the
+/// space's [`GramTable`] where it holds them, else computed on first use
+/// and kept (the jaw line's silhouette vertices come from a few hundred
+/// candidates per landmark). Every entry of columns `x < y` (in `Column`'s
+/// order) is `phi_y . K phi_x` by [`dot_in_lanes`], whoever computes it.
 pub struct SpaceCorrectionBasis {
     /// Reference positions relative to their centroid, in face widths.
     scaled: Vec<DVec3>,
@@ -66,6 +69,7 @@ pub struct SpaceCorrectionBasis {
     away_from_lips: Vec<bool>,
     columns: RwLock<HashMap<Column, Arc<ColumnData>>>,
     gram: RwLock<HashMap<(Column, Column), f64>>,
+    table: Option<GramTable>,
 }
 
 impl SpaceCorrectionBasis {
@@ -82,7 +86,53 @@ impl SpaceCorrectionBasis {
                 .collect(),
             columns: RwLock::new(HashMap::new()),
             gram: RwLock::new(HashMap::new()),
+            table: None,
         }
+    }
+
+    /// This basis reading its entries from `table` where it holds them.
+    pub fn with_table(self, table: GramTable) -> Self {
+        Self {
+            table: Some(table),
+            ..self
+        }
+    }
+
+    /// Column `c`'s value at vertex `v`: `phi_c(x_v)`.
+    fn column_value(&self, c: Column, v: usize) -> f64 {
+        let x = self.scaled[v];
+        match c {
+            Column::Affine(0) => 1.0,
+            Column::Affine(a) => x[a as usize - 1],
+            Column::Kernel(centre) => kernel(x.distance_squared(self.scaled[centre as usize])),
+        }
+    }
+
+    /// The entries of every column of `rows` with every column of `fixed`
+    /// (row-major, shape rows x fixed), for the [`GramTable`]: the rows'
+    /// columns computed on the two threads and dropped after use, the
+    /// fixed ones kept.
+    pub(super) fn gram_rows(
+        &self,
+        space: &DeformationSpace,
+        rows: &[Column],
+        fixed: &[Column],
+    ) -> Vec<f64> {
+        let fixed_data = self.columns(space, fixed);
+        in_halves(rows, |&r| {
+            let data = self.column_data(space, r);
+            fixed
+                .iter()
+                .zip(&fixed_data)
+                .map(|(&f, fd)| match r.cmp(&f) {
+                    std::cmp::Ordering::Less => dot_in_lanes(&fd.phi, &data.k_phi),
+                    _ => dot_in_lanes(&data.phi, &fd.k_phi),
+                })
+                .collect::<Vec<f64>>()
+        })
+        .into_iter()
+        .flatten()
+        .collect()
     }
 
     /// Per vertex (shape n): farther than `LIP_MARGIN` mouth widths from
@@ -94,10 +144,12 @@ impl SpaceCorrectionBasis {
     /// Computes (and keeps) the columns of `vertices`, the affine ones and
     /// their Gram entries.
     pub fn prepare(&self, space: &DeformationSpace, vertices: &[u32]) {
-        let columns: Vec<Column> = (0..4)
+        let mut columns: Vec<Column> = (0..4)
             .map(Column::Affine)
             .chain(vertices.iter().map(|&v| Column::Kernel(v)))
             .collect();
+        columns.sort_unstable();
+        columns.dedup();
         self.gram(space, &columns);
     }
 
@@ -146,29 +198,28 @@ impl SpaceCorrectionBasis {
         ColumnData { phi, k_phi }
     }
 
-    /// The columns' data and their Gram matrix `G_ab = phi_a^T K phi_b`
-    /// (m x m for m columns). An entry not kept yet is computed as
-    /// `phi_a . K phi_b` with `a` the later of the two in `columns` (the
-    /// order every caller gives them in), on the two threads, and kept.
-    fn gram(
-        &self,
-        space: &DeformationSpace,
-        columns: &[Column],
-    ) -> (Vec<Arc<ColumnData>>, Mat<f64>) {
-        let data = self.columns(space, columns);
+    /// The Gram matrix `G_ab = phi_a^T K phi_b` of `columns` (m x m;
+    /// sorted, distinct). An entry neither the table nor this basis holds
+    /// yet is computed as `phi_a . K phi_b` with `a` the later of the two,
+    /// on the two threads, and kept; only the columns of such entries are
+    /// computed.
+    fn gram(&self, space: &DeformationSpace, columns: &[Column]) -> Mat<f64> {
+        debug_assert!(columns.windows(2).all(|w| w[0] < w[1]));
         let m = columns.len();
-        let key = |a: usize, b: usize| {
-            let (x, y) = (columns[a], columns[b]);
-            if x <= y { (x, y) } else { (y, x) }
-        };
         let mut g = Mat::<f64>::zeros(m, m);
         let mut missing = Vec::new();
         {
             let kept = self.gram.read().unwrap_or_else(|e| e.into_inner());
             for a in 0..m {
                 for b in 0..=a {
-                    match kept.get(&key(a, b)) {
-                        Some(&v) => {
+                    let (x, y) = (columns[b], columns[a]);
+                    let found = self
+                        .table
+                        .as_ref()
+                        .and_then(|t| t.get(x, y))
+                        .or_else(|| kept.get(&(x, y)).copied());
+                    match found {
+                        Some(v) => {
                             g[(a, b)] = v;
                             g[(b, a)] = v;
                         }
@@ -177,20 +228,29 @@ impl SpaceCorrectionBasis {
                 }
             }
         }
-        let computed = in_halves(&missing, |&(a, b)| {
-            dot_in_lanes(&data[a].phi, &data[b].k_phi)
-        });
         if missing.is_empty() {
-            return (data, g);
+            return g;
         }
+        let mut needed: Vec<usize> = missing.iter().flat_map(|&(a, b)| [a, b]).collect();
+        needed.sort_unstable();
+        needed.dedup();
+        let needed_columns: Vec<Column> = needed.iter().map(|&k| columns[k]).collect();
+        let data: HashMap<Column, Arc<ColumnData>> = needed_columns
+            .iter()
+            .copied()
+            .zip(self.columns(space, &needed_columns))
+            .collect();
+        let computed = in_halves(&missing, |&(a, b)| {
+            dot_in_lanes(&data[&columns[a]].phi, &data[&columns[b]].k_phi)
+        });
         let mut kept = self.gram.write().unwrap_or_else(|e| e.into_inner());
         for (&(a, b), v) in missing.iter().zip(computed) {
             // Another fit may have kept it meanwhile: the kept value wins.
-            let v = *kept.entry(key(a, b)).or_insert(v);
+            let v = *kept.entry((columns[b], columns[a])).or_insert(v);
             g[(a, b)] = v;
             g[(b, a)] = v;
         }
-        (data, g)
+        g
     }
 }
 
@@ -287,7 +347,7 @@ fn solve_field(
         .map(Column::Affine)
         .chain(centres.iter().map(|&v| Column::Kernel(v)))
         .collect();
-    let (data, mut g) = basis.gram(space, &columns);
+    let mut g = basis.gram(space, &columns);
     let m = columns.len();
     let [m0, m1] = lm.camera.linear();
     let s = lm.camera.scale;
@@ -296,8 +356,8 @@ fn solve_field(
     for (k, &v) in lm.vertices.iter().enumerate() {
         let p = base[v as usize];
         let r = lm.targets_up[k] - lm.camera.translation_up - DVec2::new(m0.dot(p), m1.dot(p));
-        for (a, d) in data.iter().enumerate() {
-            row[a] = d.phi[v as usize];
+        for (a, &c) in columns.iter().enumerate() {
+            row[a] = basis.column_value(c, v as usize);
         }
         for a in 0..m {
             let fa = lm.weight * s * row[a];

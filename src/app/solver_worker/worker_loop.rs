@@ -42,6 +42,8 @@ impl Events {
 /// loaded space comes without them: the head alone, no morph targets).
 struct Loaded {
     space: Arc<DeformationSpace>,
+    /// Where the space's cache lies (the Gram table is kept beside it).
+    cache_dir: Option<std::path::PathBuf>,
     parts: Option<Arc<PartsModel>>,
     expressions: Option<Arc<ExpressionBasis>>,
 }
@@ -50,6 +52,7 @@ fn load_space(source: SpaceSource, events: &Events) -> Result<Loaded, String> {
     match source {
         SpaceSource::Loaded(space) => Ok(Loaded {
             space,
+            cache_dir: None,
             parts: None,
             expressions: None,
         }),
@@ -80,6 +83,7 @@ fn load_space(source: SpaceSource, events: &Events) -> Result<Loaded, String> {
             let expressions = expression_basis(&space, &model, false).map_err(|e| e.to_string())?;
             Ok(Loaded {
                 space: Arc::new(space),
+                cache_dir: Some(cache_dir),
                 parts: Some(Arc::new(parts)),
                 expressions: Some(expressions),
             })
@@ -160,6 +164,7 @@ pub(super) fn run(
         .unwrap_or_else(|panic| Err(format!("the loader panicked: {}", panic_message(&*panic))));
     let Loaded {
         space,
+        cache_dir,
         parts,
         expressions,
     } = match loaded {
@@ -169,7 +174,10 @@ pub(super) fn run(
             return;
         }
     };
-    let pre = FitPrecomputation::new(&space);
+    let pre = match &cache_dir {
+        Some(dir) => FitPrecomputation::cached(&space, dir),
+        None => FitPrecomputation::new(&space),
+    };
     let info = SpaceInfo {
         reference_mesh: RenderMesh::from_positions(
             &space.reference().positions,
