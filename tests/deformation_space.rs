@@ -228,3 +228,29 @@ fn doubled_expression_weights_invert_no_triangle_with_proper_gradients() {
         "inverted triangles at w = 2: {failures:?}"
     );
 }
+
+/// The cache keeps Eq. 8's factor: a loaded space's factor is, array for
+/// array and bit for bit, the one factoring its matrix again gives (that
+/// its solve meets Eq. 8: `zero_weights_reconstruct_the_reference` and the
+/// factor's unit tests).
+#[test]
+fn the_cached_factor_is_the_matrix_factored_again() {
+    use caricature3d::deformation::reconstruct::ReconstructionPrecomputation;
+    let space = common::space();
+    let fresh = ReconstructionPrecomputation::new(
+        space.vertex_count(),
+        space.edge_weights(),
+        space.anchor(),
+    )
+    .unwrap();
+    let (a, b) = (
+        space.precomputation().factor().parts(),
+        fresh.factor().parts(),
+    );
+    assert!(
+        a.0 == b.0 && a.1 == b.1 && a.2 == b.2,
+        "the structure differs"
+    );
+    assert!(a.3.iter().zip(b.3).all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(a.2.len() > space.vertex_count(), "a factor with fill-in");
+}

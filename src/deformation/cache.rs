@@ -6,10 +6,12 @@
 //! bytes, key (u64), payload length (u64), payload checksum (u64), zeros to
 //! byte 64, payload. The payload holds the reference mesh, landmark sets,
 //! spec, basis names, `log R` (3n x m) and `S'` (6n x m) column-major f64,
-//! the fixed w-step Hessian (2m x 2m), and the w-step's compact f32 basis
-//! (`CompactBasis`, n x 9 x stride). The four large arrays start at
-//! multiples of 64 bytes in the file, so that a loaded space uses them where
-//! they lie in the file's memory map (`shared_array`), without a copy.
+//! the fixed w-step Hessian (2m x 2m), the w-step's compact f32 basis
+//! (`CompactBasis`, n x 9 x stride), and Eq. 8's Cholesky factor
+//! (`CholeskyFactor`: permutation, column pointers, rows, values). The
+//! large arrays start at multiples of 64 bytes in the file, so that a
+//! loaded space uses them where they lie in the file's memory map
+//! (`shared_array`), without a copy.
 
 use std::path::{Path, PathBuf};
 
@@ -23,7 +25,7 @@ use crate::util::{Fnv64, hash_bytes, write_bytes_atomically};
 
 const MAGIC: &[u8; 8] = b"C3DSPACE";
 /// Bumped whenever the layout or the way the space is computed changes.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 64;
 /// Environment variable overriding the cache folder.
@@ -331,6 +333,7 @@ fn space_from_shared(
             stretches: parts.stretches,
             weight_hessian: Some(parts.hessian),
             compact: Some(parts.compact),
+            factor: Some(parts.factor),
         },
     )
     .map_err(LoadError::Space)

@@ -6,6 +6,7 @@
 use faer::{Mat, MatRef};
 use glam::DVec3;
 
+use super::cholesky_factor::CholeskyFactor;
 use super::compact_basis::CompactBasis;
 use super::shared_array::{ALIGN, Number, SharedArray, SharedBytes, SharedMatrix};
 use super::space::{BasisSpec, DeformationSpace};
@@ -22,6 +23,7 @@ pub(super) struct Parts {
     pub(super) stretches: SharedMatrix,
     pub(super) hessian: Mat<f64>,
     pub(super) compact: CompactBasis,
+    pub(super) factor: CholeskyFactor,
 }
 
 pub(super) fn encode(space: &DeformationSpace) -> Vec<u8> {
@@ -53,6 +55,14 @@ pub(super) fn encode(space: &DeformationSpace) -> Vec<u8> {
     w.u64(compact.basis_len as u64);
     w.align();
     w.f32s(compact.values());
+    let (perm, col_ptr, rows, values) = space.precomputation().factor().parts();
+    w.u64(perm.len() as u64);
+    w.u32s(perm);
+    w.u32s(col_ptr);
+    w.u64(rows.len() as u64);
+    w.u32s(rows);
+    w.align();
+    w.f64s(values);
     w.0
 }
 
@@ -106,6 +116,15 @@ pub(super) fn decode(shared: &SharedBytes, start: usize, len: usize) -> Result<P
         .checked_mul(9 * CompactBasis::stride_for(m))
         .ok_or("overflow")?;
     let compact = CompactBasis::from_values(n, m, r.shared_array(values)?)?;
+    if r.count(50_000_000, 4)? != n {
+        return Err("the factor is not of the mesh's order".into());
+    }
+    let perm = r.u32s(n)?;
+    let col_ptr = r.u32s(n + 1)?;
+    let nnz = r.count(1_000_000_000, 12)?;
+    let rows = r.u32s(nnz)?;
+    r.align()?;
+    let factor = CholeskyFactor::from_parts(perm, col_ptr, rows, r.shared_array(nnz)?)?;
     if r.at != bytes.len() {
         return Err("trailing bytes".into());
     }
@@ -121,6 +140,7 @@ pub(super) fn decode(shared: &SharedBytes, start: usize, len: usize) -> Result<P
         stretches,
         hessian,
         compact,
+        factor,
     })
 }
 
@@ -128,16 +148,6 @@ struct Writer(Vec<u8>);
 impl Writer {
     fn u64(&mut self, v: u64) {
         self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u32s(&mut self, v: &[u32]) {
-        for x in v {
-            self.0.extend_from_slice(&x.to_le_bytes());
-        }
-    }
-    fn f64s(&mut self, v: &[f64]) {
-        for x in v {
-            self.0.extend_from_slice(&x.to_le_bytes());
-        }
     }
     fn bytes(&mut self, b: &[u8]) {
         self.u64(b.len() as u64);
@@ -152,6 +162,16 @@ impl Writer {
             for v in m.col(c).iter() {
                 self.0.extend_from_slice(&v.to_le_bytes());
             }
+        }
+    }
+    fn u32s(&mut self, v: &[u32]) {
+        for x in v {
+            self.0.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    fn f64s(&mut self, v: &[f64]) {
+        for x in v {
+            self.0.extend_from_slice(&x.to_le_bytes());
         }
     }
     fn f32s(&mut self, v: &[f32]) {
@@ -190,6 +210,14 @@ impl<'a> Reader<'a> {
         Ok(u32::from_le_bytes(
             self.take(4)?.try_into().expect("4 bytes"),
         ))
+    }
+    /// `len` u32 values, copied.
+    fn u32s(&mut self, len: usize) -> Result<Vec<u32>, String> {
+        let bytes = self.take(len.checked_mul(4).ok_or("length overflow")?)?;
+        Ok(bytes
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes")))
+            .collect())
     }
     fn f64(&mut self) -> Result<f64, String> {
         let v = f64::from_le_bytes(self.take(8)?.try_into().expect("8 bytes"));

@@ -5,6 +5,7 @@
 pub mod blend;
 pub mod cache;
 mod cache_payload;
+pub mod cholesky_factor;
 pub mod compact_basis;
 pub mod cotangent_weights;
 pub mod deformation_gradient;

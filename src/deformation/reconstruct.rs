@@ -2,22 +2,15 @@
 //! libigl into a precomputation (the sparse matrix, factored once) and the
 //! repeated solve.
 
-use faer::linalg::solvers::Solve;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, MatMut, Side};
 use glam::{DMat3, DVec3};
 
+use super::cholesky_factor::CholeskyFactor;
 use super::cotangent_weights::EdgeWeights;
 
-/// Errors of the sparse factorisation.
-#[derive(Debug, thiserror::Error)]
-pub enum SolveError {
-    #[error("building the sparse system failed: {0}")]
-    Build(String),
-    #[error("the sparse system is not positive definite: {0}")]
-    NotPositiveDefinite(String),
-}
+pub use super::cholesky_factor::SolveError;
 
 /// Assembles an `n x n` symmetric positive definite matrix from its lower
 /// triangle's `triplets` (duplicates summed) and factors it (symbolic, then
@@ -47,39 +40,77 @@ pub struct ReconstructionPrecomputation {
     pub anchor: usize,
     /// `mu`, the mean diagonal of `2 L` (units of `c`).
     pub anchor_weight: f64,
-    llt: Llt<usize, f64>,
+    factor: CholeskyFactor,
 }
 
 impl ReconstructionPrecomputation {
     /// Assembles and factors `K` (symbolic, then numeric Cholesky).
     pub fn new(vertex_count: usize, w: &EdgeWeights, anchor: usize) -> Result<Self, SolveError> {
-        let mut diag = vec![0.0; vertex_count];
-        let mut triplets = Vec::with_capacity(w.edges.len() + vertex_count);
-        for (&[i, j], &c) in w.edges.iter().zip(&w.weights) {
-            diag[i as usize] += 2.0 * c;
-            diag[j as usize] += 2.0 * c;
-            // Lower triangle only: row > col.
-            let (r, col) = (i.max(j) as usize, i.min(j) as usize);
-            triplets.push(Triplet::new(r, col, -2.0 * c));
-        }
-        let anchor_weight = diag.iter().sum::<f64>() / vertex_count.max(1) as f64;
-        diag[anchor] += anchor_weight;
-        for (v, d) in diag.iter().enumerate() {
-            triplets.push(Triplet::new(v, v, *d));
-        }
-        let llt = factor_spd(vertex_count, &triplets)?;
+        let (triplets, anchor_weight) = stiffness_triplets(vertex_count, w, anchor);
+        let factor = CholeskyFactor::factor(vertex_count, &triplets)?;
         Ok(Self {
             vertex_count,
             anchor,
             anchor_weight,
-            llt,
+            factor,
         })
+    }
+
+    /// The same precomputation with `K`'s factor given (as a cache keeps
+    /// it) instead of computed; `Err` if it is of another order.
+    pub fn with_factor(
+        vertex_count: usize,
+        w: &EdgeWeights,
+        anchor: usize,
+        factor: CholeskyFactor,
+    ) -> Result<Self, SolveError> {
+        if factor.order() != vertex_count {
+            return Err(SolveError::Build(format!(
+                "a factor of order {} for {vertex_count} vertices",
+                factor.order()
+            )));
+        }
+        let anchor_weight = stiffness_triplets(vertex_count, w, anchor).1;
+        Ok(Self {
+            vertex_count,
+            anchor,
+            anchor_weight,
+            factor,
+        })
+    }
+
+    /// `K`'s Cholesky factor.
+    pub fn factor(&self) -> &CholeskyFactor {
+        &self.factor
     }
 
     /// Solves `K X = B` in place; `rhs` is `(n x k)`.
     pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
-        self.llt.solve_in_place(rhs);
+        self.factor.solve_in_place(rhs);
     }
+}
+
+/// The lower triangle of `K = 2 L + mu e_a e_a^T` as triplets, and `mu`.
+fn stiffness_triplets(
+    vertex_count: usize,
+    w: &EdgeWeights,
+    anchor: usize,
+) -> (Vec<Triplet<usize, usize, f64>>, f64) {
+    let mut diag = vec![0.0; vertex_count];
+    let mut triplets = Vec::with_capacity(w.edges.len() + vertex_count);
+    for (&[i, j], &c) in w.edges.iter().zip(&w.weights) {
+        diag[i as usize] += 2.0 * c;
+        diag[j as usize] += 2.0 * c;
+        // Lower triangle only: row > col.
+        let (r, col) = (i.max(j) as usize, i.min(j) as usize);
+        triplets.push(Triplet::new(r, col, -2.0 * c));
+    }
+    let anchor_weight = diag.iter().sum::<f64>() / vertex_count.max(1) as f64;
+    diag[anchor] += anchor_weight;
+    for (v, d) in diag.iter().enumerate() {
+        triplets.push(Triplet::new(v, v, *d));
+    }
+    (triplets, anchor_weight)
 }
 
 /// Right-hand side of Eq. 8: `b_i = sum_{j in N_i} c_ij (T_i + T_j) e_ij`

@@ -102,6 +102,8 @@ pub struct StoredBasis {
     pub stretches: SharedMatrix,
     pub weight_hessian: Option<Mat<f64>>,
     pub compact: Option<CompactBasis>,
+    /// Eq. 8's factored matrix, as a cache keeps it (`None`: factored).
+    pub factor: Option<super::cholesky_factor::CholeskyFactor>,
 }
 
 /// What `build` reports while it works: (done, total, current model name).
@@ -247,6 +249,7 @@ impl DeformationSpace {
                 stretches: SharedMatrix::from_mat(&stretches),
                 weight_hessian: None,
                 compact: None,
+                factor: None,
             },
         )
     }
@@ -266,6 +269,7 @@ impl DeformationSpace {
             stretches,
             weight_hessian,
             compact,
+            factor,
         } = basis;
         let n = reference.vertex_count();
         let face_width = crate::mesh::x_extent(
@@ -286,7 +290,12 @@ impl DeformationSpace {
             || {
                 let edge_weights = cotangent_weights(&reference.positions, &reference.triangles);
                 let edge_moments = edge_second_moments(&reference.positions, &edge_weights);
-                let precomputation = ReconstructionPrecomputation::new(n, &edge_weights, anchor)?;
+                let precomputation = match factor {
+                    Some(f) => {
+                        ReconstructionPrecomputation::with_factor(n, &edge_weights, anchor, f)?
+                    }
+                    None => ReconstructionPrecomputation::new(n, &edge_weights, anchor)?,
+                };
                 let weight_hessian = match weight_hessian {
                     Some(h) => h,
                     None => super::weight_hessian::hessian_at_zero(

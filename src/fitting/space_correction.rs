@@ -58,7 +58,7 @@ struct ColumnData {
 /// space's [`GramTable`] where it holds them, else computed on first use
 /// and kept (the jaw line's silhouette vertices come from a few hundred
 /// candidates per landmark). Every entry of columns `x < y` (in `Column`'s
-/// order) is `phi_y . K phi_x` by [`dot_in_lanes`], whoever computes it.
+/// order) is `phi_y . K phi_x` by `dot_in_lanes`, whoever computes it.
 pub struct SpaceCorrectionBasis {
     /// Reference positions relative to their centroid, in face widths.
     scaled: Vec<DVec3>,
