@@ -136,7 +136,7 @@ fn the_same_fit_twice_in_one_process_writes_the_same_bytes() {
 /// The space correction's Gram table kept beside the cache (built on first
 /// use, read after) gives a fit exactly what it computes without one; a
 /// table damaged on disk (a flipped byte, a truncated file) is not trusted
-/// but rebuilt.
+/// but rebuilt; keeping a table removes those of older versions.
 #[test]
 fn the_kept_gram_table_changes_no_bit_and_a_damaged_one_is_rebuilt() {
     use caricature3d::fitting::gram_table::GramTable;
@@ -152,7 +152,21 @@ fn the_kept_gram_table_changes_no_bit_and_a_damaged_one_is_rebuilt() {
     };
     let without = fit(&FitPrecomputation::new(space));
     let dir = tempfile::tempdir().unwrap();
+    // A table of an older version goes when a new one is kept; another
+    // space's table of this version stays.
+    let table_of = |version: u64, fingerprint: u64| {
+        let mut bytes = b"C3DGRAMT".to_vec();
+        bytes.extend_from_slice(&version.to_le_bytes());
+        bytes.extend_from_slice(&fingerprint.to_le_bytes());
+        bytes.extend_from_slice(&[0u8; 16]);
+        bytes
+    };
+    let old = dir.path().join("gram-0000000000000001.bin");
+    let other = dir.path().join("gram-0000000000000002.bin");
+    std::fs::write(&old, table_of(0, 1)).unwrap();
+    std::fs::write(&other, table_of(1, 2)).unwrap();
     let built = FitPrecomputation::cached(space, dir.path());
+    assert!(!old.exists() && other.exists());
     assert_eq!(fit(&built), without, "the table as built");
     let path = GramTable::path(dir.path(), space, &built.silhouette);
     assert!(GramTable::load(&path, space, &built.silhouette).is_some());
