@@ -22,7 +22,9 @@ fn benches(c: &mut Criterion) {
     let cache = root.join("target/test-cache");
     let (space, _) =
         load_or_build(&model, &BasisSpec::default(), &cache, &mut |_, _, _| {}).expect("space");
-    let pre = FitPrecomputation::new(&space);
+    // As `fit` prepares it: the space correction's Gram table read from the
+    // cache folder, so the first fast fit below is a fresh process's.
+    let pre = FitPrecomputation::cached(&space, &cache);
     let dev = root.join("../shared/caricature-data/dev");
     let landmarks = Landmarks::read(&dev.join("1.txt")).expect("landmarks");
     let (w, h) = image::image_dimensions(dev.join("1.jpg")).expect("image");
