@@ -190,3 +190,30 @@ pub fn map_parts<P: Send, R: Send>(parts: Vec<P>, f: impl Fn(P) -> R + Sync) -> 
         out
     })
 }
+
+/// Removes the files in `dir` named `prefix*suffix` whose first `N` bytes
+/// `stale` calls stale (a cache written in another format, say); a file
+/// that is shorter, cannot be read or cannot be removed is left as it is.
+pub fn remove_stale_files<const N: usize>(
+    dir: &Path,
+    prefix: &str,
+    suffix: &str,
+    stale: impl Fn(&[u8; N]) -> bool,
+) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if !(name.starts_with(prefix) && name.ends_with(suffix)) {
+            continue;
+        }
+        let mut head = [0u8; N];
+        let read = std::fs::File::open(entry.path())
+            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head));
+        if read.is_ok() && stale(&head) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}

@@ -217,23 +217,9 @@ fn finish_load_or_build(
 /// saved. Files of this version stay, whatever model they were made from;
 /// a file that cannot be read or removed is left as it is.
 fn remove_other_format_versions(dir: &Path) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for entry in entries.flatten() {
-        let path = entry.path();
-        let name = entry.file_name();
-        let name = name.to_string_lossy();
-        if !(name.starts_with(FILE_PREFIX) && name.ends_with(FILE_SUFFIX)) {
-            continue;
-        }
-        let mut head = [0u8; 12];
-        let read = std::fs::File::open(&path)
-            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head));
-        if read.is_ok() && format_version(&head).is_some_and(|v| v != FORMAT_VERSION) {
-            let _ = std::fs::remove_file(&path);
-        }
-    }
+    crate::util::remove_stale_files(dir, FILE_PREFIX, FILE_SUFFIX, |head: &[u8; 12]| {
+        format_version(head).is_some_and(|v| v != FORMAT_VERSION)
+    });
 }
 
 fn dir_of(path: &Path) -> &Path {

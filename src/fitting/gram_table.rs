@@ -209,23 +209,9 @@ impl GramTable {
 /// whatever space they are of. A file that cannot be read or removed is
 /// left as it is.
 fn remove_other_versions(dir: &Path) {
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return;
-    };
-    for entry in entries.flatten() {
-        let name = entry.file_name();
-        let name = name.to_string_lossy();
-        if !(name.starts_with("gram-") && name.ends_with(".bin")) {
-            continue;
-        }
-        let mut head = [0u8; 16];
-        let read = std::fs::File::open(entry.path())
-            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head));
-        let version = u64::from_le_bytes(head[8..16].try_into().expect("8 bytes"));
-        if read.is_ok() && &head[..8] == MAGIC && version != u64::from(TABLE_VERSION) {
-            let _ = std::fs::remove_file(entry.path());
-        }
-    }
+    crate::util::remove_stale_files(dir, "gram-", ".bin", |head: &[u8; 16]| {
+        &head[..8] == MAGIC && head[8..] != u64::from(TABLE_VERSION).to_le_bytes()
+    });
 }
 
 /// Everything the entries depend on, hashed.
