@@ -353,6 +353,7 @@ fn solve_field(
     let s = lm.camera.scale;
     let mut rhs = Mat::<f64>::zeros(m, 2);
     let mut row = vec![0.0; m];
+    let mut scaled_row = vec![0.0; m];
     for (k, &v) in lm.vertices.iter().enumerate() {
         let p = base[v as usize];
         let r = lm.targets_up[k] - lm.camera.translation_up - DVec2::new(m0.dot(p), m1.dot(p));
@@ -363,8 +364,17 @@ fn solve_field(
             let fa = lm.weight * s * row[a];
             rhs[(a, 0)] += fa * r.x;
             rhs[(a, 1)] += fa * r.y;
-            for b in 0..m {
-                g[(a, b)] += fa * s * row[b];
+            scaled_row[a] = fa * s;
+        }
+        // `G_ab += (fa s) phi_b(x_v)`, column by column over G's storage.
+        for (b, &rb) in row.iter().enumerate() {
+            let column = g
+                .col_mut(b)
+                .try_as_col_major_mut()
+                .expect("a Mat's columns are contiguous")
+                .as_slice_mut();
+            for (gab, fs) in column.iter_mut().zip(&scaled_row) {
+                *gab += fs * rb;
             }
         }
     }
