@@ -79,6 +79,15 @@ impl Number for f64 {
     }
 }
 
+/// Whether every value is finite: in blocks of 64 tested without an early
+/// exit inside a block, which vectorises (the check of a cache load's 120
+/// MB, one value at a time, was a twentieth of a `fit --example` process).
+fn all_finite<T: Number>(values: &[T]) -> bool {
+    values
+        .chunks(64)
+        .all(|block| block.iter().map(|v| u32::from(!v.finite())).sum::<u32>() == 0)
+}
+
 /// A read-only array of `T` (derefs to `&[T]`).
 pub enum SharedArray<T: Number> {
     Owned(Vec<T>),
@@ -113,7 +122,7 @@ impl<T: Number> SharedArray<T> {
         } else {
             Self::Owned(raw.chunks_exact(T::BYTES).map(T::from_le).collect())
         };
-        if !array.iter().all(|v| v.finite()) {
+        if !all_finite(&array) {
             return Err("non-finite number".into());
         }
         Ok(array)

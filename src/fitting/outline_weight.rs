@@ -146,7 +146,10 @@ impl OutlineWeight {
 
     /// The weight at `q` (image pixels).
     pub fn at(&self, q: DVec2) -> f64 {
-        let (i, j) = ((q.x / self.cell).floor(), (q.y / self.cell).floor());
+        // The cell's column and row: for i, j >= 0 truncation is floor (a
+        // library call in the baseline x86-64 build), and a negative or NaN
+        // one is outside the grid either way.
+        let (i, j) = (q.x / self.cell, q.y / self.cell);
         let first =
             if i >= 0.0 && j >= 0.0 && (i as usize) < self.columns && (j as usize) < self.rows {
                 match self.known[j as usize * self.columns + i as usize] {

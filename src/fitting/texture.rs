@@ -96,7 +96,9 @@ fn unwrap_axis(reference: &[DVec3], y0: f64, h: f64) -> impl Fn(f64) -> DVec2 {
     }
     move |v: f64| {
         let x = (v * AXIS_BINS as f64 - 0.5).clamp(0.0, (AXIS_BINS - 1) as f64);
-        let b = (x.floor() as usize).min(AXIS_BINS - 2);
+        // x >= 0, where truncation is floor (a library call in the baseline
+        // x86-64 build).
+        let b = (x as usize).min(AXIS_BINS - 2);
         let t = x - b as f64;
         mean[b] * (1.0 - t) + mean[b + 1] * t
     }

@@ -141,7 +141,9 @@ pub fn sample_bilinear(image: &image::RgbaImage, p_in_image: [f64; 2]) -> [f64; 
     }
     let x = p_in_image[0].clamp(0.0, f64::from(w - 1));
     let y = p_in_image[1].clamp(0.0, f64::from(h - 1));
-    let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+    // Both are clamped to >= 0, where truncation is floor (and `floor` is a
+    // library call in the baseline x86-64 build).
+    let (x0, y0) = (x as u32, y as u32);
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
     let (fx, fy) = (x - f64::from(x0), y - f64::from(y0));
     let px = |xx, yy| image.get_pixel(xx, yy).0.map(f64::from);
