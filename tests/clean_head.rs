@@ -368,13 +368,7 @@ fn drags_whose_weights_face_crosses_are_fitted_again_holding_back_every_step() {
 /// 0.32 px).
 #[test]
 fn randomly_moved_landmarks_fit_clean_heads_that_meet_them() {
-    let mut seed = 12345u64;
-    let mut uniform = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut uniform = common::xorshift_uniform(12345);
     let (mut inner_sum, mut fits, mut held) = (0.0, 0, 0);
     for n in DEV {
         let (image, txt) = common::dev_caricature(n);

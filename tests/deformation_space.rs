@@ -83,13 +83,7 @@ fn extraction_recovers_a_random_blend() {
     let m = space.basis_len();
     // A deterministic pseudo-random sparse blend: a few identities and
     // expressions, rotation and scale weights drawn apart in +-[0.3, 1].
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = common::xorshift_uniform(0x2545_f491_4f6c_dd1d);
     let mut w_true = Weights::zeros(m);
     for l in [2usize, 11, 30, 76, 80, 90] {
         let sign = if next() < 0.5 { -1.0 } else { 1.0 };

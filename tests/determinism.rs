@@ -168,8 +168,9 @@ fn the_kept_gram_table_changes_no_bit_and_a_damaged_one_is_rebuilt() {
     let built = FitPrecomputation::cached(space, dir.path());
     assert!(!old.exists() && other.exists());
     assert_eq!(fit(&built), without, "the table as built");
-    let path = GramTable::path(dir.path(), space, &built.silhouette);
-    assert!(GramTable::load(&path, space, &built.silhouette).is_some());
+    let key = caricature3d::fitting::gram_table::fingerprint(space, &built.silhouette);
+    let path = GramTable::path(dir.path(), key);
+    assert!(GramTable::load(&path, key, space, &built.silhouette).is_some());
     assert_eq!(
         fit(&FitPrecomputation::cached(space, dir.path())),
         without,
@@ -185,7 +186,7 @@ fn the_kept_gram_table_changes_no_bit_and_a_damaged_one_is_rebuilt() {
         b"C3DGRAMT".to_vec(),
     ] {
         std::fs::write(&path, &damaged).unwrap();
-        assert!(GramTable::load(&path, space, &built.silhouette).is_none());
+        assert!(GramTable::load(&path, key, space, &built.silhouette).is_none());
         assert_eq!(fit(&FitPrecomputation::cached(space, dir.path())), without);
         assert_eq!(
             std::fs::read(&path).unwrap(),

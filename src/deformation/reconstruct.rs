@@ -70,7 +70,7 @@ impl ReconstructionPrecomputation {
                 factor.order()
             )));
         }
-        let anchor_weight = stiffness_triplets(vertex_count, w, anchor).1;
+        let anchor_weight = anchor_weight(&laplacian_diagonal(vertex_count, w));
         Ok(Self {
             vertex_count,
             anchor,
@@ -90,22 +90,35 @@ impl ReconstructionPrecomputation {
     }
 }
 
+/// The diagonal of `2 L` (shape n).
+fn laplacian_diagonal(vertex_count: usize, w: &EdgeWeights) -> Vec<f64> {
+    let mut diag = vec![0.0; vertex_count];
+    for (&[i, j], &c) in w.edges.iter().zip(&w.weights) {
+        diag[i as usize] += 2.0 * c;
+        diag[j as usize] += 2.0 * c;
+    }
+    diag
+}
+
+/// `mu`, the mean of `2 L`'s diagonal `diag`.
+fn anchor_weight(diag: &[f64]) -> f64 {
+    diag.iter().sum::<f64>() / diag.len().max(1) as f64
+}
+
 /// The lower triangle of `K = 2 L + mu e_a e_a^T` as triplets, and `mu`.
 fn stiffness_triplets(
     vertex_count: usize,
     w: &EdgeWeights,
     anchor: usize,
 ) -> (Vec<Triplet<usize, usize, f64>>, f64) {
-    let mut diag = vec![0.0; vertex_count];
+    let mut diag = laplacian_diagonal(vertex_count, w);
     let mut triplets = Vec::with_capacity(w.edges.len() + vertex_count);
     for (&[i, j], &c) in w.edges.iter().zip(&w.weights) {
-        diag[i as usize] += 2.0 * c;
-        diag[j as usize] += 2.0 * c;
         // Lower triangle only: row > col.
         let (r, col) = (i.max(j) as usize, i.min(j) as usize);
         triplets.push(Triplet::new(r, col, -2.0 * c));
     }
-    let anchor_weight = diag.iter().sum::<f64>() / vertex_count.max(1) as f64;
+    let anchor_weight = anchor_weight(&diag);
     diag[anchor] += anchor_weight;
     for (v, d) in diag.iter().enumerate() {
         triplets.push(Triplet::new(v, v, *d));

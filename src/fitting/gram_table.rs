@@ -66,7 +66,7 @@ impl GramTable {
         (fixed, rows)
     }
 
-    /// Computes every entry (on the two threads; about a second).
+    /// Computes every entry (on the two threads; about 0.3 s).
     pub fn build(
         space: &DeformationSpace,
         basis: &SpaceCorrectionBasis,
@@ -121,17 +121,16 @@ impl GramTable {
         at(a, b).or_else(|| at(b, a))
     }
 
-    /// The table's file in `dir`, named by a fingerprint of everything the
-    /// entries depend on (the reference, its Laplacian and anchor, the
-    /// landmark and candidate vertices, the kernel's tip, the version).
-    pub fn path(dir: &Path, space: &DeformationSpace, silhouette: &SilhouetteLines) -> PathBuf {
-        dir.join(format!("gram-{:016x}.bin", fingerprint(space, silhouette)))
+    /// The table's file in `dir`, named by its space's [`fingerprint`].
+    pub fn path(dir: &Path, fingerprint: u64) -> PathBuf {
+        dir.join(format!("gram-{fingerprint:016x}.bin"))
     }
 
-    /// Reads the table kept at `path`: `None` if it is missing, truncated,
-    /// corrupt or for other columns.
+    /// Reads the table kept at `path` for the space of `fingerprint`:
+    /// `None` if it is missing, truncated, corrupt or for other columns.
     pub fn load(
         path: &Path,
+        fingerprint: u64,
         space: &DeformationSpace,
         silhouette: &SilhouetteLines,
     ) -> Option<Self> {
@@ -141,7 +140,7 @@ impl GramTable {
             |k: usize| u64::from_le_bytes(head[8 + 8 * k..16 + 8 * k].try_into().expect("8 bytes"));
         if &head[..8] != MAGIC
             || word(0) != u64::from(TABLE_VERSION)
-            || word(1) != fingerprint(space, silhouette)
+            || word(1) != fingerprint
             || word(2) != hash_bytes(payload)
         {
             return None;
@@ -160,13 +159,9 @@ impl GramTable {
         Some(Self::from_parts(space.vertex_count(), fixed, rows, values))
     }
 
-    /// Writes the table to `path` (a temporary file renamed over it).
-    pub fn save(
-        &self,
-        path: &Path,
-        space: &DeformationSpace,
-        silhouette: &SilhouetteLines,
-    ) -> std::io::Result<()> {
+    /// Writes the table of the space of `fingerprint` to `path` (a
+    /// temporary file renamed over it).
+    pub fn save(&self, path: &Path, fingerprint: u64) -> std::io::Result<()> {
         let mut payload = Vec::with_capacity(8 * self.values.len());
         for v in &self.values {
             payload.extend_from_slice(&v.to_le_bytes());
@@ -174,7 +169,7 @@ impl GramTable {
         let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&u64::from(TABLE_VERSION).to_le_bytes());
-        out.extend_from_slice(&fingerprint(space, silhouette).to_le_bytes());
+        out.extend_from_slice(&fingerprint.to_le_bytes());
         out.extend_from_slice(&hash_bytes(&payload).to_le_bytes());
         out.extend_from_slice(&payload);
         if let Some(dir) = path.parent() {
@@ -192,12 +187,13 @@ impl GramTable {
         basis: &SpaceCorrectionBasis,
         silhouette: &SilhouetteLines,
     ) -> Self {
-        let path = Self::path(dir, space, silhouette);
-        if let Some(table) = Self::load(&path, space, silhouette) {
+        let key = fingerprint(space, silhouette);
+        let path = Self::path(dir, key);
+        if let Some(table) = Self::load(&path, key, space, silhouette) {
             return table;
         }
         let table = Self::build(space, basis, silhouette);
-        if table.save(&path, space, silhouette).is_ok() {
+        if table.save(&path, key).is_ok() {
             remove_other_versions(dir);
         }
         table
@@ -214,8 +210,10 @@ fn remove_other_versions(dir: &Path) {
     });
 }
 
-/// Everything the entries depend on, hashed.
-fn fingerprint(space: &DeformationSpace, silhouette: &SilhouetteLines) -> u64 {
+/// Everything the entries depend on, hashed: the reference, its
+/// Laplacian and anchor, the landmark and candidate vertices, the kernel's
+/// tip, the table's version.
+pub fn fingerprint(space: &DeformationSpace, silhouette: &SilhouetteLines) -> u64 {
     let mut h = Fnv64::new();
     let mut floats = Vec::new();
     for p in &space.reference().positions {

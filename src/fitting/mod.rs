@@ -72,10 +72,7 @@ pub struct FitPrecomputation {
 
 impl FitPrecomputation {
     pub fn new(space: &DeformationSpace) -> Self {
-        let silhouette = SilhouetteLines::new(
-            &space.reference().positions,
-            &space.landmark_sets().landmarks,
-        );
+        let silhouette = silhouette_lines(space);
         // K^-1 columns of the per-vertex Woodbury P'-step: solved on its
         // first use (the default P'-step does not need them).
         let green = GreenColumns::default();
@@ -92,14 +89,11 @@ impl FitPrecomputation {
 
     /// [`Self::new`] with the space correction's Gram entries read from
     /// the [`gram_table::GramTable`] kept in `cache_dir` (built and kept
-    /// there on first use, about a second): a fresh process's first fit
-    /// then computes only the entries between jaw columns, with the same
+    /// there on first use, about 0.3 s): a fresh process's first fit then
+    /// computes only the entries between jaw columns, with the same
     /// results.
     pub fn cached(space: &DeformationSpace, cache_dir: &std::path::Path) -> Self {
-        let silhouette = SilhouetteLines::new(
-            &space.reference().positions,
-            &space.landmark_sets().landmarks,
-        );
+        let silhouette = silhouette_lines(space);
         let basis = space_correction::SpaceCorrectionBasis::new(space);
         let table = gram_table::GramTable::load_or_build(cache_dir, space, &basis, &silhouette);
         Self {
@@ -108,6 +102,14 @@ impl FitPrecomputation {
             space_basis: basis.with_table(table),
         }
     }
+}
+
+/// The jaw landmarks' silhouette lines on the space's reference.
+fn silhouette_lines(space: &DeformationSpace) -> SilhouetteLines {
+    SilhouetteLines::new(
+        &space.reference().positions,
+        &space.landmark_sets().landmarks,
+    )
 }
 
 /// Runs Algorithm 1. `landmarks` are image pixels (y down) of an image of

@@ -79,3 +79,14 @@ pub fn farthest_shown_vertex_cm(expected: &[glam::DVec3], shown: &[[f32; 3]]) ->
         .map(|(p, q)| p.distance(glam::DVec3::from_array(q.map(f64::from))))
         .fold(0.0, f64::max)
 }
+
+/// A deterministic stream of uniform numbers in [0, 1) from `seed`
+/// (xorshift64, the top 53 bits).
+pub fn xorshift_uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
