@@ -191,6 +191,48 @@ pub fn map_parts<P: Send, R: Send>(parts: Vec<P>, f: impl Fn(P) -> R + Sync) -> 
     })
 }
 
+/// `[f(p) for p in parts]`, in order, with the parts dealt round-robin to
+/// `threads` threads ([`map_parts`]: part k on thread `k % threads`, each
+/// thread's parts one after another). For work that is uneven along the
+/// parts (the rows of a texture where the face lies), many small parts
+/// dealt this way keep both cores busy where one half each would not.
+/// Each part's result depends on that part alone, so the result does not
+/// depend on `threads` or the scheduling.
+pub fn map_parts_dealt<P: Send, R: Send>(
+    parts: Vec<P>,
+    threads: usize,
+    f: impl Fn(P) -> R + Sync,
+) -> Vec<R> {
+    let count = parts.len();
+    let threads = threads.clamp(1, count.max(1));
+    let mut hands: Vec<Vec<P>> = (0..threads).map(|_| Vec::new()).collect();
+    for (k, p) in parts.into_iter().enumerate() {
+        hands[k % threads].push(p);
+    }
+    let f = &f;
+    let mut done: Vec<std::vec::IntoIter<R>> =
+        map_parts(hands, |hand| hand.into_iter().map(f).collect::<Vec<R>>())
+            .into_iter()
+            .map(Vec::into_iter)
+            .collect();
+    (0..count)
+        .map(|k| done[k % threads].next().expect("one result per part"))
+        .collect()
+}
+
+/// The threads a split pass may use: the machine's cores, at most 8 (asked
+/// once per process: the standard library reads the cgroup's quota files
+/// each time).
+pub fn pass_threads() -> usize {
+    static THREADS: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *THREADS.get_or_init(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+            .clamp(1, 8)
+    })
+}
+
 /// Removes the files in `dir` named `prefix*suffix` whose first `N` bytes
 /// `stale` calls stale (a cache written in another format, say); a file
 /// that is shorter, cannot be read or cannot be removed is left as it is.

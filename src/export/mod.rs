@@ -2,6 +2,7 @@
 //! .gltf with its .bin and image). Every file is written to a temporary file
 //! first and renamed into place, so a failed export leaves nothing behind.
 
+pub mod fixed_decimal;
 pub mod gltf;
 pub mod obj;
 

@@ -5,6 +5,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use super::fixed_decimal::push_fixed6;
 use super::{ExportError, ExportObject, FileSet, encode_png, sibling, texture_file_name};
 use crate::mesh::vertex_normals;
 
@@ -59,12 +60,10 @@ fn obj_and_mtl_text(objects: &[ExportObject], stem: &str) -> (String, Option<Str
         }
         let normals = vertex_normals(mesh.positions, mesh.triangles);
         text.push_str(&lines(mesh.positions.len(), |k, out| {
-            let p = mesh.positions[k];
-            let _ = writeln!(out, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+            push_floats(out, "v", &mesh.positions[k].to_array());
         }));
         text.push_str(&lines(normals.len(), |k, out| {
-            let n = normals[k];
-            let _ = writeln!(out, "vn {:.6} {:.6} {:.6}", n.x, n.y, n.z);
+            push_floats(out, "vn", &normals[k].to_array());
         }));
         let [r, g, b] = object.base_colour_srgb.map(|c| c as f64 / 255.0);
         let _ = write!(
@@ -74,8 +73,7 @@ fn obj_and_mtl_text(objects: &[ExportObject], stem: &str) -> (String, Option<Str
         );
         if let Some(tex) = &mesh.texture {
             text.push_str(&lines(tex.uv.len(), |k, out| {
-                let uv = tex.uv[k];
-                let _ = writeln!(out, "vt {:.6} {:.6}", uv[0], uv[1]);
+                push_floats(out, "vt", &tex.uv[k].map(f64::from));
             }));
             let _ = writeln!(text, "usemtl {}", object.material_name);
             text.push_str(&lines(mesh.triangles.len(), |k, out| {
@@ -102,6 +100,17 @@ fn obj_and_mtl_text(objects: &[ExportObject], stem: &str) -> (String, Option<Str
         v_base += mesh.positions.len();
     }
     (text, with_mtl.then_some(mtl))
+}
+
+/// `"{tag} {:.6} {:.6} ...\n"` of `values` ([`push_fixed6`]: the same
+/// text as `write!`'s, several times faster).
+fn push_floats(out: &mut String, tag: &str, values: &[f64]) {
+    out.push_str(tag);
+    for &v in values {
+        out.push(' ');
+        push_fixed6(out, v);
+    }
+    out.push('\n');
 }
 
 /// `line(k, out)` for `k` in `0..count`, in order: the two halves formatted

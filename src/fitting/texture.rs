@@ -172,6 +172,98 @@ fn round_to_u8(c: f64) -> u8 {
     (whole + up as u64).min(255) as u8
 }
 
+/// Rows per band of the bake's passes (the depth buffer's image rows, the
+/// texture's rows), dealt to the threads in turn.
+const BAND_ROWS: usize = 32;
+
+/// Per band of `band_rows` rows of a grid of `rows` rows, the triangles (in
+/// order) whose rows `[y0, y1]` (`ranges`, per triangle; `None`: not drawn)
+/// meet it.
+fn triangles_by_band(
+    ranges: impl Iterator<Item = Option<[usize; 2]>>,
+    rows: usize,
+    band_rows: usize,
+) -> Vec<Vec<u32>> {
+    let mut bands = vec![Vec::new(); rows.div_ceil(band_rows)];
+    for (t, range) in ranges.enumerate() {
+        if let Some([y0, y1]) = range.filter(|[y0, y1]| y0 <= y1 && *y0 < rows) {
+            for band in &mut bands[y0 / band_rows..=y1.min(rows - 1) / band_rows] {
+                band.push(t as u32);
+            }
+        }
+    }
+    bands
+}
+
+/// The depth buffer of the fitted head in image space (shape `iw x ih`,
+/// row-major; `depth` per vertex, larger nearer the viewer;
+/// `NEG_INFINITY` where no triangle covers a pixel's centre): per pixel the
+/// largest depth of the triangles (`proj`: the vertices in image pixels)
+/// covering its centre, in bands of rows dealt to `threads` threads (a
+/// maximum, so the same values however the work is split).
+fn depth_buffer(
+    triangles: &[[u32; 3]],
+    proj: &[DVec2],
+    depth: &[f64],
+    [iw, ih]: [usize; 2],
+    threads: usize,
+) -> Vec<f64> {
+    let mut zbuf = vec![f64::NEG_INFINITY; iw * ih];
+    if iw == 0 || ih == 0 {
+        return zbuf;
+    }
+    type Covered = (f64, [usize; 2], [usize; 2]);
+    let covered: Vec<Option<Covered>> = triangles
+        .iter()
+        .map(|t| {
+            let [pa, pb, pc] = t.map(|i| proj[i as usize]);
+            let area = edge(pa, pb, pc);
+            if area.abs() < 1e-12 {
+                return None;
+            }
+            let x0 = pa.x.min(pb.x).min(pc.x).floor().max(0.0) as usize;
+            let x1 = (pa.x.max(pb.x).max(pc.x).ceil() as isize).min(iw as isize - 1);
+            let y0 = pa.y.min(pb.y).min(pc.y).floor().max(0.0) as usize;
+            let y1 = (pa.y.max(pb.y).max(pc.y).ceil() as isize).min(ih as isize - 1);
+            (x1 >= 0 && y1 >= 0).then_some((area, [x0, x1 as usize], [y0, y1 as usize]))
+        })
+        .collect();
+    let by_band = triangles_by_band(covered.iter().map(|c| c.map(|c| c.2)), ih, BAND_ROWS);
+    let bands: Vec<_> = zbuf
+        .chunks_mut(BAND_ROWS * iw)
+        .zip(&by_band)
+        .enumerate()
+        .collect();
+    crate::util::map_parts_dealt(bands, threads, |(band, (zbuf, list))| {
+        let first_row = band * BAND_ROWS;
+        let last_row = first_row + zbuf.len() / iw - 1;
+        for &t in list {
+            let (area, [x0, x1], [y0, y1]) = covered[t as usize].expect("listed");
+            let [a, b, c] = triangles[t as usize].map(|i| i as usize);
+            let (pa, pb, pc) = (proj[a], proj[b], proj[c]);
+            for y in y0.max(first_row)..=y1.min(last_row) {
+                for x in x0..=x1 {
+                    let p = DVec2::from(pixel_centre(x as u32, y as u32));
+                    let (wa, wb, wc) = (
+                        edge(pb, pc, p) / area,
+                        edge(pc, pa, p) / area,
+                        edge(pa, pb, p) / area,
+                    );
+                    if wa < 0.0 || wb < 0.0 || wc < 0.0 {
+                        continue;
+                    }
+                    let d = wa * depth[a] + wb * depth[b] + wc * depth[c];
+                    let z = &mut zbuf[(y - first_row) * iw + x];
+                    if d > *z {
+                        *z = d;
+                    }
+                }
+            }
+        }
+    });
+    zbuf
+}
+
 /// Bakes the texture of `result` (its positions and camera) from `image`.
 /// Returns the per-vertex texture coordinates and the RGBA texture.
 pub fn bake_texture(
@@ -191,48 +283,20 @@ pub fn bake_texture(
         .map(|p| DVec2::from(cam.project(*p)))
         .collect();
     let depth: Vec<f64> = positions.iter().map(|p| p.dot(towards)).collect();
-    let mut zbuf = vec![f64::NEG_INFINITY; iw * ih];
-    for t in triangles {
-        let [a, b, c] = t.map(|i| i as usize);
-        let (pa, pb, pc) = (proj[a], proj[b], proj[c]);
-        let area = edge(pa, pb, pc);
-        if area.abs() < 1e-12 {
-            continue;
-        }
-        let x0 = pa.x.min(pb.x).min(pc.x).floor().max(0.0) as usize;
-        let x1 = (pa.x.max(pb.x).max(pc.x).ceil() as isize).min(iw as isize - 1);
-        let y0 = pa.y.min(pb.y).min(pc.y).floor().max(0.0) as usize;
-        let y1 = (pa.y.max(pb.y).max(pc.y).ceil() as isize).min(ih as isize - 1);
-        if x1 < 0 || y1 < 0 {
-            continue;
-        }
-        for y in y0..=y1 as usize {
-            for x in x0..=x1 as usize {
-                let p = DVec2::from(pixel_centre(x as u32, y as u32));
-                let (wa, wb, wc) = (
-                    edge(pb, pc, p) / area,
-                    edge(pc, pa, p) / area,
-                    edge(pa, pb, p) / area,
-                );
-                if wa < 0.0 || wb < 0.0 || wc < 0.0 {
-                    continue;
-                }
-                let d = wa * depth[a] + wb * depth[b] + wc * depth[c];
-                let z = &mut zbuf[y * iw + x];
-                if d > *z {
-                    *z = d;
-                }
-            }
-        }
-    }
+    let threads = crate::util::pass_threads();
+    // The drawing's background (above the brows the outline's forehead may
+    // reach past the drawn head: no colour from its plain ground there)
+    // beside the depth buffer.
+    let (zbuf, background) = crate::util::join(
+        "bake-background",
+        || depth_buffer(triangles, &proj, &depth, [iw, ih], threads),
+        || super::background::Background::of(image),
+    );
     let normals = vertex_normals(positions, triangles);
     let sample = |p: DVec2| sample_bilinear(image, [p.x, p.y]);
     let outline = face_outline(&result.projected_px);
     let feather = 0.03 * result.camera.scale * 18.0;
     let outline_weight = OutlineWeight::new(&outline, feather, [iw, ih]);
-    // Above the brows the outline's forehead may reach past the drawn head:
-    // no colour from the drawing's plain background there.
-    let background = super::background::Background::of(image);
     let brows = (17..27)
         .map(|k| DVec2::from(result.projected_px[k]))
         .sum::<DVec2>()
@@ -246,52 +310,59 @@ pub fn bake_texture(
     let depth_tol = 0.3; // cm: surface points this close behind the front surface count as seen
     let unseen = unseen_triangles(triangles, &normals, towards, &proj, &outline, tol);
     // Rasterise in texture space: per texel the visibility weight and colour,
-    // in bands of rows on named threads (`util::map_parts`). Each texel's
-    // result depends on the triangles alone, taken in order, so the texture
-    // does not depend on the number of bands.
-    let to_tex = |k: usize| {
-        DVec2::new(
-            uv[k][0] as f64 * size as f64,
-            (1.0 - uv[k][1] as f64) * size as f64,
-        )
-    };
-    let bands = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-        .clamp(1, 8);
-    let rows_per_band = size.div_ceil(bands);
-    let band_rows: Vec<std::ops::Range<usize>> = (0..bands)
-        .map(|b| (b * rows_per_band).min(size)..((b + 1) * rows_per_band).min(size))
-        .filter(|rows| !rows.is_empty())
+    // in bands of BAND_ROWS rows dealt to the threads (`util::map_parts_dealt`:
+    // the face covers a few of them, so two halves kept one core idle for
+    // a third of the bake). Each texel's result depends on the triangles
+    // alone, taken in order, so the texture does not depend on the bands.
+    let uv_in_texels: Vec<DVec2> = uv
+        .iter()
+        .map(|t| DVec2::new(t[0] as f64 * size as f64, (1.0 - t[1] as f64) * size as f64))
         .collect();
-    let baked = crate::util::map_parts(band_rows, |rows| {
-        let mut colour = vec![[0.0f64; 3]; rows.len() * size];
-        let mut weight = vec![-1.0f64; rows.len() * size];
-        for (t, _) in triangles
-            .iter()
-            .zip(&unseen)
-            .filter(|(_, unseen)| !**unseen)
-        {
+    // Per triangle drawn: its corners, its doubled signed area and the
+    // texels of its bounding box (columns, rows).
+    type Drawn = ([usize; 3], f64, [usize; 2], [usize; 2]);
+    let drawn: Vec<Option<Drawn>> = triangles
+        .iter()
+        .zip(&unseen)
+        .map(|(t, &unseen)| {
             let [a, b, c] = t.map(|i| i as usize);
-            let (ta, tb, tc) = (to_tex(a), to_tex(b), to_tex(c));
+            let (ta, tb, tc) = (uv_in_texels[a], uv_in_texels[b], uv_in_texels[c]);
             // Triangles across the seam at the back wrap around the texture:
             // they stay uniform fill.
-            if (ta.x - tb.x)
+            let across_seam = (ta.x - tb.x)
                 .abs()
                 .max((tb.x - tc.x).abs())
                 .max((ta.x - tc.x).abs())
-                > 0.5 * size as f64
-            {
-                continue;
-            }
+                > 0.5 * size as f64;
             let area = edge(ta, tb, tc);
-            if area.abs() < 1e-12 {
-                continue;
+            if unseen || across_seam || area.abs() < 1e-12 {
+                return None;
             }
             let x0 = ta.x.min(tb.x).min(tc.x).floor().max(0.0) as usize;
             let x1 = (ta.x.max(tb.x).max(tc.x).ceil() as usize).min(size - 1);
-            let y0 = (ta.y.min(tb.y).min(tc.y).floor().max(0.0) as usize).max(rows.start);
-            let y1 = (ta.y.max(tb.y).max(tc.y).ceil() as usize).min(rows.end - 1);
+            let y0 = ta.y.min(tb.y).min(tc.y).floor().max(0.0) as usize;
+            let y1 = (ta.y.max(tb.y).max(tc.y).ceil() as usize).min(size - 1);
+            (y0 <= y1).then_some(([a, b, c], area, [x0, x1], [y0, y1]))
+        })
+        .collect();
+    let by_band = triangles_by_band(drawn.iter().map(|d| d.map(|d| d.3)), size, BAND_ROWS);
+    let bands: Vec<(std::ops::Range<usize>, &[u32])> = by_band
+        .iter()
+        .enumerate()
+        .map(|(k, list)| {
+            (
+                k * BAND_ROWS..((k + 1) * BAND_ROWS).min(size),
+                list.as_slice(),
+            )
+        })
+        .collect();
+    let baked = crate::util::map_parts_dealt(bands, threads, |(rows, list)| {
+        let mut colour = vec![[0.0f64; 3]; rows.len() * size];
+        let mut weight = vec![-1.0f64; rows.len() * size];
+        for &t in list {
+            let ([a, b, c], area, [x0, x1], [y0, y1]) = drawn[t as usize].expect("listed");
+            let (ta, tb, tc) = (uv_in_texels[a], uv_in_texels[b], uv_in_texels[c]);
+            let (y0, y1) = (y0.max(rows.start), y1.min(rows.end - 1));
             for y in y0..=y1 {
                 for x in x0..=x1 {
                     let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
@@ -357,32 +428,36 @@ pub fn bake_texture(
     // mean: carried farther, the lips and cheeks tinted the whole neck.
     let carried = super::texture_fill::push_pull_fill(size, &runs, size / 32, fill);
     // Each band's texels blended with the fill into its rows of the
-    // texture, on the bands' threads again.
+    // texture, the bands dealt to the threads again.
     let mut tex = image::RgbaImage::new(TEXTURE_SIZE, TEXTURE_SIZE);
-    let mut rest: &mut [u8] = &mut tex;
-    let mut jobs = Vec::with_capacity(baked.len());
-    let mut first = 0;
-    for (colour, weight) in &baked {
-        let (rows, after) = std::mem::take(&mut rest).split_at_mut(weight.len() * 4);
-        rest = after;
-        jobs.push((rows, colour, weight, first));
-        first += weight.len();
-    }
-    crate::util::map_parts(jobs, |(rows, colour, weight, first)| {
-        let mut fill_row = None;
-        let texels = rows.chunks_exact_mut(4).zip(colour).zip(weight);
-        for (k, ((px, c), w)) in texels.enumerate() {
-            let (x, y) = ((first + k) % size, (first + k) / size);
-            if x == 0 {
-                fill_row = carried.as_ref().map(|f| (f, f.row(size, y)));
+    let jobs: Vec<_> = tex
+        .chunks_mut(BAND_ROWS * size * 4)
+        .zip(&baked)
+        .enumerate()
+        .map(|(band, (rows, (colour, weight)))| (rows, colour, weight, band * BAND_ROWS))
+        .collect();
+    crate::util::map_parts_dealt(jobs, threads, |(rows, colour, weight, first_row)| {
+        let lines = rows
+            .chunks_exact_mut(size * 4)
+            .zip(colour.chunks_exact(size))
+            .zip(weight.chunks_exact(size));
+        for (y, ((pixels, colour), weight)) in (first_row..).zip(lines) {
+            let fill_row = carried.as_ref().map(|f| (f, f.row(size, y)));
+            let texels = pixels.chunks_exact_mut(4).zip(colour).zip(weight);
+            for (x, ((px, c), w)) in texels.enumerate() {
+                let w = w.max(0.0);
+                let fill = match &fill_row {
+                    Some((f, row)) if w < 1.0 => f.at_row(size, x, row).map(|v| v as f64),
+                    _ => fill,
+                };
+                // Unseen (w = 0): `c w + fill (1 - w)` is the fill itself.
+                let c: [f64; 3] = if w == 0.0 {
+                    fill
+                } else {
+                    std::array::from_fn(|i| c[i] * w + fill[i] * (1.0 - w))
+                };
+                px.copy_from_slice(&[round_to_u8(c[0]), round_to_u8(c[1]), round_to_u8(c[2]), 255]);
             }
-            let w = w.max(0.0);
-            let fill = match &fill_row {
-                Some((f, row)) if w < 1.0 => f.at_row(size, x, row).map(|v| v as f64),
-                _ => fill,
-            };
-            let c: [f64; 3] = std::array::from_fn(|i| c[i] * w + fill[i] * (1.0 - w));
-            px.copy_from_slice(&[round_to_u8(c[0]), round_to_u8(c[1]), round_to_u8(c[2]), 255]);
         }
     });
     (uv, tex)

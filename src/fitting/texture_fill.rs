@@ -162,18 +162,22 @@ pub fn push_pull_fill(
     let cells = (size / CELL).max(1);
     let mut colour = vec![[0.0f32; 3]; cells * cells];
     let mut weight = vec![0.0f32; cells * cells];
-    let mut k = 0;
+    // Texel k = y size + x, counted along the runs (no division per texel).
+    let (mut k, mut x, mut y) = (0, 0, 0);
     for (colours, weights) in runs {
         for (c, w) in colours.iter().zip(weights.iter()) {
             if *w >= 1.0 && k < size * size {
-                let cell =
-                    ((k / size) / CELL).min(cells - 1) * cells + ((k % size) / CELL).min(cells - 1);
+                let cell = (y / CELL).min(cells - 1) * cells + (x / CELL).min(cells - 1);
                 for i in 0..3 {
                     colour[cell][i] += c[i] as f32;
                 }
                 weight[cell] += 1.0;
             }
             k += 1;
+            x += 1;
+            if x == size {
+                (x, y) = (0, y + 1);
+            }
         }
     }
     if k != size * size || !weight.iter().any(|&w| w > 0.0) {

@@ -35,9 +35,18 @@ pub fn pixel_centre(i: u32, j: u32) -> [f64; 2] {
 /// image).
 pub fn pixel_containing(p: [f64; 2]) -> [i64; 2] {
     [
-        (p[0] + CORNER_OFFSET_PX).floor() as i64,
-        (p[1] + CORNER_OFFSET_PX).floor() as i64,
+        floor_to_i64(p[0] + CORNER_OFFSET_PX),
+        floor_to_i64(p[1] + CORNER_OFFSET_PX),
     ]
+}
+
+/// `v.floor() as i64` (saturating, NaN to 0) without `floor`, a library
+/// call in the baseline x86-64 build (the texture bake asks it twice per
+/// texel): the truncation, one less where that lies above `v`.
+#[inline]
+pub fn floor_to_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t.saturating_sub(i64::from(t as f64 > v))
 }
 
 /// Names of the 68 iBUG landmarks, for display.
@@ -164,4 +173,39 @@ pub fn bounding_box(points: &[[f64; 2]]) -> [f64; 4] {
         b[3] = b[3].max(p[1]);
     }
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_to_i64;
+
+    #[test]
+    fn floor_to_i64_is_floor_then_the_cast() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            -1.5,
+            1e-300,
+            -1e-300,
+            4503599627370495.5,
+            -4503599627370495.5,
+            9.3e18,
+            -9.3e18,
+            -9223372036854775808.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for k in -2000..2000 {
+            let v = k as f64 * 0.25;
+            values.extend([v, v.next_up(), v.next_down()]);
+        }
+        for v in values {
+            assert_eq!(floor_to_i64(v), v.floor() as i64, "{v:e}");
+        }
+    }
 }
