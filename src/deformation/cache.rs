@@ -25,7 +25,7 @@ use crate::util::{Fnv64, hash_bytes, write_bytes_atomically};
 
 const MAGIC: &[u8; 8] = b"C3DSPACE";
 /// Bumped whenever the layout or the way the space is computed changes.
-pub const FORMAT_VERSION: u32 = 5;
+pub const FORMAT_VERSION: u32 = 6;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 64;
 /// Environment variable overriding the cache folder.

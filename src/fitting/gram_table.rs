@@ -35,7 +35,7 @@ pub struct GramTable {
 }
 
 /// Bumped whenever the entries or the file's layout change.
-const TABLE_VERSION: u32 = 1;
+const TABLE_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"C3DGRAMT";
 const HEADER_LEN: usize = 32;
 
