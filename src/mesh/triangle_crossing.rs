@@ -8,36 +8,46 @@
 //! current one; a pair is tested only in the cell that holds the low corner
 //! of its two bounding boxes' overlap, so each pair is tested once and no
 //! set of seen pairs is kept. The cells are split between two threads by
-//! their work (entries squared). On the head (19k triangles away from the
-//! lips) this takes 5-8 ms where a hashed grid with a seen-pair set took
-//! 50-130 ms (docs/fitting.md, "The reach limit").
+//! their work (entries squared). A candidate pair is tested exactly by
+//! each triangle's plane once ([`triangles_cross`]). On the head (19k
+//! triangles away from the lips) this takes 5-8 ms where a hashed grid
+//! with a seen-pair set took 50-130 ms (docs/fitting.md, "The reach
+//! limit"); 3.4 M instructions of its 40 M went to `floor` and nested
+//! iterators over each box's cells, and 3.6 M to six segment tests per
+//! candidate, each with its own plane (now 33.6 M in all).
 
 use glam::DVec3;
 
-/// Whether segment `p q` crosses triangle `a b c` (strictly inside both).
-fn segment_crosses_triangle(p: DVec3, q: DVec3, a: DVec3, b: DVec3, c: DVec3) -> bool {
+/// Whether an edge of `s` passes through triangle `t` (strictly inside
+/// both): for each edge `p q`, its ends on opposite sides of `t`'s plane
+/// and the point where it meets the plane inside `t`'s three edges. The
+/// plane's normal and the corners' signed distances to it are computed
+/// once for the three edges, in the same floating-point operations as per
+/// edge, so the answers are the same; a triangle wholly on one side of the
+/// plane (most candidates on a smooth surface) is done after them.
+fn edges_cross(s: [DVec3; 3], t: [DVec3; 3]) -> bool {
+    let [a, b, c] = t;
     let n = (b - a).cross(c - a);
-    let dp = n.dot(p - a);
-    let dq = n.dot(q - a);
-    if dp * dq >= 0.0 {
+    let d = s.map(|p| n.dot(p - a));
+    if (d[0] > 0.0 && d[1] > 0.0 && d[2] > 0.0) || (d[0] < 0.0 && d[1] < 0.0 && d[2] < 0.0) {
         return false;
     }
-    let x = p + (q - p) * (dp / (dp - dq));
-    let inside = |u: DVec3, v: DVec3| n.dot((v - u).cross(x - u)) > 0.0;
-    inside(a, b) && inside(b, c) && inside(c, a)
+    [(0, 1), (1, 2), (2, 0)].into_iter().any(|(i, j)| {
+        let (dp, dq) = (d[i], d[j]);
+        if dp * dq >= 0.0 {
+            return false;
+        }
+        let (p, q) = (s[i], s[j]);
+        let x = p + (q - p) * (dp / (dp - dq));
+        let inside = |u: DVec3, v: DVec3| n.dot((v - u).cross(x - u)) > 0.0;
+        inside(a, b) && inside(b, c) && inside(c, a)
+    })
 }
 
 /// Whether triangles `s` and `t` (corner positions) cross: an edge of
 /// either passes through the other.
 pub fn triangles_cross(s: [DVec3; 3], t: [DVec3; 3]) -> bool {
-    let [a, b, c] = s;
-    let [d, e, f] = t;
-    segment_crosses_triangle(a, b, d, e, f)
-        || segment_crosses_triangle(b, c, d, e, f)
-        || segment_crosses_triangle(c, a, d, e, f)
-        || segment_crosses_triangle(d, e, a, b, c)
-        || segment_crosses_triangle(e, f, a, b, c)
-        || segment_crosses_triangle(f, d, a, b, c)
+    edges_cross(s, t) || edges_cross(t, s)
 }
 
 /// A triangle (index into the kept ones) in a grid cell, with its box.
@@ -52,8 +62,17 @@ struct Entry {
 }
 
 impl Entry {
-    fn overlaps(&self, other: &Entry) -> bool {
-        (0..3).all(|a| self.lo[a] <= other.hi[a] && other.lo[a] <= self.hi[a])
+    /// Whether the boxes of `self` and `other` overlap, given that
+    /// `self.lo[0] <= other.lo[0] <= self.hi[0]` (a cell's entries are
+    /// scanned in the order of their low x, up to the first that starts
+    /// past `self`'s end): then they overlap in x, and the y and z tests
+    /// are left, all four without branches.
+    #[inline]
+    fn overlaps_after(&self, other: &Entry) -> bool {
+        (self.lo[1] <= other.hi[1])
+            & (other.lo[1] <= self.hi[1])
+            & (self.lo[2] <= other.hi[2])
+            & (other.lo[2] <= self.hi[2])
     }
 }
 
@@ -99,8 +118,11 @@ pub fn crossing_triangle_pairs(
         }
         cell *= 2.0;
     };
+    // The cell holding `p`: the quotients are >= 0 up to rounding, where
+    // truncation is floor (the library call `floor` was a tenth of the
+    // search's instructions), and a rounded -0.x clamps to 0 either way.
     let cell_of = |p: DVec3| {
-        let c = ((p - lo) / cell).floor();
+        let c = (p - lo) / cell;
         [
             (c.x.max(0.0) as usize).min(dims[0] - 1),
             (c.y.max(0.0) as usize).min(dims[1] - 1),
@@ -112,21 +134,23 @@ pub fn crossing_triangle_pairs(
         .iter()
         .map(|(a, b)| (cell_of(*a), cell_of(*b)))
         .collect();
-    let cells_of = |&(l, h): &([usize; 3], [usize; 3])| {
-        (l[2]..=h[2]).flat_map(move |z| {
-            (l[1]..=h[1]).flat_map(move |y| {
+    // `visit(cell)` for each cell of a span, x fastest (plain loops: the
+    // nested iterators were a tenth of the search's instructions).
+    let for_cells_of = |&(l, h): &([usize; 3], [usize; 3]), visit: &mut dyn FnMut(usize)| {
+        for z in l[2]..=h[2] {
+            for y in l[1]..=h[1] {
                 let row = (z * dims[1] + y) * dims[0];
-                (l[0]..=h[0]).map(move |x| row + x)
-            })
-        })
+                for x in l[0]..=h[0] {
+                    visit(row + x);
+                }
+            }
+        }
     };
     // Counting sort of (cell, kept triangle) entries.
     let cells = dims[0] * dims[1] * dims[2];
     let mut start = vec![0u32; cells + 1];
     for span in &spans {
-        for c in cells_of(span) {
-            start[c + 1] += 1;
-        }
+        for_cells_of(span, &mut |c| start[c + 1] += 1);
     }
     for c in 0..cells {
         start[c + 1] += start[c];
@@ -144,10 +168,10 @@ pub fn crossing_triangle_pairs(
             hi: b.1.as_vec3().to_array(),
             low_cell: span.0.map(|c| c as u16),
         };
-        for c in cells_of(span) {
+        for_cells_of(span, &mut |c| {
             entries[fill[c] as usize] = entry;
             fill[c] += 1;
-        }
+        });
     }
     // Each cell's entries by the low x of their boxes, so a pass over the
     // ones after an entry stops at the first that starts beyond its end.
@@ -194,7 +218,7 @@ pub fn crossing_triangle_pairs(
                 for eq in list[i + 1..].iter().take_while(|e| e.lo[0] <= ep.hi[0]) {
                     // Tested only in the cell of the overlap's low corner
                     // (`cell_of` is monotone on each axis).
-                    if !ep.overlaps(eq)
+                    if !ep.overlaps_after(eq)
                         || (0..3).any(|a| ep.low_cell[a].max(eq.low_cell[a]) != here[a])
                         || ep.vertices.iter().any(|v| eq.vertices.contains(v))
                     {
@@ -222,6 +246,63 @@ pub fn crossing_triangle_pairs(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Whether segment `p q` crosses triangle `a b c`, one segment at a
+    /// time (the test before `edges_cross` shared the plane between them).
+    fn segment_crosses_triangle(p: DVec3, q: DVec3, a: DVec3, b: DVec3, c: DVec3) -> bool {
+        let n = (b - a).cross(c - a);
+        let dp = n.dot(p - a);
+        let dq = n.dot(q - a);
+        if dp * dq >= 0.0 {
+            return false;
+        }
+        let x = p + (q - p) * (dp / (dp - dq));
+        let inside = |u: DVec3, v: DVec3| n.dot((v - u).cross(x - u)) > 0.0;
+        inside(a, b) && inside(b, c) && inside(c, a)
+    }
+
+    /// Random triangle pairs near each other, many of them crossing, some
+    /// with a corner in the other's plane or sharing a corner's position:
+    /// the shared-plane test answers as six separate segment tests do.
+    #[test]
+    fn the_shared_plane_test_answers_as_six_segment_tests() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut crossing, mut total) = (0, 0);
+        for round in 0..200_000 {
+            let mut point = || DVec3::new(uniform(), uniform(), uniform());
+            let s = [point(), point(), point()];
+            let mut t = [point(), point(), point()];
+            match round % 4 {
+                // A corner of t in s's plane.
+                1 => t[0] = s[0] * 0.3 + s[1] * 0.3 + s[2] * 0.4,
+                // A corner at the same position.
+                2 => t[1] = s[2],
+                // t flat in z, s through it.
+                3 => t.iter_mut().for_each(|p| p.z = 0.5),
+                _ => {}
+            }
+            let reference = {
+                let [a, b, c] = s;
+                let [d, e, f] = t;
+                segment_crosses_triangle(a, b, d, e, f)
+                    || segment_crosses_triangle(b, c, d, e, f)
+                    || segment_crosses_triangle(c, a, d, e, f)
+                    || segment_crosses_triangle(d, e, a, b, c)
+                    || segment_crosses_triangle(e, f, a, b, c)
+                    || segment_crosses_triangle(f, d, a, b, c)
+            };
+            assert_eq!(triangles_cross(s, t), reference, "{s:?} {t:?}");
+            crossing += usize::from(reference);
+            total += 1;
+        }
+        assert!(crossing > total / 20, "{crossing} of {total} cross");
+    }
 
     /// Every pair tested directly, for comparison.
     fn brute_force(positions: &[DVec3], triangles: &[[u32; 3]]) -> Vec<(usize, usize)> {
