@@ -14,7 +14,8 @@
 //! with a seen-pair set took 50-130 ms (docs/fitting.md, "The reach
 //! limit"); 3.4 M instructions of its 40 M went to `floor` and nested
 //! iterators over each box's cells, and 3.6 M to six segment tests per
-//! candidate, each with its own plane (now 33.6 M in all).
+//! candidate, each with its own plane (now 32.7 M in all, empty cells
+//! skipped before their coordinates are worked out).
 
 use glam::DVec3;
 
@@ -208,6 +209,9 @@ pub fn crossing_triangle_pairs(
         let mut pairs = Vec::new();
         for c in cells {
             let list = &entries[start[c] as usize..start[c + 1] as usize];
+            if list.len() < 2 {
+                continue;
+            }
             let here = [
                 c % dims[0],
                 (c / dims[0]) % dims[1],
