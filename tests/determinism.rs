@@ -163,8 +163,9 @@ fn the_kept_gram_table_changes_no_bit_and_a_damaged_one_is_rebuilt() {
     };
     let old = dir.path().join("gram-0000000000000001.bin");
     let other = dir.path().join("gram-0000000000000002.bin");
-    std::fs::write(&old, table_of(0, 1)).unwrap();
-    std::fs::write(&other, table_of(1, 2)).unwrap();
+    let version = u64::from(caricature3d::fitting::gram_table::TABLE_VERSION);
+    std::fs::write(&old, table_of(version - 1, 1)).unwrap();
+    std::fs::write(&other, table_of(version, 2)).unwrap();
     let built = FitPrecomputation::cached(space, dir.path());
     assert!(!old.exists() && other.exists());
     assert_eq!(fit(&built), without, "the table as built");

@@ -34,8 +34,9 @@ pub struct GramTable {
     fixed_of_vertex: Vec<u32>,
 }
 
-/// Bumped whenever the entries or the file's layout change.
-const TABLE_VERSION: u32 = 2;
+/// Bumped whenever the entries or the file's layout change (2: the
+/// checksum became XXH64).
+pub const TABLE_VERSION: u32 = 2;
 const MAGIC: &[u8; 8] = b"C3DGRAMT";
 const HEADER_LEN: usize = 32;
 
