@@ -195,6 +195,21 @@ fn triangles_by_band(
     bands
 }
 
+/// The pixels of a `w x h` grid (pixel `x` spanning `[x, x + 1)`) that
+/// the bounding box of `corners` (grid units) touches, as inclusive column
+/// and row ranges `([x0, x1], [y0, y1])`, clipped to the grid; `None` where
+/// the box lies wholly left of or above it (a range may still be empty,
+/// `x0 > x1`, where it lies right of or below it).
+fn pixel_box(corners: [DVec2; 3], [w, h]: [usize; 2]) -> Option<([usize; 2], [usize; 2])> {
+    let [a, b, c] = corners;
+    let (lo, hi) = (a.min(b).min(c), a.max(b).max(c));
+    let x0 = lo.x.floor().max(0.0) as usize;
+    let x1 = (hi.x.ceil() as isize).min(w as isize - 1);
+    let y0 = lo.y.floor().max(0.0) as usize;
+    let y1 = (hi.y.ceil() as isize).min(h as isize - 1);
+    (x1 >= 0 && y1 >= 0).then_some(([x0, x1 as usize], [y0, y1 as usize]))
+}
+
 /// The depth buffer of the fitted head in image space (shape `iw x ih`,
 /// row-major; `depth` per vertex, larger nearer the viewer;
 /// `NEG_INFINITY` where no triangle covers a pixel's centre): per pixel the
@@ -221,11 +236,7 @@ fn depth_buffer(
             if area.abs() < 1e-12 {
                 return None;
             }
-            let x0 = pa.x.min(pb.x).min(pc.x).floor().max(0.0) as usize;
-            let x1 = (pa.x.max(pb.x).max(pc.x).ceil() as isize).min(iw as isize - 1);
-            let y0 = pa.y.min(pb.y).min(pc.y).floor().max(0.0) as usize;
-            let y1 = (pa.y.max(pb.y).max(pc.y).ceil() as isize).min(ih as isize - 1);
-            (x1 >= 0 && y1 >= 0).then_some((area, [x0, x1 as usize], [y0, y1 as usize]))
+            pixel_box([pa, pb, pc], [iw, ih]).map(|(columns, rows)| (area, columns, rows))
         })
         .collect();
     let by_band = triangles_by_band(covered.iter().map(|c| c.map(|c| c.2)), ih, BAND_ROWS);
@@ -338,11 +349,8 @@ pub fn bake_texture(
             if unseen || across_seam || area.abs() < 1e-12 {
                 return None;
             }
-            let x0 = ta.x.min(tb.x).min(tc.x).floor().max(0.0) as usize;
-            let x1 = (ta.x.max(tb.x).max(tc.x).ceil() as usize).min(size - 1);
-            let y0 = ta.y.min(tb.y).min(tc.y).floor().max(0.0) as usize;
-            let y1 = (ta.y.max(tb.y).max(tc.y).ceil() as usize).min(size - 1);
-            (y0 <= y1).then_some(([a, b, c], area, [x0, x1], [y0, y1]))
+            pixel_box([ta, tb, tc], [size, size])
+                .map(|(columns, rows)| ([a, b, c], area, columns, rows))
         })
         .collect();
     let by_band = triangles_by_band(drawn.iter().map(|d| d.map(|d| d.3)), size, BAND_ROWS);
