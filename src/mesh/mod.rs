@@ -186,9 +186,23 @@ pub fn near_lips(
         .iter()
         .map(|&v| positions[v as usize])
         .collect();
+    // A point outside the lips' bounding box grown by 1.1 times the radius
+    // is farther than the radius from every lip vertex on some axis alone,
+    // with a margin rounding cannot cross: the distances are computed only
+    // inside it (most of the head is outside, and a check calls this once).
+    let reach = DVec3::splat(1.1 * radius2.sqrt());
+    let (lo, hi) = lips.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), q| (lo.min(*q), hi.max(*q)),
+    );
+    let (lo, hi) = (lo - reach, hi + reach);
     positions
         .iter()
-        .map(|p| lips.iter().any(|q| p.distance_squared(*q) < radius2))
+        .map(|p| {
+            p.cmpge(lo).all()
+                && p.cmple(hi).all()
+                && lips.iter().any(|q| p.distance_squared(*q) < radius2)
+        })
         .collect()
 }
 
@@ -297,4 +311,48 @@ pub fn facing_vertex_pairs(
     pairs.sort_unstable();
     pairs.dedup();
     pairs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The lips' box is only a shortcut: random points about a lip-shaped
+    /// ring, many of them near the radius, are near the lips exactly where
+    /// some lip vertex is closer than the radius.
+    #[test]
+    fn near_lips_is_the_distance_test() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut positions: Vec<DVec3> = (0..20)
+            .map(|k| {
+                let a = k as f64 / 20.0 * std::f64::consts::TAU;
+                DVec3::new(3.0 * a.cos(), 1.2 * a.sin(), 0.3 * a.cos() * a.cos())
+            })
+            .collect();
+        for _ in 0..50_000 {
+            positions.push(DVec3::new(
+                10.0 * uniform() - 5.0,
+                6.0 * uniform() - 3.0,
+                4.0 * uniform() - 2.0,
+            ));
+        }
+        positions.push(DVec3::splat(f64::NAN));
+        let lips: Vec<u32> = (0..20).collect();
+        let width = positions[0].distance(positions[10]);
+        let radius2 = (0.25 * width).powi(2);
+        let near = near_lips(&positions, &lips, [0, 10], 0.25);
+        let expected: Vec<bool> = positions
+            .iter()
+            .map(|p| lips.iter().any(|&q| p.distance_squared(positions[q as usize]) < radius2))
+            .collect();
+        assert_eq!(near, expected);
+        let count = near.iter().filter(|&&n| n).count();
+        assert!(count > 1000 && count < 40_000, "{count} near");
+    }
 }
