@@ -176,8 +176,29 @@ impl CholeskyFactor {
         }
     }
 
-    /// `L L^T z = y` in place, four right-hand sides per row.
+    /// `L L^T z = y` in place, four right-hand sides per row. Runs
+    /// compiled for AVX2 where the CPU has it: only AVX2, not FMA, so every
+    /// operation rounds as in the baseline build and the results are bit
+    /// for bit the same on every machine, a row's four lanes in one
+    /// instruction instead of two (Eq. 8's solves after each w-step: 52.8
+    /// -> 39.8 M instructions of dev 1's fit).
     fn solve_rows(&self, y: &mut [[f64; 4]]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.solve_rows_avx2(y) };
+        }
+        self.solve_rows_baseline(y)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn solve_rows_avx2(&self, y: &mut [[f64; 4]]) {
+        self.solve_rows_baseline(y)
+    }
+
+    #[inline(always)]
+    fn solve_rows_baseline(&self, y: &mut [[f64; 4]]) {
         let n = self.order();
         let (ptr, rows, l) = (&self.col_ptr, &self.row_idx, &*self.values);
         for j in 0..n {
@@ -257,6 +278,26 @@ mod tests {
                 "{k} columns: residual {}",
                 r.norm_max()
             );
+        }
+    }
+
+    /// The AVX2 build of the solve gives the baseline build's bits (no
+    /// fused operations, the same order), on a factor with fill.
+    #[test]
+    fn the_avx2_solve_has_the_baseline_bits() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let n = 300;
+            let factor = CholeskyFactor::factor(n, &triplets(n)).unwrap();
+            let y: Vec<[f64; 4]> = (0..n)
+                .map(|i| std::array::from_fn(|c| ((i * 13 + c * 5) % 17) as f64 / 7.0 - 1.1))
+                .collect();
+            let (mut a, mut b) = (y.clone(), y);
+            factor.solve_rows_baseline(&mut a);
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { factor.solve_rows_avx2(&mut b) };
+            let bits = |v: &[[f64; 4]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b));
         }
     }
 

@@ -349,7 +349,10 @@ mod tests {
         let near = near_lips(&positions, &lips, [0, 10], 0.25);
         let expected: Vec<bool> = positions
             .iter()
-            .map(|p| lips.iter().any(|&q| p.distance_squared(positions[q as usize]) < radius2))
+            .map(|p| {
+                lips.iter()
+                    .any(|&q| p.distance_squared(positions[q as usize]) < radius2)
+            })
             .collect();
         assert_eq!(near, expected);
         let count = near.iter().filter(|&&n| n).count();
