@@ -311,6 +311,26 @@ pub fn remove_stale_files<const N: usize>(
     }
 }
 
+/// For tests: a xorshift64 stream from `seed` (nonzero), each call the
+/// next state.
+#[cfg(test)]
+pub(crate) fn xorshift64(seed: u64) -> impl FnMut() -> u64 {
+    let mut state = seed;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    }
+}
+
+/// For tests: uniform values in [0, 1) from [`xorshift64`]'s high 53 bits.
+#[cfg(test)]
+pub(crate) fn uniform_stream(seed: u64) -> impl FnMut() -> f64 {
+    let mut next = xorshift64(seed);
+    move || (next() >> 11) as f64 / (1u64 << 53) as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::{map_parts_dealt, on_one_thread};

@@ -101,11 +101,9 @@ mod tests {
             assert_eq!(fast(x), format!("{x:.6}"), "{x:e}");
         }
         // Random values across every magnitude the fast path takes.
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = crate::util::xorshift64(0x9e37_79b9_7f4a_7c15);
         for _ in 0..400_000 {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = next();
             let mantissa = (state >> 11) as f64 / (1u64 << 53) as f64;
             let exponent = (state % 48) as i32 - 30;
             let sign = if state & 1 == 0 { 1.0 } else { -1.0 };

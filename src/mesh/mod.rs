@@ -322,13 +322,7 @@ mod tests {
     /// some lip vertex is closer than the radius.
     #[test]
     fn near_lips_is_the_distance_test() {
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut uniform = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = crate::util::uniform_stream(0x9e37_79b9_7f4a_7c15u64);
         let mut positions: Vec<DVec3> = (0..20)
             .map(|k| {
                 let a = k as f64 / 20.0 * std::f64::consts::TAU;

@@ -274,13 +274,7 @@ mod tests {
     /// the shared-plane test answers as six separate segment tests do.
     #[test]
     fn the_shared_plane_test_answers_as_six_segment_tests() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut uniform = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut uniform = crate::util::uniform_stream(0x2545_f491_4f6c_dd1du64);
         let (mut crossing, mut total) = (0, 0);
         for round in 0..200_000 {
             let mut point = || DVec3::new(uniform(), uniform(), uniform());
