@@ -180,8 +180,8 @@ impl CholeskyFactor {
     /// compiled for AVX2 where the CPU has it: only AVX2, not FMA, so every
     /// operation rounds as in the baseline build and the results are bit
     /// for bit the same on every machine, a row's four lanes in one
-    /// instruction instead of two (Eq. 8's solves after each w-step: 52.8
-    /// -> 39.8 M instructions of dev 1's fit).
+    /// instruction instead of two (Eq. 8's solves in dev 1's fit: 43.5 ->
+    /// 33.0 M instructions).
     fn solve_rows(&self, y: &mut [[f64; 4]]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {

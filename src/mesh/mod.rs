@@ -181,7 +181,8 @@ pub fn near_lips(
     fraction: f64,
 ) -> Vec<bool> {
     let width = positions[mouth_corners[0] as usize].distance(positions[mouth_corners[1] as usize]);
-    let radius2 = (fraction * width).powi(2);
+    let radius = fraction * width;
+    let radius2 = radius.powi(2);
     let lips: Vec<DVec3> = lip_vertices
         .iter()
         .map(|&v| positions[v as usize])
@@ -190,7 +191,7 @@ pub fn near_lips(
     // is farther than the radius from every lip vertex on some axis alone,
     // with a margin rounding cannot cross: the distances are computed only
     // inside it (most of the head is outside, and a check calls this once).
-    let reach = DVec3::splat(1.1 * radius2.sqrt());
+    let reach = DVec3::splat(1.1 * radius);
     let (lo, hi) = lips.iter().fold(
         (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
         |(lo, hi), q| (lo.min(*q), hi.max(*q)),
