@@ -305,3 +305,76 @@ fn the_editors_glb_export_carries_parts_and_expressions_as_fit_writes_them() {
         assert!(text.contains(needle), "no {needle} in the editor's GLB");
     }
 }
+
+/// A drag's previews (one iteration, no w-step) end at the weights they
+/// started from, so the worker makes the warm start once, after the fit
+/// that moved the weights, and every preview starts from it: each preview
+/// is exactly the fit from that start, and no blend and reconstruction
+/// (about 15 ms) runs between the drag's changes.
+#[test]
+fn a_drags_previews_share_one_warm_start() {
+    use caricature3d::app::solve_sync::DRAG_ITERATIONS;
+    use caricature3d::fitting::{FitPrecomputation, FitStart, fit_from};
+
+    let (image, landmark_file) = common::dev_caricature(1);
+    let size = {
+        let i = image::open(&image).unwrap();
+        [i.width(), i.height()]
+    };
+    let landmarks = Landmarks::read(&landmark_file).unwrap();
+    let space = common::shared_space();
+    let mut worker = SolverWorker::spawn(SpaceSource::Loaded(space.clone()), || {});
+    let first = request(&mut worker, &landmarks, size, SolveKind::Final);
+    let fitted = meshes_until(&mut worker, first).pop().unwrap();
+    let start = Instant::now();
+    while worker.warm_starts_made() < 1 {
+        assert!(start.elapsed() < Duration::from_secs(30), "no warm start");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let settings = FitSettings {
+        iterations: DRAG_ITERATIONS,
+        ..FitSettings::default()
+    };
+    let mut moved = landmarks.clone();
+    let mut previews = Vec::new();
+    for _ in 0..4 {
+        moved.points[48][0] += 2.0;
+        let id = worker.next_request_id();
+        worker.request_solve(SolveRequest {
+            id,
+            landmarks: moved.clone(),
+            image_size: size,
+            settings: settings.clone(),
+            exaggeration: 1.0,
+            kind: SolveKind::Preview,
+            image: None,
+            changed_at: Instant::now(),
+        });
+        let mesh = meshes_until(&mut worker, id).pop().unwrap();
+        assert_eq!(mesh.id, id);
+        previews.push((moved.clone(), mesh));
+    }
+    assert_eq!(worker.warm_starts_made(), 1, "a preview remade the start");
+    let warm = FitStart::warm(&space, &fitted.fit.weights).unwrap();
+    let pre = FitPrecomputation::new(&space);
+    for (marks, mesh) in &previews {
+        assert!(mesh.fit.weights.same_bits(&fitted.fit.weights));
+        let expected =
+            fit_from(&space, &pre, marks, size, &settings, Some(&warm), &|| false).unwrap();
+        assert!(
+            expected.positions == mesh.fit.positions,
+            "a preview differs"
+        );
+    }
+    // A final fit moves the weights: the next drag gets a new start.
+    let end = request(&mut worker, &moved, size, SolveKind::Final);
+    meshes_until(&mut worker, end);
+    let start = Instant::now();
+    while worker.warm_starts_made() < 2 {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no new warm start"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}

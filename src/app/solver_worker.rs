@@ -43,7 +43,7 @@ mod messages;
 mod solve;
 mod worker_loop;
 
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -82,6 +82,7 @@ pub struct SolverWorker {
     in_flight: Arc<Mutex<Option<u64>>>,
     /// Test hook: the next fit panics inside [`fit`].
     panic_next_fit: Arc<AtomicBool>,
+    warm_starts_made: Arc<AtomicUsize>,
     thread: Option<JoinHandle<()>>,
 }
 
@@ -93,10 +94,12 @@ impl SolverWorker {
         let newest_id = Arc::new(AtomicU64::new(0));
         let in_flight = Arc::new(Mutex::new(None));
         let panic_next_fit = Arc::new(AtomicBool::new(false));
+        let warm_starts_made = Arc::new(AtomicUsize::new(0));
         let thread = {
             let newest_id = newest_id.clone();
             let in_flight = in_flight.clone();
             let panic_next_fit = panic_next_fit.clone();
+            let warm_starts_made = warm_starts_made.clone();
             std::thread::Builder::new()
                 .name("solver".into())
                 .spawn(move || {
@@ -111,6 +114,7 @@ impl SolverWorker {
                             newest_id: &newest_id,
                             in_flight: &in_flight,
                             panic_next_fit: &panic_next_fit,
+                            warm_starts_made: &warm_starts_made,
                         },
                     )
                 })
@@ -127,8 +131,16 @@ impl SolverWorker {
             newest_answered: 0,
             in_flight,
             panic_next_fit,
+            warm_starts_made,
             thread: Some(thread),
         }
+    }
+
+    /// How many warm starts the worker has made so far (each a blend and a
+    /// reconstruction, about 15 ms): one after a fit that moved the
+    /// weights; a drag's previews, which keep them, reuse it.
+    pub fn warm_starts_made(&self) -> usize {
+        self.warm_starts_made.load(Ordering::SeqCst)
     }
 
     /// Test hook: makes the next fit panic inside [`fit`] (at its first

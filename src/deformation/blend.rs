@@ -47,6 +47,20 @@ impl Weights {
             scale: theta[m..].to_vec(),
         }
     }
+    /// The same numbers bit for bit (`==` would also match `0.0` with
+    /// `-0.0`): whatever is computed from one is computed from the other.
+    pub fn same_bits(&self, other: &Self) -> bool {
+        let bits = |w: &Self| -> Vec<u64> {
+            w.rotation
+                .iter()
+                .chain(&w.scale)
+                .map(|x| x.to_bits())
+                .collect()
+        };
+        self.len() == other.len()
+            && self.scale.len() == other.scale.len()
+            && bits(self) == bits(other)
+    }
 }
 
 /// A symmetric 3x3 matrix from its six entries `(xx, yy, zz, xy, xz, yz)`.

@@ -127,7 +127,7 @@ pub(super) fn solve(state: &mut State, request: SolveRequest, shared: &Shared<'_
     let result = match request.kind {
         SolveKind::Preview => {
             // Prepared while the worker waited, or now if it had no time.
-            prepare_warm_start(state);
+            prepare_warm_start(state, shared);
             let start = match &state.warm_start {
                 Some(WarmStart::Ready(s)) => Some(s),
                 _ => None,
@@ -161,7 +161,17 @@ pub(super) fn solve(state: &mut State, request: SolveRequest, shared: &Shared<'_
             };
         }
     };
-    state.warm_start = Some(WarmStart::Owed(fit.weights.clone()));
+    // A fit that ran no w-step (a drag's one-iteration preview) ends at the
+    // weights it started from: the prepared start is still the next one's,
+    // so the worker does not blend and reconstruct it again (15 ms) while
+    // the next change waits.
+    let start_holds = matches!(
+        &state.warm_start,
+        Some(WarmStart::Ready(s)) if s.weights().same_bits(&fit.weights)
+    );
+    if !start_holds {
+        state.warm_start = Some(WarmStart::Owed(fit.weights.clone()));
+    }
     // Cut short by newer landmarks (a fit that finished its last iteration
     // as they came is whole).
     let stopped = fit.stopped();

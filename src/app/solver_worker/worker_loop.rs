@@ -4,7 +4,7 @@
 //! state restarted.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::atomic::{AtomicBool, AtomicU64};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -97,6 +97,8 @@ pub(super) struct Shared<'a> {
     pub(super) newest_id: &'a AtomicU64,
     pub(super) in_flight: &'a Mutex<Option<u64>>,
     pub(super) panic_next_fit: &'a AtomicBool,
+    /// Warm starts made (each a blend and a reconstruction).
+    pub(super) warm_starts_made: &'a AtomicUsize,
 }
 
 /// The newest solve, other commands in order.
@@ -236,7 +238,7 @@ pub(super) fn run(
             }
             // The mesh is out: prepare the next drag's start now rather than
             // on its request.
-            if let Err(message) = guarded(&mut state, prepare_warm_start)
+            if let Err(message) = guarded(&mut state, |state| prepare_warm_start(state, shared))
                 && !events.send(WorkerEvent::SolveFailed { id, message })
             {
                 return;
@@ -270,9 +272,10 @@ pub(super) enum WarmStart {
 /// Prepares an owed warm start (the blend and reconstruction a warm fit
 /// begins with). A start that cannot be made is dropped: the next preview
 /// then fits from `w = 0`.
-pub(super) fn prepare_warm_start(state: &mut State) {
+pub(super) fn prepare_warm_start(state: &mut State, shared: &Shared<'_>) {
     if let Some(WarmStart::Owed(w)) = &state.warm_start {
         state.warm_start = FitStart::warm(&state.space, w).ok().map(WarmStart::Ready);
+        shared.warm_starts_made.fetch_add(1, Ordering::SeqCst);
     }
 }
 
