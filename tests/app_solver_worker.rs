@@ -20,12 +20,22 @@ fn request(
     size: [u32; 2],
     kind: SolveKind,
 ) -> u64 {
+    request_with(worker, landmarks, size, kind, FitSettings::default())
+}
+
+fn request_with(
+    worker: &mut SolverWorker,
+    landmarks: &Landmarks,
+    size: [u32; 2],
+    kind: SolveKind,
+    settings: FitSettings,
+) -> u64 {
     let id = worker.next_request_id();
     worker.request_solve(SolveRequest {
         id,
         landmarks: landmarks.clone(),
         image_size: size,
-        settings: FitSettings::default(),
+        settings,
         exaggeration: 1.0,
         kind,
         image: None,
@@ -76,14 +86,19 @@ fn meshes_until(worker: &mut SolverWorker, id: u64) -> Vec<SolvedMesh> {
     }
 }
 
+/// Dev caricature `k`'s landmarks and image size.
+fn dev_landmarks_and_size(k: u32) -> (Landmarks, [u32; 2]) {
+    let (image, landmark_file) = common::dev_caricature(k);
+    let i = image::open(&image).unwrap();
+    (
+        Landmarks::read(&landmark_file).unwrap(),
+        [i.width(), i.height()],
+    )
+}
+
 #[test]
 fn the_latest_request_wins_and_a_running_fit_stops_for_newer_landmarks() {
-    let (image, landmark_file) = common::dev_caricature(1);
-    let size = {
-        let i = image::open(&image).unwrap();
-        [i.width(), i.height()]
-    };
-    let landmarks = Landmarks::read(&landmark_file).unwrap();
+    let (landmarks, size) = dev_landmarks_and_size(1);
     let repaints = Arc::new(AtomicUsize::new(0));
     let counter = repaints.clone();
     let names = Arc::new(std::sync::Mutex::new(Vec::new()));
@@ -316,12 +331,7 @@ fn a_drags_previews_share_one_warm_start() {
     use caricature3d::app::solve_sync::DRAG_ITERATIONS;
     use caricature3d::fitting::{FitPrecomputation, FitStart, fit_from};
 
-    let (image, landmark_file) = common::dev_caricature(1);
-    let size = {
-        let i = image::open(&image).unwrap();
-        [i.width(), i.height()]
-    };
-    let landmarks = Landmarks::read(&landmark_file).unwrap();
+    let (landmarks, size) = dev_landmarks_and_size(1);
     let space = common::shared_space();
     let mut worker = SolverWorker::spawn(SpaceSource::Loaded(space.clone()), || {});
     let first = request(&mut worker, &landmarks, size, SolveKind::Final);
@@ -339,17 +349,13 @@ fn a_drags_previews_share_one_warm_start() {
     let mut previews = Vec::new();
     for _ in 0..4 {
         moved.points[48][0] += 2.0;
-        let id = worker.next_request_id();
-        worker.request_solve(SolveRequest {
-            id,
-            landmarks: moved.clone(),
-            image_size: size,
-            settings: settings.clone(),
-            exaggeration: 1.0,
-            kind: SolveKind::Preview,
-            image: None,
-            changed_at: Instant::now(),
-        });
+        let id = request_with(
+            &mut worker,
+            &moved,
+            size,
+            SolveKind::Preview,
+            settings.clone(),
+        );
         let mesh = meshes_until(&mut worker, id).pop().unwrap();
         assert_eq!(mesh.id, id);
         previews.push((moved.clone(), mesh));
