@@ -15,6 +15,9 @@
 //!   from `w = 0` with the full settings, exactly what `caricature3d fit`
 //!   writes, shown with the export's objects and baked textures. A final fit
 //!   stopped by newer landmarks comes back marked `stopped`, as a preview.
+//! - A preview's start (the blend and reconstruction of the last fit's
+//!   weights) is made while the worker waits, after a fit that moved the
+//!   weights; a drag's previews keep the weights, so they share one start.
 //! - A fit is never stopped before its first P'-step
 //!   ([`crate::fitting::StopToken`]), so a continuous drag still gets a mesh
 //!   per solve.
