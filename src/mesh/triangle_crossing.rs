@@ -3,9 +3,9 @@
 //! triangles" in the docs, the tests and the fit's reach limit.
 //!
 //! Candidates come from a dense uniform grid (cells twice the mean edge
-//! length) filled by counting sort, each cell's entries sorted by their
-//! boxes' low y so a scan stops at the first box that starts past the
-//! current one; a pair is tested only in the cell that holds the low corner
+//! length) filled by counting sort in the order of the boxes' low y, so
+//! each cell's entries are sorted by it and a scan stops at the first box
+//! that starts past the current one; a pair is tested only in the cell that holds the low corner
 //! of its two bounding boxes' overlap, so each pair is tested once and no
 //! set of seen pairs is kept. The cells are split between two threads by
 //! their work (entries squared). A candidate pair is tested exactly by
@@ -18,7 +18,8 @@
 //! skipped before their coordinates are worked out; 28.7 M with cells
 //! sorted by y and `near_lips` only near the lips). The candidate filter
 //! without branches took a check of dev 1's head from 6.6 to 4.7 ms on one
-//! thread.
+//! thread (28.7 -> 18.4 M instructions), and one sort of the boxes by y
+//! instead of one per cell to 16.1 M.
 
 use glam::DVec3;
 
@@ -88,6 +89,27 @@ impl Entry {
             |v: u32| (other.vertices[0] == v) | (other.vertices[1] == v) | (other.vertices[2] == v);
         has(a) | has(b) | has(c)
     }
+}
+
+/// The indices of `boxes` in the order of their low corners' y as f32 (the
+/// value the entries hold; `f32::total_cmp`'s order, ties by index).
+fn order_by_low_y(boxes: &[(DVec3, DVec3)]) -> Vec<usize> {
+    // f32 bits mapped to integers of the same order: negative values
+    // reversed, positive ones above them.
+    let key = |y: f32| {
+        let b = y.to_bits();
+        if b >> 31 == 1 { !b } else { b | 0x8000_0000 }
+    };
+    let mut keyed: Vec<u64> = boxes
+        .iter()
+        .enumerate()
+        .map(|(k, b)| (u64::from(key(b.0.y as f32)) << 32) | k as u64)
+        .collect();
+    keyed.sort_unstable();
+    keyed
+        .into_iter()
+        .map(|x| (x & 0xffff_ffff) as usize)
+        .collect()
 }
 
 /// Most grid cells the search allocates; a larger grid gets coarser cells.
@@ -172,9 +194,17 @@ pub fn crossing_triangle_pairs(
     // Each entry carries its box in f32, so a cell's candidates are read
     // from one run of memory; rounding is monotone, so the f32 overlap test
     // keeps every pair whose f64 boxes overlap.
+    // Each cell's entries by the low y of their boxes (y, the head's
+    // vertical axis, leaves fewer boxes overlapping along it than x or z:
+    // 0.9 M fewer instructions per check than x on dev 1, 13 and 44's
+    // heads; the cell's widest axis was worse than either), so a pass over the
+    // ones after an entry stops at the first that starts beyond its end: the
+    // boxes are put into their cells in that order, which the counting sort
+    // keeps in every cell (one sort of the boxes instead of one per cell).
     let mut fill = start.clone();
     let mut entries = vec![Entry::default(); start[cells] as usize];
-    for (k, (b, span)) in boxes.iter().zip(&spans).enumerate() {
+    for k in order_by_low_y(&boxes) {
+        let (b, span) = (&boxes[k], &spans[k]);
         let entry = Entry {
             triangle: kept[k] as u32,
             vertices: triangles[kept[k]],
@@ -187,18 +217,6 @@ pub fn crossing_triangle_pairs(
             fill[c] += 1;
         });
     }
-    // Each cell's entries by the low y of their boxes (y, the head's
-    // vertical axis, leaves fewer boxes overlapping along it than x or z:
-    // 0.9 M fewer instructions per check than x on dev 1, 13 and 44's
-    // heads; the cell's widest axis was worse than either), so a pass over the
-    // ones after an entry stops at the first that starts beyond its end.
-    let sort_cells = |cells: std::ops::Range<usize>, part: &mut [Entry]| {
-        let base = start[cells.start] as usize;
-        for c in cells {
-            let (a, b) = (start[c] as usize - base, start[c + 1] as usize - base);
-            part[a..b].sort_unstable_by(|p, q| p.lo[1].total_cmp(&q.lo[1]));
-        }
-    };
     // Two threads over halves of the work, the pairs within cells (one
     // thread inside `util::on_one_thread`); the sort of the pairs found
     // makes the result independent of the split.
@@ -213,14 +231,6 @@ pub fn crossing_triangle_pairs(
         })
         .collect();
     let middle = work_before.partition_point(|&w| w < work / 2).min(cells);
-    {
-        let (low, high) = entries.split_at_mut(start[middle] as usize);
-        crate::util::join(
-            "crossing-sort",
-            || sort_cells(0..middle, low),
-            || sort_cells(middle..cells, high),
-        );
-    }
     let pairs_in = |cells: std::ops::Range<usize>| {
         let mut pairs = Vec::new();
         for c in cells {
