@@ -18,8 +18,8 @@
 //! skipped before their coordinates are worked out; 28.7 M with cells
 //! sorted by y and `near_lips` only near the lips). The candidate filter
 //! without branches took a check of dev 1's head from 6.6 to 4.7 ms on one
-//! thread (28.7 -> 18.4 M instructions), and one sort of the boxes by y
-//! instead of one per cell to 16.1 M.
+//! thread (the same 16.6 M instructions, fewer mispredicted), and one sort
+//! of the boxes by y instead of one per cell to 13.9 M.
 
 use glam::DVec3;
 
