@@ -5,9 +5,9 @@
 //! Candidates come from a dense uniform grid (cells twice the mean edge
 //! length) filled by counting sort in the order of the boxes' low y, so
 //! each cell's entries are sorted by it and a scan stops at the first box
-//! that starts past the current one; a pair is tested only in the cell that holds the low corner
-//! of its two bounding boxes' overlap, so each pair is tested once and no
-//! set of seen pairs is kept. The cells are split between two threads by
+//! that starts past the current one; a pair is tested only in the cell
+//! that holds the low corner of its two bounding boxes' overlap, so each
+//! pair is tested once and no set of seen pairs is kept. The cells are split between two threads by
 //! their work (entries squared). A candidate pair is tested exactly by
 //! each triangle's plane once ([`triangles_cross`]). On the head (19k
 //! triangles away from the lips) this takes 5-8 ms where a hashed grid
