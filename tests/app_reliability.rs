@@ -29,11 +29,7 @@ use egui_kittest::kittest::Queryable;
 
 fn dev_landmarks() -> (PathBuf, PathBuf, Landmarks, [u32; 2]) {
     let (image, landmark_file) = common::dev_caricature(1);
-    let size = {
-        let i = image::open(&image).unwrap();
-        [i.width(), i.height()]
-    };
-    let landmarks = Landmarks::read(&landmark_file).unwrap();
+    let (landmarks, size) = common::dev_landmarks_and_size(1);
     (image, landmark_file, landmarks, size)
 }
 

@@ -86,19 +86,9 @@ fn meshes_until(worker: &mut SolverWorker, id: u64) -> Vec<SolvedMesh> {
     }
 }
 
-/// Dev caricature `k`'s landmarks and image size.
-fn dev_landmarks_and_size(k: u32) -> (Landmarks, [u32; 2]) {
-    let (image, landmark_file) = common::dev_caricature(k);
-    let i = image::open(&image).unwrap();
-    (
-        Landmarks::read(&landmark_file).unwrap(),
-        [i.width(), i.height()],
-    )
-}
-
 #[test]
 fn the_latest_request_wins_and_a_running_fit_stops_for_newer_landmarks() {
-    let (landmarks, size) = dev_landmarks_and_size(1);
+    let (landmarks, size) = common::dev_landmarks_and_size(1);
     let repaints = Arc::new(AtomicUsize::new(0));
     let counter = repaints.clone();
     let names = Arc::new(std::sync::Mutex::new(Vec::new()));
@@ -331,16 +321,12 @@ fn a_drags_previews_share_one_warm_start() {
     use caricature3d::app::solve_sync::DRAG_ITERATIONS;
     use caricature3d::fitting::{FitPrecomputation, FitStart, fit_from};
 
-    let (landmarks, size) = dev_landmarks_and_size(1);
+    let (landmarks, size) = common::dev_landmarks_and_size(1);
     let space = common::shared_space();
     let mut worker = SolverWorker::spawn(SpaceSource::Loaded(space.clone()), || {});
     let first = request(&mut worker, &landmarks, size, SolveKind::Final);
     let fitted = meshes_until(&mut worker, first).pop().unwrap();
-    let start = Instant::now();
-    while worker.warm_starts_made() < 1 {
-        assert!(start.elapsed() < Duration::from_secs(30), "no warm start");
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    wait_for_warm_starts(&worker, 1);
     let settings = FitSettings {
         iterations: DRAG_ITERATIONS,
         ..FitSettings::default()
@@ -375,11 +361,17 @@ fn a_drags_previews_share_one_warm_start() {
     // A final fit moves the weights: the next drag gets a new start.
     let end = request(&mut worker, &moved, size, SolveKind::Final);
     meshes_until(&mut worker, end);
+    wait_for_warm_starts(&worker, 2);
+}
+
+/// Waits (at most 30 s) until the worker has made `count` warm starts.
+fn wait_for_warm_starts(worker: &SolverWorker, count: usize) {
     let start = Instant::now();
-    while worker.warm_starts_made() < 2 {
+    while worker.warm_starts_made() < count {
         assert!(
             start.elapsed() < Duration::from_secs(30),
-            "no new warm start"
+            "{} warm starts made, waiting for {count}",
+            worker.warm_starts_made()
         );
         std::thread::sleep(Duration::from_millis(2));
     }

@@ -50,16 +50,10 @@ impl Weights {
     /// The same numbers bit for bit (`==` would also match `0.0` with
     /// `-0.0`): whatever is computed from one is computed from the other.
     pub fn same_bits(&self, other: &Self) -> bool {
-        let bits = |w: &Self| -> Vec<u64> {
-            w.rotation
-                .iter()
-                .chain(&w.scale)
-                .map(|x| x.to_bits())
-                .collect()
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
         };
-        self.len() == other.len()
-            && self.scale.len() == other.scale.len()
-            && bits(self) == bits(other)
+        same(&self.rotation, &other.rotation) && same(&self.scale, &other.scale)
     }
 }
 

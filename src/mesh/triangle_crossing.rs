@@ -5,14 +5,14 @@
 //! Candidates come from a dense uniform grid (cells twice the mean edge
 //! length) filled by counting sort in the order of the boxes' low y, so
 //! each cell's entries are sorted by it and a scan stops at the first box
-//! that starts past the current one; a pair is tested only in the cell
-//! that holds the low corner of its two bounding boxes' overlap, so each
-//! pair is tested once and no set of seen pairs is kept. The cells are split between two threads by
-//! their work (entries squared). A candidate pair is tested exactly by
-//! each triangle's plane once ([`triangles_cross`]). On the head (19k
-//! triangles away from the lips) this takes 5-8 ms where a hashed grid
-//! with a seen-pair set took 50-130 ms (docs/fitting.md, "The reach
-//! limit"); 3.4 M instructions of its 40 M went to `floor` and nested
+//! that starts past the current one; a pair is tested only in the cell that
+//! holds the low corner of its two bounding boxes' overlap, so each pair is
+//! tested once and no set of seen pairs is kept. The cells are split
+//! between two threads by their work (entries squared). A candidate pair is
+//! tested exactly by each triangle's plane once ([`triangles_cross`]). On
+//! the head (19k triangles away from the lips) this took 5-8 ms where a
+//! hashed grid with a seen-pair set took 50-130 ms (docs/fitting.md, "The
+//! reach limit"); 3.4 M instructions of its 40 M went to `floor` and nested
 //! iterators over each box's cells, and 3.6 M to six segment tests per
 //! candidate, each with its own plane (32.7 M in all once empty cells were
 //! skipped before their coordinates are worked out; 28.7 M with cells
@@ -194,13 +194,14 @@ pub fn crossing_triangle_pairs(
     // Each entry carries its box in f32, so a cell's candidates are read
     // from one run of memory; rounding is monotone, so the f32 overlap test
     // keeps every pair whose f64 boxes overlap.
-    // Each cell's entries by the low y of their boxes (y, the head's
-    // vertical axis, leaves fewer boxes overlapping along it than x or z:
-    // 0.9 M fewer instructions per check than x on dev 1, 13 and 44's
-    // heads; the cell's widest axis was worse than either), so a pass over the
-    // ones after an entry stops at the first that starts beyond its end: the
-    // boxes are put into their cells in that order, which the counting sort
-    // keeps in every cell (one sort of the boxes instead of one per cell).
+    //
+    // The boxes go into their cells in the order of their low y, which the
+    // counting sort keeps in every cell (one sort of the boxes instead of
+    // one per cell), so a pass over the entries after one stops at the
+    // first that starts beyond its end. y, the head's vertical axis, leaves
+    // fewer boxes overlapping along it than x or z (0.9 M fewer
+    // instructions per check than x on dev 1, 13 and 44's heads; the
+    // cell's widest axis was worse than either).
     let mut fill = start.clone();
     let mut entries = vec![Entry::default(); start[cells] as usize];
     for k in order_by_low_y(&boxes) {

@@ -69,6 +69,16 @@ pub fn dev_caricature(n: u32) -> (PathBuf, PathBuf) {
     (dir.join(format!("{n}.jpg")), dir.join(format!("{n}.txt")))
 }
 
+/// Development caricature `n`'s landmarks and its image's size (pixels).
+pub fn dev_landmarks_and_size(n: u32) -> (caricature3d::landmarks::Landmarks, [u32; 2]) {
+    let (image, landmark_file) = dev_caricature(n);
+    let (w, h) = image::image_dimensions(&image).unwrap();
+    (
+        caricature3d::landmarks::Landmarks::read(&landmark_file).unwrap(),
+        [w, h],
+    )
+}
+
 /// The largest distance between a vertex the viewport shows (`shown`, f32
 /// positions in the world frame, cm) and the same vertex of `expected`
 /// (cm), pairwise.
