@@ -1,8 +1,7 @@
-//! Front and three-quarter renders, textured, of fitted caricature heads:
-//! "before" (the paper's per-vertex P'-step and w-step, the head alone) and
-//! "after" (the default fit with its eyes and mouth parts), side by side in
-//! one sheet per image (columns: before front, before three-quarter, after
-//! front, after three-quarter).
+//! Front, three-quarter, side and back renders, textured, of fitted
+//! caricature heads, one sheet per image: the top row the paper's
+//! per-vertex P'-step and w-step with the head alone, the bottom row the
+//! default fit with its eyes and mouth parts.
 //!
 //! `cargo run --release --example render_heads -- OUT_DIR [IMAGE LANDMARKS]...`
 //! With no image pairs it renders the bundled example caricature. Headless
@@ -60,8 +59,8 @@ fn main() -> anyhow::Result<()> {
         let landmarks = Landmarks::read(&landmarks_path)?;
         let size = [image.width(), image.height()];
         let tile = 384u32;
-        let mut sheet = image::RgbaImage::new(4 * tile, tile);
-        for (column, (settings, with_parts)) in [(&paper, false), (&FitSettings::default(), true)]
+        let mut sheet = image::RgbaImage::new(4 * tile, 2 * tile);
+        for (row, (settings, with_parts)) in [(&paper, false), (&FitSettings::default(), true)]
             .into_iter()
             .enumerate()
         {
@@ -74,33 +73,28 @@ fn main() -> anyhow::Result<()> {
             let positions: Vec<glam::DVec3> = display.positions.iter().map(|p| r * *p).collect();
             let mut renderer = MeshRenderer::new(&gpu);
             renderer.set_topology(&gpu, &display.triangles);
-            let mesh = RenderMesh::from_positions(
-                &positions,
-                &display.triangles,
-                Some(display.uv_down.clone()),
-            );
+            let normals: Vec<glam::DVec3> = display.normals.iter().map(|n| r * *n).collect();
+            let mesh = RenderMesh::with_normals(&positions, &normals, display.uv_down.clone());
             renderer.set_vertices(&gpu, &mesh)?;
             renderer.set_texture(&gpu, &display.atlas);
-            let face: Vec<glam::Vec3> = result
-                .landmark_vertices
+            let head: Vec<glam::Vec3> = result
+                .positions
                 .iter()
-                .map(|&v| (r * result.positions[v as usize]).as_vec3())
+                .map(|p| (r * *p).as_vec3())
                 .collect();
-            let mut camera = OrbitCamera::framing_points(&face);
-            camera.distance_cm *= 1.25;
+            let mut camera = OrbitCamera::framing_points(&head);
+            camera.distance_cm *= 0.9;
             let target = OffscreenTarget::new(&gpu, [tile, tile]);
-            for (k, view) in [ViewPreset::Front, ViewPreset::ThreeQuarter]
-                .into_iter()
-                .enumerate()
-            {
-                camera.set_view(view);
+            for (column, yaw_deg) in [0.0f32, -45.0, -90.0, 180.0].into_iter().enumerate() {
+                camera.set_view(ViewPreset::Front);
+                camera.yaw_rad = yaw_deg.to_radians();
                 renderer.render(&gpu, &target, &camera, ShadingMode::Textured);
                 let picture = target.read_back(&gpu)?;
                 image::imageops::replace(
                     &mut sheet,
                     &picture,
-                    ((2 * column + k) as u32 * tile) as i64,
-                    0,
+                    (column as u32 * tile) as i64,
+                    (row as u32 * tile) as i64,
                 );
             }
         }
@@ -108,7 +102,7 @@ fn main() -> anyhow::Result<()> {
             .file_stem()
             .and_then(|s| s.to_str())
             .unwrap_or("head");
-        let path = out.join(format!("{stem}_before_after.png"));
+        let path = out.join(format!("{stem}_views.png"));
         sheet.save(&path)?;
         println!("{}", path.display());
     }

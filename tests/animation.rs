@@ -90,32 +90,6 @@ fn live_link_face_take() -> String {
     text
 }
 
-/// A .glb's JSON and binary chunk.
-fn glb_parts(path: &Path) -> (serde_json::Value, Vec<u8>) {
-    let glb = std::fs::read(path).unwrap();
-    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
-    let json = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
-    let bin_start = 20 + json_len + 8;
-    (json, glb[bin_start..].to_vec())
-}
-
-/// The floats of a (non-sparse) accessor.
-fn floats(doc: &serde_json::Value, bin: &[u8], accessor: usize) -> Vec<f32> {
-    let a = &doc["accessors"][accessor];
-    let view = &doc["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
-    let offset = view["byteOffset"].as_u64().unwrap_or(0) as usize;
-    let width = match a["type"].as_str().unwrap() {
-        "SCALAR" => 1,
-        "VEC3" => 3,
-        "VEC4" => 4,
-        t => panic!("{t}"),
-    };
-    let n = a["count"].as_u64().unwrap() as usize * width;
-    (0..n)
-        .map(|k| f32::from_le_bytes(bin[offset + 4 * k..offset + 4 * k + 4].try_into().unwrap()))
-        .collect()
-}
-
 fn node_index(doc: &serde_json::Value, name: &str) -> usize {
     doc["nodes"]
         .as_array()
@@ -166,7 +140,7 @@ fn animated() -> &'static Animated {
 #[test]
 fn a_live_link_face_take_is_one_keyframe_per_row() {
     let files = animated();
-    let (doc, bin) = glb_parts(&files.glb);
+    let (doc, bin) = common::glb::parts(&files.glb);
     let animations = doc["animations"].as_array().unwrap();
     assert_eq!(animations.len(), 1);
     let anim = &animations[0];
@@ -193,7 +167,7 @@ fn a_live_link_face_take_is_one_keyframe_per_row() {
     assert_eq!(input["count"], FRAMES);
     assert_eq!(input["min"][0].as_f64().unwrap(), 0.0);
     assert!((input["max"][0].as_f64().unwrap() - SECONDS as f64).abs() < 1e-5);
-    let times = floats(&doc, &bin, weights["input"].as_u64().unwrap() as usize);
+    let times = common::glb::floats(&doc, &bin, weights["input"].as_u64().unwrap() as usize);
     for (i, t) in times.iter().enumerate() {
         assert!(
             (t - i as f32 / FPS as f32).abs() < 1e-5,
@@ -201,7 +175,7 @@ fn a_live_link_face_take_is_one_keyframe_per_row() {
         );
     }
     // The weights: frames x the head's targets, the CSV's values.
-    let w = floats(&doc, &bin, weights["output"].as_u64().unwrap() as usize);
+    let w = common::glb::floats(&doc, &bin, weights["output"].as_u64().unwrap() as usize);
     assert_eq!(w.len(), FRAMES * names.len());
     for name in ["jawOpen", "eyeBlinkLeft", "mouthSmileRight", "browInnerUp"] {
         let j = names.iter().position(|n| n == name).unwrap();
@@ -211,7 +185,7 @@ fn a_live_link_face_take_is_one_keyframe_per_row() {
         }
     }
     // The head turns: its rotations are the recording's angles, unit quaternions.
-    let r = floats(
+    let r = common::glb::floats(
         &doc,
         &bin,
         sampler_of(head, "rotation")["output"].as_u64().unwrap() as usize,
@@ -272,7 +246,7 @@ fn a_live_link_face_take_is_one_keyframe_per_row() {
             .iter()
             .position(|n| n.starts_with("eyeLook"))
             .unwrap_or_else(|| panic!("{eye} has no eyeLook target: {names:?}"));
-        let w = floats(
+        let w = common::glb::floats(
             &doc,
             &bin,
             sampler_of(node, "weights")["output"].as_u64().unwrap() as usize,
@@ -296,7 +270,7 @@ fn ict_names_take_the_recording_too() {
         &["--expression-names", "ict", "--head-only"],
     );
     assert!(ok, "{stderr}");
-    let (doc, bin) = glb_parts(&out);
+    let (doc, bin) = common::glb::parts(&out);
     let names: Vec<&str> = doc["meshes"][0]["extras"]["targetNames"]
         .as_array()
         .unwrap()
@@ -307,7 +281,7 @@ fn ict_names_take_the_recording_too() {
     let anim = &doc["animations"][0];
     let sampler = &anim["samplers"][anim["channels"][0]["sampler"].as_u64().unwrap() as usize];
     assert_eq!(anim["channels"][0]["target"]["path"], "weights");
-    let w = floats(&doc, &bin, sampler["output"].as_u64().unwrap() as usize);
+    let w = common::glb::floats(&doc, &bin, sampler["output"].as_u64().unwrap() as usize);
     assert_eq!(w.len(), FRAMES * 53);
     let brow = ARKIT_NAMES
         .iter()
@@ -394,7 +368,7 @@ fn bad_recordings_are_one_error_and_no_file() {
         stderr.contains("warning") && stderr.contains("\"Mood\"") && stderr.contains("ignored"),
         "{stderr}"
     );
-    let (doc, _) = glb_parts(&out);
+    let (doc, _) = common::glb::parts(&out);
     let sampler = &doc["animations"][0]["samplers"][0];
     assert_eq!(
         doc["accessors"][sampler["input"].as_u64().unwrap() as usize]["count"],

@@ -226,11 +226,12 @@ fn obj_and_gltf_outputs_come_with_their_files() {
     assert_eq!(found, expected);
     let total: usize = expected.iter().map(|e| e.1).sum();
     assert_eq!(obj.lines().filter(|l| l.starts_with("vn ")).count(), total);
-    // Texture coordinates: the head's, the two eyeballs' and the mouth
-    // parts' (socket, gums and tongue, teeth).
+    // Texture coordinates: the head's (58 more on its seam), the two
+    // eyeballs' (339 more each, at the back pole) and the mouth parts'
+    // (socket, gums and tongue, teeth).
     assert_eq!(
         obj.lines().filter(|l| l.starts_with("vt ")).count(),
-        11248 + 2 * 1570 + 2046 + 2977 + 4412
+        11248 + 58 + 2 * (1570 + 339) + 2046 + 2977 + 4412
     );
     assert_eq!(obj.lines().filter(|l| l.starts_with("g ")).count(), 8);
     assert_eq!(obj.lines().filter(|l| l.starts_with("usemtl ")).count(), 8);
@@ -301,7 +302,11 @@ fn head_only_writes_the_head_alone() {
     }
     let obj = std::fs::read_to_string(dir.path().join("head.obj")).unwrap();
     assert_eq!(obj.lines().filter(|l| l.starts_with("v ")).count(), 11248);
-    assert_eq!(obj.lines().filter(|l| l.starts_with("vt ")).count(), 11248);
+    // ICT's vertices, and texture vertices for the 58 on the seam's far side.
+    assert_eq!(
+        obj.lines().filter(|l| l.starts_with("vt ")).count(),
+        11248 + 58
+    );
     assert_eq!(obj.lines().filter(|l| l.starts_with("f ")).count(), 22288);
     assert!(
         !obj.lines()
@@ -439,8 +444,11 @@ fn the_glb_passes_the_khronos_gltf_validator() {
     assert_eq!(names("meshes"), expected);
     assert_eq!(names("materials"), expected);
     assert_eq!(doc["scenes"][0]["nodes"].as_array().unwrap().len(), 8);
+    // The head's positions come first: ICT's 11248, then the 58 copies on
+    // its texture's seam.
     assert_eq!(
-        doc["accessors"][0]["count"], 11248,
+        doc["accessors"][0]["count"],
+        11248 + 58,
         "the head's positions come first"
     );
     // The expressions: ARKit's names (no tongueOut), one target each, weights

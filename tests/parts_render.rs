@@ -42,11 +42,8 @@ fn a_dev_caricature_renders_with_its_eyes_and_mouth() {
         let positions: Vec<glam::DVec3> = display.positions.iter().map(|p| r * *p).collect();
         let mut renderer = MeshRenderer::new(&gpu);
         renderer.set_topology(&gpu, &display.triangles);
-        let mesh = RenderMesh::from_positions(
-            &positions,
-            &display.triangles,
-            Some(display.uv_down.clone()),
-        );
+        let normals: Vec<glam::DVec3> = display.normals.iter().map(|n| r * *n).collect();
+        let mesh = RenderMesh::with_normals(&positions, &normals, display.uv_down.clone());
         renderer.set_vertices(&gpu, &mesh).unwrap();
         renderer.set_texture(&gpu, &display.atlas);
         let face: Vec<glam::Vec3> = result

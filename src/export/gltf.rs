@@ -3,12 +3,17 @@
 //! coordinates with its image, as a binary .glb or as .gltf + .bin + .png;
 //! morph targets (position deltas, default weight 0) with their names in
 //! `mesh.extras.targetNames` and in the primitive's extras.
-//! Positions are written in metres (glTF's unit) from the model's cm.
+//! Positions are written in metres (glTF's unit) from the model's cm. A
+//! textured object's seam copies ([`SeamedUv`](crate::mesh::uv_seams::SeamedUv))
+//! follow its own vertices, so vertex k < n is still the object's vertex k;
+//! textures repeat in u (a copy past the cylinder's seam reads the texture's
+//! left edge) and clamp in v.
 //!
 //! With an [`ExportAnimation`], each object's node sits at its origin
 //! (translation from its parent's), under its parent's node, and the
 //! animation's channels key morph weights and node rotations (LINEAR).
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use serde_json::json;
@@ -81,13 +86,26 @@ fn pack(
     let mut png_out = Vec::new();
     for (index, object) in objects.iter().enumerate() {
         let mesh = &object.mesh;
-        let n = mesh.positions.len();
+        let mesh_n = mesh.positions.len();
+        // A textured mesh's seam copies become vertices after its own: the
+        // copies take their vertex's position, normal (of the whole, unsplit
+        // surface, so no shading seam) and morph deltas.
+        let seamed = mesh.texture.as_ref().map(|t| t.uv);
         let normals = vertex_normals(mesh.positions, mesh.triangles);
+        let (positions, normals, triangles) = match seamed {
+            Some(s) => (
+                Cow::Owned(s.expand(mesh.positions)),
+                s.expand(&normals),
+                s.triangles.as_slice(),
+            ),
+            None => (Cow::Borrowed(mesh.positions), normals, mesh.triangles),
+        };
+        let n = positions.len();
         let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
         // Positions (cm -> m), relative to the node's origin.
         let origin = origin_of(index);
         let mut bytes = Vec::with_capacity(n * 12);
-        for p in mesh.positions {
+        for p in positions.iter() {
             let p = *p - origin;
             let v = [
                 (p.x * 0.01) as f32,
@@ -122,7 +140,7 @@ fn pack(
         // Texture coordinates (glTF's v points down the image).
         if let Some(tex) = &mesh.texture {
             bytes.clear();
-            for uv in tex.uv {
+            for uv in &tex.uv.uv {
                 bytes.extend_from_slice(&uv[0].to_le_bytes());
                 bytes.extend_from_slice(&(1.0 - uv[1]).to_le_bytes());
             }
@@ -134,13 +152,13 @@ fn pack(
         }
         // Indices.
         bytes.clear();
-        for t in mesh.triangles {
+        for t in triangles {
             for &i in t {
                 bytes.extend_from_slice(&i.to_le_bytes());
             }
         }
         let view = push_view(&mut bin, &mut views, &bytes, Some(34963));
-        accessors.push(json!({"bufferView": view, "componentType": 5125, "count": mesh.triangles.len() * 3, "type": "SCALAR"}));
+        accessors.push(json!({"bufferView": view, "componentType": 5125, "count": triangles.len() * 3, "type": "SCALAR"}));
         let index_accessor = accessors.len() - 1;
         let mut material = json!({"name": object.material_name, "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.9}});
         if let Some(tex) = &mesh.texture {
@@ -166,19 +184,22 @@ fn pack(
         if !object.morph_targets.is_empty() {
             let mut targets = Vec::new();
             for target in &object.morph_targets {
-                if target.deltas.len() != n {
+                if target.deltas.len() != mesh_n {
                     return Err(ExportError::MorphTargetSize {
                         object: object.name.to_string(),
                         name: target.name.to_string(),
-                        expected: n,
+                        expected: mesh_n,
                         found: target.deltas.len(),
                     });
                 }
+                let deltas = match seamed {
+                    Some(s) => Cow::Owned(s.expand(target.deltas)),
+                    None => Cow::Borrowed(target.deltas),
+                };
                 // Deltas below MORPH_EPSILON_CM are written as zero; a target
                 // that moves few vertices is a sparse accessor (indices and
                 // values of the moved ones only).
-                let moved: Vec<(u32, [f32; 3])> = target
-                    .deltas
+                let moved: Vec<(u32, [f32; 3])> = deltas
                     .iter()
                     .enumerate()
                     .filter(|(_, d)| d.abs().max_element() >= MORPH_EPSILON_CM)
@@ -294,7 +315,7 @@ fn pack(
         doc["textures"] = json!(textures);
         doc["images"] = json!(images);
         doc["samplers"] =
-            json!([{"magFilter": 9729, "minFilter": 9987, "wrapS": 33071, "wrapT": 33071}]);
+            json!([{"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 33071}]);
     }
     if !animations.is_empty() {
         doc["animations"] = json!(animations);

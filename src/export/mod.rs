@@ -10,6 +10,8 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
+use crate::mesh::uv_seams::SeamedUv;
+
 /// Errors of exporting.
 #[derive(Debug, thiserror::Error)]
 pub enum ExportError {
@@ -38,8 +40,9 @@ pub enum ExportError {
 }
 
 /// A mesh to export: positions in model units (cm, +y up), triangles, and
-/// optionally per-vertex texture coordinates (u right, v up, in [0, 1]) with
-/// the RGBA8 texture image they index.
+/// optionally texture coordinates (u right, v up, [0, 1], a copy past a
+/// wrapping seam up to 1 + its width) with the RGBA8 texture image they
+/// index.
 pub struct ExportMesh<'a> {
     pub positions: &'a [DVec3],
     pub triangles: &'a [[u32; 3]],
@@ -101,9 +104,11 @@ pub enum ChannelValues {
     Rotation(Vec<[f32; 4]>),
 }
 
-/// A texture and the per-vertex coordinates into it.
+/// A texture and the coordinates into it, with the seam's vertices split
+/// ([`SeamedUv`]: OBJ writes its texture vertices as `vt` lines, glTF its
+/// copies as vertices after the mesh's own).
 pub struct Texture<'a> {
-    pub uv: &'a [[f32; 2]],
+    pub uv: &'a SeamedUv,
     pub image: &'a image::RgbaImage,
 }
 

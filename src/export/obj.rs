@@ -72,14 +72,13 @@ fn obj_and_mtl_text(objects: &[ExportObject], stem: &str) -> (String, Option<Str
             object.material_name
         );
         if let Some(tex) = &mesh.texture {
-            text.push_str(&lines(tex.uv.len(), |k, out| {
-                push_floats(out, "vt", &tex.uv[k].map(f64::from));
+            text.push_str(&lines(tex.uv.uv.len(), |k, out| {
+                push_floats(out, "vt", &tex.uv.uv[k].map(f64::from));
             }));
             let _ = writeln!(text, "usemtl {}", object.material_name);
             text.push_str(&lines(mesh.triangles.len(), |k, out| {
-                let t = mesh.triangles[k];
-                let [a, b, c] = t.map(|i| i as usize + v_base + 1);
-                let [ta, tb, tc] = t.map(|i| i as usize + vt_base + 1);
+                let [a, b, c] = mesh.triangles[k].map(|i| i as usize + v_base + 1);
+                let [ta, tb, tc] = tex.uv.triangles[k].map(|i| i as usize + vt_base + 1);
                 let _ = writeln!(out, "f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}");
             }));
             let _ = writeln!(
@@ -87,7 +86,7 @@ fn obj_and_mtl_text(objects: &[ExportObject], stem: &str) -> (String, Option<Str
                 "map_Kd {}",
                 texture_file_name(stem, index, object.name)
             );
-            vt_base += tex.uv.len();
+            vt_base += tex.uv.uv.len();
         } else {
             if with_mtl {
                 let _ = writeln!(text, "usemtl {}", object.material_name);

@@ -22,10 +22,12 @@ pub mod reach_limit;
 mod result;
 mod settings;
 pub mod silhouette;
+pub mod skin;
 pub mod space_correction;
 pub mod stop;
 pub mod texture;
 mod texture_fill;
+mod texture_mirror;
 pub mod warm_start;
 
 use glam::{DVec2, DVec3};

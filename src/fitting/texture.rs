@@ -8,8 +8,9 @@
 //! covers: the point is projected with the fitted camera and takes the
 //! image's colour where the image sees it (facing the camera and not hidden,
 //! by a depth buffer in image space); elsewhere, and blended near the
-//! outline, it takes the fully seen colours carried outwards over about 32
-//! texels (`texture_fill`, push-pull), and beyond that their mean. Image
+//! outline, it takes its mirror texel's colour where the other side of the
+//! face is seen, and beyond that the seen skin's colour carried outwards
+//! (`texture_fill`, push-pull, from skin texels only: [`super::skin`]). Image
 //! colours are taken only inside the drawn face (the jaw line closed over
 //! the forehead, above the brows), and above the brows not from the
 //! drawing's plain background ([`super::background`]), so the drawing's
@@ -21,6 +22,8 @@ use glam::{DVec2, DVec3};
 
 use super::FitResult;
 use super::outline_weight::OutlineWeight;
+use super::skin::SkinModel;
+use super::texture_mirror::{BakedBand, MirroredBand, mean_of_sources, mirror_band};
 use crate::io::image_file::sample_bilinear;
 use crate::landmarks::{pixel_centre, pixel_containing};
 use crate::mesh::vertex_normals;
@@ -35,7 +38,9 @@ pub const AXIS_BINS: usize = 24;
 /// unwrap of `reference` (shape n, cm): `u = 1/2 + atan2(x - a_x, z - a_z) /
 /// 2 pi` about a vertical axis `a(y)` that follows the head's middle, `v`
 /// the height. `a(y)` is the mean `(x, z)` of the vertices in each of
-/// [`AXIS_BINS`] slabs of height (smoothed, linear between slab centres):
+/// [`AXIS_BINS`] slabs of height (smoothed, linear between slab centres),
+/// its `x` the whole head's mean (the left-right symmetric reference's
+/// mid-plane, so that the mirror of a point at `u` lies at `1 - u`):
 /// at the face's height it lies near the whole head's centroid, so the face
 /// keeps its share of the texture, and below the jaw in the middle of the
 /// neck. One axis through the centroid (z = 5.7 cm on ICT's head) lay in
@@ -78,13 +83,16 @@ fn unwrap_axis(reference: &[DVec3], y0: f64, h: f64) -> impl Fn(f64) -> DVec2 {
         .iter()
         .fold(DVec2::ZERO, |acc, p| acc + DVec2::new(p.x, p.z))
         / n;
+    // Its x is the head's mid-plane at every height, so that mirrored
+    // points have mirrored coordinates (u -> 1 - u).
     let mut mean: Vec<DVec2> = (0..AXIS_BINS)
         .map(|b| {
-            if count[b] > 0 {
+            let mean = if count[b] > 0 {
                 sum[b] / count[b] as f64
             } else {
                 centroid
-            }
+            };
+            DVec2::new(centroid.x, mean.y)
         })
         .collect();
     // Smoothed by [1 2 1] / 4 twice, the ends kept.
@@ -283,7 +291,44 @@ pub fn bake_texture(
     result: &FitResult,
     image: &image::RgbaImage,
 ) -> (Vec<[f32; 2]>, image::RgbaImage) {
+    let bake = bake_texture_layers(reference, triangles, result, image);
+    (bake.uv, bake.texture)
+}
+
+/// A baked texture with what it was made of, per texel (row-major, side
+/// [`TEXTURE_SIZE`], row 0 at the top: v = 1).
+#[derive(Clone, Debug)]
+pub struct TextureBake {
+    /// Per-vertex texture coordinates ([`cylindrical_uv`]).
+    pub uv: Vec<[f32; 2]>,
+    pub texture: image::RgbaImage,
+    /// How much of the texel's colour comes from the image, its own side's
+    /// or (through the mirror) the other's: 0 unseen, 1 seen in full.
+    pub seen: Vec<f32>,
+    /// Whether the texel is seen skin, one source of the unseen skin's fill.
+    pub skin: Vec<bool>,
+    /// The drawn face's skin colour (sRGB), `None` where the cheeks and
+    /// nose cover no pixel.
+    pub skin_srgb: Option<[f64; 3]>,
+}
+
+/// [`bake_texture`] with its layers. Each texel of the unwrap is seen from
+/// its own side where the fitted camera sees it, and otherwise through its
+/// mirror texel (`u -> 1 - u`: the reference is left-right symmetric about
+/// the unwrap's axis, so the mirror texel covers the mirrored surface
+/// point), blended by their weights (own colour `w c`, the mirror's
+/// `(1 - w) w_m c_m`). What neither side sees takes the seen skin's
+/// colour ([`SkinModel`]: cheeks, temples, neck; no hair, brows, eyes or
+/// lips) carried outwards all the way by push-pull, so the unseen skin
+/// continues the skin beside it.
+pub fn bake_texture_layers(
+    reference: &[DVec3],
+    triangles: &[[u32; 3]],
+    result: &FitResult,
+    image: &image::RgbaImage,
+) -> TextureBake {
     let uv = cylindrical_uv(reference);
+    let skin_model = SkinModel::of(image, &result.projected_px);
     let positions = &result.positions;
     let cam = &result.camera;
     let (iw, ih) = (image.width() as usize, image.height() as usize);
@@ -367,6 +412,8 @@ pub fn bake_texture(
     let baked = crate::util::map_parts_dealt(bands, threads, |(rows, list)| {
         let mut colour = vec![[0.0f64; 3]; rows.len() * size];
         let mut weight = vec![-1.0f64; rows.len() * size];
+        let mut skin = vec![false; rows.len() * size];
+        let mut facing_of = vec![0.0f64; rows.len() * size];
         for &t in list {
             let ([a, b, c], area, [x0, x1], [y0, y1]) = drawn[t as usize].expect("listed");
             let (ta, tb, tc) = (uv_in_texels[a], uv_in_texels[b], uv_in_texels[c]);
@@ -401,62 +448,59 @@ pub fn bake_texture(
                     if w > 0.0 {
                         let s = sample(q);
                         colour[k] = [s[0], s[1], s[2]];
+                        skin[k] = skin_model.as_ref().is_none_or(|m| m.is_skin(q, colour[k]));
+                        facing_of[k] = facing;
                     }
                     weight[k] = weight[k].max(w);
                 }
             }
         }
-        (colour, weight)
-    });
-    // The fill: the mean colour of the fully seen texels, in texel order
-    // (the bands are runs of rows in order, so band after band).
-    let (mut sum, mut count) = ([0.0f64; 3], 0.0f64);
-    for (colour, weight) in &baked {
-        for (c, w) in colour.iter().zip(weight) {
-            if *w >= 1.0 {
-                for (acc, v) in sum.iter_mut().zip(c) {
-                    *acc += v;
-                }
-                count += 1.0;
-            }
+        BakedBand {
+            colour,
+            weight,
+            skin,
+            facing: facing_of,
         }
-    }
-    let fill = if count > 0.0 {
-        sum.map(|v| v / count)
-    } else {
-        [200.0, 170.0, 150.0]
+    });
+    // Each texel with its mirror's colour where its own side is not seen
+    // in full: the mirror texel lies in the same row (band).
+    let mirrored: Vec<MirroredBand> =
+        crate::util::map_parts_dealt(baked.iter().collect(), threads, |band| {
+            mirror_band(size, band)
+        });
+    // Without a skin model (no cheek pixels), every seen texel is a source.
+    let far = match &skin_model {
+        Some(m) => m.srgb,
+        None => mean_of_sources(&mirrored).unwrap_or([200.0, 170.0, 150.0]),
     };
-    // What the image does not see takes the fully seen colours carried
-    // outwards (push-pull), not one uniform fill.
-    let runs: Vec<(&[[f64; 3]], &[f64])> = baked
+    let runs: Vec<(&[[f64; 3]], &[f64])> = mirrored
         .iter()
-        .map(|(c, w)| (c.as_slice(), w.as_slice()))
+        .map(|b| (b.colour.as_slice(), b.source.as_slice()))
         .collect();
-    // Carried over about 32 texels (3% of the texture's side), then the
-    // mean: carried farther, the lips and cheeks tinted the whole neck.
-    let carried = super::texture_fill::push_pull_fill(size, &runs, size / 32, fill);
+    // Carried all the way (the pyramid down to one cell): only skin is
+    // carried, so no lips, brows or hair tint the neck and the crown.
+    let carried = super::texture_fill::push_pull_fill(size, &runs, 1, far);
     // Each band's texels blended with the fill into its rows of the
     // texture, the bands dealt to the threads again.
     let mut tex = image::RgbaImage::new(TEXTURE_SIZE, TEXTURE_SIZE);
     let jobs: Vec<_> = tex
         .chunks_mut(BAND_ROWS * size * 4)
-        .zip(&baked)
+        .zip(&mirrored)
         .enumerate()
-        .map(|(band, (rows, (colour, weight)))| (rows, colour, weight, band * BAND_ROWS))
+        .map(|(band, (rows, b))| (rows, &b.colour, &b.seen, band * BAND_ROWS))
         .collect();
-    crate::util::map_parts_dealt(jobs, threads, |(rows, colour, weight, first_row)| {
+    crate::util::map_parts_dealt(jobs, threads, |(rows, colour, seen, first_row)| {
         let lines = rows
             .chunks_exact_mut(size * 4)
             .zip(colour.chunks_exact(size))
-            .zip(weight.chunks_exact(size));
-        for (y, ((pixels, colour), weight)) in (first_row..).zip(lines) {
+            .zip(seen.chunks_exact(size));
+        for (y, ((pixels, colour), seen)) in (first_row..).zip(lines) {
             let fill_row = carried.as_ref().map(|f| (f, f.row(size, y)));
-            let texels = pixels.chunks_exact_mut(4).zip(colour).zip(weight);
-            for (x, ((px, c), w)) in texels.enumerate() {
-                let w = w.max(0.0);
+            let texels = pixels.chunks_exact_mut(4).zip(colour).zip(seen);
+            for (x, ((px, c), &w)) in texels.enumerate() {
                 let fill = match &fill_row {
                     Some((f, row)) if w < 1.0 => f.at_row(size, x, row).map(|v| v as f64),
-                    _ => fill,
+                    _ => far,
                 };
                 // Unseen (w = 0): `c w + fill (1 - w)` is the fill itself.
                 let c: [f64; 3] = if w == 0.0 {
@@ -468,7 +512,21 @@ pub fn bake_texture(
             }
         }
     });
-    (uv, tex)
+    let seen = mirrored
+        .iter()
+        .flat_map(|b| b.seen.iter().map(|&w| w as f32))
+        .collect();
+    let skin = mirrored
+        .iter()
+        .flat_map(|b| b.source.iter().map(|&s| s >= 1.0))
+        .collect();
+    TextureBake {
+        uv,
+        texture: tex,
+        seen,
+        skin,
+        skin_srgb: skin_model.map(|m| m.srgb),
+    }
 }
 
 #[cfg(test)]

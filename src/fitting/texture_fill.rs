@@ -74,6 +74,81 @@ impl Level {
     }
 }
 
+impl Level {
+    /// The unknown cells near the known ones take the colour of the nearest
+    /// known cell (its mean with the known cells around it), blended into
+    /// `colour` (this level's push-pull fill) linearly over `reach` cells:
+    /// push-pull alone averages over a region as wide as the distance, so
+    /// next to the known cells its colour is not theirs. Nearest by
+    /// breadth-first steps (columns wrapping, rows clamped), known cells in
+    /// row-major order first: the same input, the same fill.
+    fn continue_nearest(&self, colour: &mut [[f32; 3]], reach: usize) {
+        let n = self.size;
+        let cells = n * n;
+        let neighbours = |k: usize| {
+            let (x, y) = (k % n, k / n);
+            let mut around = [None; 4];
+            around[0] = Some(y * n + (x + n - 1) % n);
+            around[1] = Some(y * n + (x + 1) % n);
+            around[2] = (y > 0).then(|| k - n);
+            around[3] = (y + 1 < n).then(|| k + n);
+            around.into_iter().flatten()
+        };
+        // Each known cell's colour smoothed over the known cells around it.
+        let own = |k: usize| self.colour[k].map(|c| c / self.weight[k]);
+        let mut nearest: Vec<Option<([f32; 3], usize)>> = vec![None; cells];
+        let mut queue = std::collections::VecDeque::new();
+        for k in (0..cells).filter(|&k| self.weight[k] > 0.0) {
+            let (mut sum, mut count) = (own(k), 1.0f32);
+            for j in neighbours(k).filter(|&j| self.weight[j] > 0.0) {
+                let c = own(j);
+                for i in 0..3 {
+                    sum[i] += c[i];
+                }
+                count += 1.0;
+            }
+            nearest[k] = Some((sum.map(|v| v / count), 0));
+            queue.push_back(k);
+        }
+        while let Some(k) = queue.pop_front() {
+            let (c, d) = nearest[k].expect("queued cells are reached");
+            if d >= reach {
+                continue;
+            }
+            for j in neighbours(k) {
+                if nearest[j].is_none() {
+                    nearest[j] = Some((c, d + 1));
+                    queue.push_back(j);
+                }
+            }
+        }
+        for (k, near) in nearest.iter().enumerate() {
+            if let Some((c, d)) = near
+                && self.weight[k] == 0.0
+            {
+                let t = *d as f32 / reach as f32;
+                colour[k] = std::array::from_fn(|i| c[i] * (1.0 - t) + colour[k][i] * t);
+            }
+        }
+        // The nearest colours run out from the known cells in streaks:
+        // Gauss-Seidel sweeps of the unknown cells towards their
+        // neighbours' mean (the known cells held) smooth them across.
+        for _ in 0..SMOOTHING_SWEEPS {
+            for k in (0..cells).filter(|&k| self.weight[k] == 0.0) {
+                let mut mean = [0.0f32; 3];
+                let mut count = 0.0f32;
+                for j in neighbours(k) {
+                    for i in 0..3 {
+                        mean[i] += colour[j][i];
+                    }
+                    count += 1.0;
+                }
+                colour[k] = mean.map(|v| v / count);
+            }
+        }
+    }
+}
+
 /// A filled level: a colour per texel (row-major, side `size`).
 pub struct Filled {
     size: usize,
@@ -146,8 +221,8 @@ pub struct FillRow {
 }
 
 /// Push-pull fill of a `size x size` texture given in runs of texels in
-/// row-major order (`runs`: colours 0-255 and weights; a texel is known
-/// where its weight reaches 1, the fully seen ones). Returns the fill in
+/// row-major order (`runs`: colours 0-255 and weights in [0, 1], each texel
+/// counted by its weight: 1 known, 0 unknown). Returns the fill in
 /// cells of [`CELL`] texels (a smooth field, sampled per texel with
 /// [`Filled::row`] and [`Filled::at_row`]): around the known texels
 /// their colours, carried outwards to the others over about `size /
@@ -166,12 +241,13 @@ pub fn push_pull_fill(
     let (mut k, mut x, mut y) = (0, 0, 0);
     for (colours, weights) in runs {
         for (c, w) in colours.iter().zip(weights.iter()) {
-            if *w >= 1.0 && k < size * size {
+            if *w > 0.0 && k < size * size {
                 let cell = (y / CELL).min(cells - 1) * cells + (x / CELL).min(cells - 1);
+                let w = w.min(1.0) as f32;
                 for i in 0..3 {
-                    colour[cell][i] += c[i] as f32;
+                    colour[cell][i] += c[i] as f32 * w;
                 }
-                weight[cell] += 1.0;
+                weight[cell] += w;
             }
             k += 1;
             x += 1;
@@ -208,8 +284,17 @@ pub fn push_pull_fill(
             colour: level.fill_from(&filled),
         };
     }
+    levels[0].continue_nearest(&mut filled.colour, NEAR_REACH_CELLS);
     Some(filled)
 }
+
+/// How far (cells of [`CELL`] texels) the nearest known colour reaches
+/// before the fill is push-pull's alone.
+pub const NEAR_REACH_CELLS: usize = 16;
+
+/// Sweeps that smooth the nearest colours' streaks (each spreads a cell's
+/// colour about one cell further).
+pub const SMOOTHING_SWEEPS: usize = 16;
 
 #[cfg(test)]
 mod tests {
@@ -263,11 +348,23 @@ mod tests {
         };
         assert_eq!(two.at(8, 7, 0), [75.0, 0.0, 125.0]);
         assert_eq!(two.at(8, 0, 0), [125.0, 0.0, 75.0]);
-        assert!(push_pull_fill(4, &[(&[[9.0; 3]; 16], &[0.5; 16])], 1, [0.0; 3]).is_none());
-        // With the pyramid stopped at side 8 (cells of 8 texels), texels
-        // far from both blocks take the far colour.
-        let near_only = push_pull_fill(size, &[(&colour, &weight)], 8, [0.0, 250.0, 0.0]).unwrap();
-        assert!(near_only.at(size, 20, 2)[1] > 200.0);
-        assert_eq!(near_only.at(size, 4, 30), [200.0, 20.0, 20.0]);
+        assert!(push_pull_fill(4, &[(&[[9.0; 3]; 16], &[0.0; 16])], 1, [0.0; 3]).is_none());
+        // With the pyramid stopped at side 8 (cells of 32 texels), texels
+        // beyond its reach and the nearest colour's take the far colour;
+        // beside the known block the nearest colour continues it.
+        let big = 256;
+        let mut colour = vec![[0.0f64; 3]; big * big];
+        let mut weight = vec![0.0f64; big * big];
+        for y in 120..136 {
+            for x in 0..16 {
+                colour[y * big + x] = [200.0, 20.0, 20.0];
+                weight[y * big + x] = 1.0;
+            }
+        }
+        let near_only = push_pull_fill(big, &[(&colour, &weight)], 8, [0.0, 250.0, 0.0]).unwrap();
+        assert!(near_only.at(big, 128, 10)[1] > 200.0);
+        assert_eq!(near_only.at(big, 4, 128), [200.0, 20.0, 20.0]);
+        let beside = near_only.at(big, 24, 128);
+        assert!(beside[0] > 150.0 && beside[1] < 100.0, "{beside:?}");
     }
 }

@@ -3,8 +3,10 @@
 //!
 //! [`polar`] (T = R S, Sec. 3.1), [`symmetric_eigen`] (cyclic Jacobi),
 //! [`rotation`] (the rotation logarithm and exponential of Eq. 2, the cross
-//! product matrix, the right Jacobian of the exponential).
+//! product matrix, the right Jacobian of the exponential); [`polygon`] (plane
+//! polygons: inside, scaled).
 
 pub mod polar;
+pub mod polygon;
 pub mod rotation;
 pub mod symmetric_eigen;

@@ -4,6 +4,7 @@
 use glam::DVec3;
 
 pub mod triangle_crossing;
+pub mod uv_seams;
 
 /// A triangle mesh. `positions[k]` is ICT vertex `k` (model units, centimetres,
 /// +y up, +z out of the face); `triangles` index into `positions` and are

@@ -14,7 +14,7 @@ use glam::{DVec2, DVec3};
 
 use crate::fitting::Camera;
 use crate::io::image_file::sample_bilinear;
-use crate::landmarks::pixel_centre;
+use crate::mesh::uv_seams::SeamedUv;
 use crate::mesh::vertex_normals;
 
 /// Side of an eyeball texture (pixels).
@@ -35,65 +35,87 @@ pub struct EyeBake {
 /// The texture coordinates of an eyeball (reference positions, shape n, cm;
 /// the first `sclera_vertices` are the sclera, the rest the iris).
 pub fn eyeball_uv(reference: &[DVec3], sclera_vertices: usize) -> Vec<[f32; 2]> {
-    let n = sclera_vertices.clamp(1, reference.len().max(1));
-    let centre = reference[..n.min(reference.len())]
-        .iter()
-        .copied()
-        .sum::<DVec3>()
-        / n as f64;
+    let centre = eyeball_unwrap_centre(reference, sclera_vertices);
     reference
         .iter()
         .enumerate()
         .map(|(k, p)| {
             let d = (*p - centre).normalize_or(DVec3::Z);
-            let theta = d.z.clamp(-1.0, 1.0).acos();
-            let phi = d.y.atan2(d.x);
-            let r = 0.24 * theta / std::f64::consts::PI;
-            let c = if k < sclera_vertices { 0.25 } else { 0.75 };
-            [(c + r * phi.cos()) as f32, (0.5 + r * phi.sin()) as f32]
+            azimuthal(d, d, k < sclera_vertices)
         })
         .collect()
 }
 
-/// Whether `q` lies inside `polygon` (even-odd rule).
-pub fn inside_polygon(polygon: &[DVec2], q: DVec2) -> bool {
-    let mut inside = false;
-    for i in 0..polygon.len() {
-        let (a, b) = (polygon[i], polygon[(i + 1) % polygon.len()]);
-        if (a.y > q.y) != (b.y > q.y) && q.x < a.x + (q.y - a.y) / (b.y - a.y) * (b.x - a.x) {
-            inside = !inside;
+/// A triangle of an eyeball's unwrap wider than this (texture widths)
+/// lies around the back pole (the others, stretched towards the disc's
+/// rim, span less on ICT's eyeball: 0.099 at most).
+const BACK_POLE_SPAN: f32 = 0.1;
+
+/// [`eyeball_uv`] with the back pole's seam split (shape: `triangles`
+/// index `reference`): the unwrap is one disc per surface whose rim is the
+/// single point behind the eyeball, so a triangle around that point spans
+/// the disc (up to half the texture). Its corners take their
+/// own distance from the front (`theta`) and the direction about the
+/// forward axis of the triangle's centre, a thin sliver at the disc's rim.
+pub fn eyeball_seamed_uv(
+    reference: &[DVec3],
+    sclera_vertices: usize,
+    triangles: &[[u32; 3]],
+) -> SeamedUv {
+    let centre = eyeball_unwrap_centre(reference, sclera_vertices);
+    let uv = eyeball_uv(reference, sclera_vertices);
+    SeamedUv::from_corners(uv, triangles, |t, corners| {
+        let u = corners.map(|c| c[0]);
+        let v = corners.map(|c| c[1]);
+        let span = (u[0].max(u[1]).max(u[2]) - u[0].min(u[1]).min(u[2]))
+            .max(v[0].max(v[1]).max(v[2]) - v[0].min(v[1]).min(v[2]));
+        if span <= BACK_POLE_SPAN {
+            return corners;
         }
-    }
-    inside
+        let tri = triangles[t].map(|k| k as usize);
+        let mid = tri.iter().map(|&k| reference[k]).sum::<DVec3>() / 3.0 - centre;
+        tri.map(|k| {
+            let d = (reference[k] - centre).normalize_or(DVec3::Z);
+            azimuthal(d, mid, k < sclera_vertices)
+        })
+    })
 }
+
+/// The unwrap's centre: the sclera's centroid (cm).
+fn eyeball_unwrap_centre(reference: &[DVec3], sclera_vertices: usize) -> DVec3 {
+    let n = sclera_vertices.clamp(1, reference.len().max(1));
+    reference[..n.min(reference.len())]
+        .iter()
+        .copied()
+        .sum::<DVec3>()
+        / n as f64
+}
+
+/// The azimuthal equidistant coordinates of unit direction `d` (its angle
+/// from +z the radius), with the direction about +z taken from `about`
+/// (`d` itself, or a triangle's centre at the back pole), in the sclera's
+/// disc or the iris's.
+fn azimuthal(d: DVec3, about: DVec3, sclera: bool) -> [f32; 2] {
+    let theta = d.z.clamp(-1.0, 1.0).acos();
+    let phi = about.y.atan2(about.x);
+    let r = 0.24 * theta / std::f64::consts::PI;
+    let c = if sclera { 0.25 } else { 0.75 };
+    [(c + r * phi.cos()) as f32, (0.5 + r * phi.sin()) as f32]
+}
+
+pub use crate::geometry::polygon::inside_polygon;
+use crate::geometry::polygon::pixels_inside_polygon;
 
 /// The pixels of `image` inside `polygon` (image pixels, y down): their
 /// luminance (0-255) and sRGB colour.
 pub fn pixels_inside(image: &image::RgbaImage, polygon: &[DVec2]) -> Vec<(f64, [u8; 3])> {
-    let mut pixels = Vec::new();
-    if polygon.len() < 3 || image.width() == 0 || image.height() == 0 {
-        return pixels;
-    }
-    let (lo, hi) = polygon.iter().fold(
-        (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-    );
-    if !(lo.is_finite() && hi.is_finite()) {
-        return pixels;
-    }
-    let x0 = lo.x.floor().max(0.0) as u32;
-    let y0 = lo.y.floor().max(0.0) as u32;
-    let x1 = (hi.x.ceil().max(0.0) as u32).min(image.width() - 1);
-    let y1 = (hi.y.ceil().max(0.0) as u32).min(image.height() - 1);
-    for y in y0..=y1 {
-        for x in x0..=x1 {
-            if inside_polygon(polygon, DVec2::from(pixel_centre(x, y))) {
-                let [r, g, b, _] = image.get_pixel(x, y).0;
-                pixels.push((luminance([r, g, b].map(f64::from)), [r, g, b]));
-            }
-        }
-    }
-    pixels
+    pixels_inside_polygon(polygon, [image.width(), image.height()])
+        .into_iter()
+        .map(|[x, y]| {
+            let [r, g, b, _] = image.get_pixel(x, y).0;
+            (luminance([r, g, b].map(f64::from)), [r, g, b])
+        })
+        .collect()
 }
 
 /// Rec. 601 luminance of an sRGB colour (0-255).
@@ -143,7 +165,7 @@ fn edge(a: DVec2, b: DVec2, p: DVec2) -> f64 {
 pub fn bake_eye_texture(
     positions: &[DVec3],
     triangles: &[[u32; 3]],
-    uv: &[[f32; 2]],
+    uv: &SeamedUv,
     camera: &Camera,
     image: &image::RgbaImage,
     eye_px: &[DVec2],
@@ -161,19 +183,21 @@ pub fn bake_eye_texture(
         EYE_TEXTURE_SIZE,
         image::Rgba([sclera[0], sclera[1], sclera[2], 255]),
     );
-    if image.width() == 0 || image.height() == 0 || uv.len() != positions.len() {
+    if image.width() == 0
+        || image.height() == 0
+        || uv.mesh_vertex_count() != positions.len()
+        || uv.triangles.len() != triangles.len()
+    {
         return tex;
     }
-    let to_tex = |k: usize| {
-        DVec2::new(
-            uv[k][0] as f64 * size as f64,
-            (1.0 - uv[k][1] as f64) * size as f64,
-        )
+    let to_tex = |k: u32| {
+        let [u, v] = uv.uv[k as usize];
+        DVec2::new(u as f64 * size as f64, (1.0 - v as f64) * size as f64)
     };
     let tol = 0.02;
-    for t in triangles {
+    for (t, corners) in triangles.iter().zip(&uv.triangles) {
         let [a, b, c] = t.map(|i| i as usize);
-        let (ta, tb, tc) = (to_tex(a), to_tex(b), to_tex(c));
+        let [ta, tb, tc] = corners.map(to_tex);
         let area = edge(ta, tb, tc);
         if area.abs() < 1e-12 || (ta - tb).length().max((tb - tc).length()) > 0.25 * size as f64 {
             continue;

@@ -17,6 +17,8 @@
 //!   image where the camera sees it through the eye opening.
 //! - [`bake_mouth_texture`] (mouth_texture.rs): the mouth parts' texture
 //!   from the image where the camera sees them through the mouth opening.
+//! - [`TeethFit`] (teeth_fit.rs): the teeth moved and scaled to a drawn
+//!   grin's teeth, up to the inner lips.
 //! - transform.rs: the least-squares similarity and constrained affine fits.
 
 pub mod eye_texture;
@@ -26,6 +28,7 @@ pub mod mouth_texture;
 pub mod place;
 pub mod ray;
 pub mod skin_clearance;
+pub mod teeth_fit;
 pub mod transform;
 
 use std::ops::Range;
@@ -35,6 +38,7 @@ pub use model::{PartsModel, ReferencePart};
 pub use mouth_texture::{MouthWindow, bake_mouth_texture, hidden_teeth_colour, mouth_is_open};
 pub use place::{PlacedPart, place_parts};
 pub use ray::{CameraRays, RayHit};
+pub use teeth_fit::{DrawnTeeth, TeethFit};
 
 use crate::face_model::FaceModelError;
 

@@ -7,6 +7,7 @@ use glam::DVec3;
 use super::eyeball_extent::EyeballExtent;
 use super::{PartKind, PartsError, UPPER_TEETH};
 use crate::face_model::{FaceModel, KEPT_VERTICES, PartGeometry};
+use crate::mesh::uv_seams::SeamedUv;
 
 /// ICT's jaw-opening expression: it tells the lower jaw's parts from the
 /// upper jaw's.
@@ -53,8 +54,8 @@ pub struct ReferencePart {
     /// Reference geometry (ICT numbering within the range).
     pub geometry: PartGeometry,
     /// Texture coordinates (u right, v up): ICT's, except on the eyeballs,
-    /// which use [`eyeball_uv`](super::eye_texture::eyeball_uv).
-    pub uv: Vec<[f32; 2]>,
+    /// which use [`eyeball_seamed_uv`](super::eye_texture::eyeball_seamed_uv).
+    pub uv: SeamedUv,
     pub(crate) motion: Motion,
     /// Soft parts: per vertex, the rim vertices whose residual motion it
     /// follows (weights sum to the falloff, 0 far from the rim).
@@ -400,9 +401,13 @@ impl PartsModel {
                 }
             }
             let uv = if kind.is_eyeball() {
-                super::eye_texture::eyeball_uv(&geometry.positions, super::SCLERA_LEFT.len())
+                super::eye_texture::eyeball_seamed_uv(
+                    &geometry.positions,
+                    super::SCLERA_LEFT.len(),
+                    &geometry.triangles,
+                )
             } else {
-                geometry.uv.clone()
+                SeamedUv::per_vertex(geometry.uv.clone(), &geometry.triangles)
             };
             let skin_checked = match kind {
                 PartKind::MouthSocket | PartKind::GumsTongue => {

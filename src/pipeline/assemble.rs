@@ -10,10 +10,11 @@ use serde::Serialize;
 use crate::deformation::DeformationSpace;
 use crate::fitting::FitResult;
 use crate::fitting::texture::bake_texture;
+use crate::mesh::uv_seams::SeamedUv;
 use crate::parts::{
-    EYE_LANDMARKS, INNER_LIP_LANDMARKS, MouthWindow, OUTER_LIP_LANDMARKS, PartKind, PartsModel,
-    bake_eye_texture, bake_mouth_texture, eye_texture, hidden_teeth_colour, mouth_is_open,
-    place_parts, sclera_colour,
+    DrawnTeeth, EYE_LANDMARKS, INNER_LIP_LANDMARKS, MouthWindow, OUTER_LIP_LANDMARKS, PartKind,
+    PartsModel, TeethFit, bake_eye_texture, bake_mouth_texture, eye_texture, hidden_teeth_colour,
+    mouth_is_open, place_parts, sclera_colour,
 };
 
 /// A material: a texture, or a plain base colour where there is none.
@@ -28,13 +29,14 @@ pub struct ObjectMaterial {
 
 /// One object of the written head: positions (shape n, cm, the fitted
 /// camera's world frame, +y up), triangles, texture coordinates (u right,
-/// v up, [0, 1]; present when the material has a texture) and material.
+/// v up, [0, 1], the seam's vertices split: [`SeamedUv`]; present when the
+/// material has a texture) and material.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NamedObject {
     pub name: String,
     pub positions: Vec<glam::DVec3>,
     pub triangles: Vec<[u32; 3]>,
-    pub uv: Option<Vec<[f32; 2]>>,
+    pub uv: Option<SeamedUv>,
     pub material: ObjectMaterial,
 }
 
@@ -53,6 +55,11 @@ pub struct AssemblyTiming {
 #[derive(Clone, Debug, PartialEq)]
 pub struct AssembledHead {
     pub objects: Vec<NamedObject>,
+    /// How the teeth were moved to a drawn grin's teeth (`None`: no teeth
+    /// drawn, ICT's placement kept); the viewport follows it. The teeth's
+    /// morph targets keep their deltas: the jaw's motion, wherever the
+    /// teeth sit.
+    pub teeth_fit: Option<TeethFit>,
     pub timing_ms: AssemblyTiming,
 }
 
@@ -80,14 +87,19 @@ impl AssembledHead {
         let width = HEAD + columns * TILE + SWATCH;
         let height = HEAD.max(plain * SWATCH);
         let mut atlas = image::RgbaImage::from_pixel(width, height, image::Rgba([0, 0, 0, 255]));
-        let (mut positions, mut triangles, mut uv_down) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut positions, mut normals, mut triangles, mut uv_down) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let (mut t_index, mut p_index) = (0u32, 0u32);
         for o in &self.objects {
             let base = positions.len() as u32;
-            positions.extend_from_slice(&o.positions);
-            triangles.extend(o.triangles.iter().map(|t| t.map(|i| i + base)));
             let rect = match (&o.material.texture, &o.uv) {
-                (Some(tex), Some(uv)) => {
+                (Some(tex), Some(seamed)) => {
+                    // The seam's copies as vertices after the object's own.
+                    positions.extend(seamed.expand(&o.positions));
+                    normals.extend(
+                        seamed.expand(&crate::mesh::vertex_normals(&o.positions, &o.triangles)),
+                    );
+                    triangles.extend(seamed.triangles.iter().map(|t| t.map(|i| i + base)));
                     let (x0, y0, side) = if t_index == 0 {
                         (0, 0, HEAD)
                     } else {
@@ -106,15 +118,20 @@ impl AssembledHead {
                         )
                     };
                     image::imageops::replace(&mut atlas, &tile, x0 as i64, y0 as i64);
-                    uv_down.extend(uv.iter().map(|[u, v]| {
+                    // The atlas does not wrap: a copy past the seam keeps
+                    // to its tile's right edge.
+                    uv_down.extend(seamed.uv.iter().map(|[u, v]| {
                         [
-                            (x0 as f32 + u * side as f32) / width as f32,
+                            (x0 as f32 + u.min(1.0) * side as f32) / width as f32,
                             (y0 as f32 + (1.0 - v) * side as f32) / height as f32,
                         ]
                     }));
                     continue;
                 }
                 _ => {
+                    positions.extend_from_slice(&o.positions);
+                    normals.extend(crate::mesh::vertex_normals(&o.positions, &o.triangles));
+                    triangles.extend(o.triangles.iter().map(|t| t.map(|i| i + base)));
                     let y0 = p_index * SWATCH;
                     p_index += 1;
                     (width - SWATCH, y0)
@@ -134,6 +151,7 @@ impl AssembledHead {
         }
         DisplayMesh {
             positions,
+            normals,
             triangles,
             uv_down,
             atlas,
@@ -144,8 +162,12 @@ impl AssembledHead {
 /// The objects of an [`AssembledHead`] merged for display.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DisplayMesh {
-    /// Positions (cm), objects concatenated in order.
+    /// Positions (cm), objects concatenated in order, each textured
+    /// object's seam copies after its own vertices.
     pub positions: Vec<glam::DVec3>,
+    /// Unit vertex normals of each whole object (a seam copy has its
+    /// vertex's, so the split shades as one surface).
+    pub normals: Vec<glam::DVec3>,
     pub triangles: Vec<[u32; 3]>,
     /// Texture coordinates into `atlas`, u right and v DOWN (the renderer's
     /// convention), in [0, 1].
@@ -190,7 +212,7 @@ pub fn assemble_head(
         name: FACE_OBJECT.into(),
         positions,
         triangles: space.reference().triangles.clone(),
-        uv: Some(uv),
+        uv: Some(SeamedUv::wrapped_in_u(uv, &space.reference().triangles)),
         material: ObjectMaterial {
             name: FACE_OBJECT.into(),
             base_colour_srgb: [255, 255, 255],
@@ -200,6 +222,7 @@ pub fn assemble_head(
     let Some(parts) = parts else {
         return Ok(AssembledHead {
             objects,
+            teeth_fit: None,
             timing_ms: timing,
         });
     };
@@ -234,6 +257,27 @@ pub fn assemble_head(
         Some(_) => hidden_teeth_colour(image, &mouth_px, part_colour(PartKind::Teeth)),
         None => part_colour(PartKind::Teeth),
     };
+    // A drawn grin's teeth: the teeth moved and scaled to them, up to the
+    // inner lips' rim (the nearer of its upper and lower middles).
+    let towards = result.camera.towards_viewer();
+    let rim_depth_cm = [62, 66]
+        .map(|k| result.positions[result.landmark_vertices[k] as usize].dot(towards))
+        .into_iter()
+        .fold(f64::INFINITY, f64::min);
+    let teeth_fit = mouth_window
+        .and_then(|_| DrawnTeeth::find(image, &mouth_px))
+        .and_then(|drawn| {
+            let teeth = on_fitted.iter().find(|p| p.kind == PartKind::Teeth)?;
+            TeethFit::fit(&teeth.positions, &result.camera, &drawn, rim_depth_cm)
+        });
+    let (mut on_fitted, mut placed) = (on_fitted, placed);
+    if let Some(fit) = &teeth_fit {
+        for part in on_fitted.iter_mut().chain(placed.iter_mut()) {
+            if part.kind == PartKind::Teeth {
+                fit.apply(&mut part.positions);
+            }
+        }
+    }
     let mut bake_mouth_ms = 0.0;
     for ((reference, fitted), placed) in parts.parts.iter().zip(&on_fitted).zip(placed) {
         let kind = reference.kind;
@@ -262,6 +306,7 @@ pub fn assemble_head(
                     let uv = window.uv(&result.camera, &fitted.positions);
                     let tex = bake_mouth_texture(&window, image, &mouth_px, plain);
                     bake_mouth_ms += t.elapsed().as_secs_f64() * 1e3;
+                    let uv = SeamedUv::per_vertex(uv, &reference.geometry.triangles);
                     (Some(uv), Some(tex))
                 }
                 _ => (None, None),
@@ -283,6 +328,7 @@ pub fn assemble_head(
     timing.bake_mouth_ms = bake_mouth_ms;
     Ok(AssembledHead {
         objects,
+        teeth_fit,
         timing_ms: timing,
     })
 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::deformation::DeformationSpace;
 use crate::fitting::FitResult;
-use crate::parts::{PartsModel, place_parts};
+use crate::parts::{PartKind, PartsModel, TeethFit, place_parts};
 
 /// The name of the head object (the face, head and neck, ICT 0-11247).
 pub const FACE_OBJECT: &str = "head";
@@ -24,6 +24,10 @@ pub struct ObjectTexture {
 #[derive(Clone)]
 pub struct HeadTextures {
     pub by_object: Vec<(String, ObjectTexture)>,
+    /// The teeth's move to the drawn teeth ([`AssembledHead::teeth_fit`]).
+    ///
+    /// [`AssembledHead::teeth_fit`]: super::AssembledHead::teeth_fit
+    pub teeth_fit: Option<TeethFit>,
 }
 
 impl HeadTextures {
@@ -56,14 +60,19 @@ pub fn bake_head_textures(
     image: &image::RgbaImage,
 ) -> Result<HeadTextures, PipelineError> {
     let assembled = assemble_head(space, parts, result, image, 1.0)?;
+    let teeth_fit = assembled.teeth_fit;
     let by_object = assembled
         .objects
         .into_iter()
         .map(|o| {
             let n = o.positions.len();
             let texture = match (o.uv, o.material.texture) {
-                (Some(uv), Some(image)) => ObjectTexture {
-                    uv: Arc::new(uv),
+                // The viewport draws per-vertex coordinates: the mesh's own.
+                (Some(mut uv), Some(image)) => ObjectTexture {
+                    uv: Arc::new({
+                        uv.uv.truncate(n);
+                        uv.uv
+                    }),
                     image: Arc::new(image),
                 },
                 _ => {
@@ -81,7 +90,10 @@ pub fn bake_head_textures(
             (o.name, texture)
         })
         .collect();
-    Ok(HeadTextures { by_object })
+    Ok(HeadTextures {
+        by_object,
+        teeth_fit,
+    })
 }
 
 /// The head's positions as exported with exaggeration `k`: the fitted mesh,
@@ -118,9 +130,15 @@ pub fn head_objects(
     let face = texture_of(FACE_OBJECT)?;
     let mut objects = Vec::new();
     if let Some(parts) = parts {
-        for (reference, placed) in parts.parts.iter().zip(place_parts(parts, &head)?) {
+        for (reference, mut placed) in parts.parts.iter().zip(place_parts(parts, &head)?) {
             let name = reference.kind.name();
             let t = texture_of(name)?;
+            if let Some(fit) = textures
+                .teeth_fit
+                .filter(|_| placed.kind == PartKind::Teeth)
+            {
+                fit.apply(&mut placed.positions);
+            }
             objects.push(HeadObject {
                 name: name.to_string(),
                 positions: placed.positions,

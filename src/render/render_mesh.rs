@@ -55,6 +55,27 @@ impl RenderMesh {
         }
     }
 
+    /// Converts positions and their normals (shape n each) with texture
+    /// coordinates (v down), for meshes whose normals are not their own
+    /// triangles' (a seam's split vertices shaded as one surface).
+    pub fn with_normals(
+        positions_in_world: &[DVec3],
+        normals_in_world: &[DVec3],
+        uv: Vec<[f32; 2]>,
+    ) -> Self {
+        Self {
+            positions_in_world: positions_in_world
+                .iter()
+                .map(|p| p.as_vec3().to_array())
+                .collect(),
+            normals_in_world: normals_in_world
+                .iter()
+                .map(|n| n.as_vec3().to_array())
+                .collect(),
+            uv,
+        }
+    }
+
     pub fn vertex_count(&self) -> usize {
         self.positions_in_world.len()
     }

@@ -2,6 +2,7 @@
 //! per test binary (cached on disk under target/ so that later runs load it).
 #![allow(dead_code)]
 
+pub mod glb;
 pub mod xvfb;
 
 use std::path::PathBuf;

@@ -1,0 +1,343 @@
+//! The teeth moved and scaled to the drawn teeth: a caricature's grin is
+//! drawn with its own teeth, bigger and further forward than ICT's small,
+//! set-back rows, and a turned head should show the drawn teeth, not a dark
+//! mouth with the drawing baked on the lips' inner skin.
+//!
+//! Frames: positions in cm in the fitted camera's world frame; image points
+//! in pixels, x right, y down; depths `p . towards_viewer` (cm, larger is
+//! nearer the viewer).
+//!
+//! The fit, in the camera's frame (its image axes and viewing axis):
+//! - the drawn teeth are the teeth-light pixels inside the drawn opening
+//!   (light and nearly white: not the tongue or the lips), and their rows
+//!   the bands of image rows they fill ([`DrawnTeeth::find`]): the drawn
+//!   upper teeth line is the lower edge of the upper row, the lower teeth
+//!   line the upper edge of the lower row (one line for clenched teeth);
+//! - the front teeth (within [`FRONT_DEPTH_CM`] of the frontmost point:
+//!   incisors to premolars, what a grin shows) are scaled by one factor, the
+//!   drawn teeth's width over theirs (held within [`SCALE_RANGE`]: what the
+//!   jaw allows), about their centre, and moved across the image to the
+//!   drawn teeth's middle;
+//! - each row is moved along the image so its biting edge lies on its drawn
+//!   teeth line, and stretched from it (up to [`MAX_STRETCH`], the lower
+//!   row no more than the upper) to reach as far as the drawn row;
+//! - all are moved along the viewing axis until the front lies
+//!   [`LIP_CLEARANCE_CM`] behind the inner lips' rim, as far forward as the
+//!   lips allow, but never behind where ICT has them (the gums would then
+//!   stand in front);
+//! - the teeth behind the front follow less and less ([`TeethFit::share_at`]),
+//!   so wider front teeth do not push the molars out through the cheeks.
+
+use glam::{DVec2, DVec3};
+
+use super::UPPER_TEETH;
+use super::eye_texture::luminance;
+use crate::fitting::Camera;
+use crate::fitting::skin::srgb_to_lab;
+use crate::geometry::polygon::pixels_inside_polygon;
+
+/// The teeth a grin shows: those within this depth (cm) of the frontmost
+/// tooth point.
+pub const FRONT_DEPTH_CM: f64 = 1.5;
+/// How far behind the inner lips' rim the teeth's front stays (cm).
+pub const LIP_CLEARANCE_CM: f64 = 0.1;
+/// The least and largest scale of the teeth in any direction.
+pub const SCALE_RANGE: [f64; 2] = [0.6, 1.8];
+/// The most a row is stretched along the image to reach its drawn row.
+pub const MAX_STRETCH: f64 = 1.6;
+/// A drawn opening shows teeth where at least this share of its pixels
+/// is teeth-light.
+pub const MIN_TEETH_SHARE: f64 = 0.08;
+/// Teeth-light: at least this luminance (0-255), and above the midpoint of
+/// the opening's median and its brightest tenth.
+pub const MIN_TEETH_LIGHT: f64 = 140.0;
+/// Teeth-light is nearly white: at most this CIE a* (red; a tongue and lips
+/// lie above) and this chroma (a*, b*; yellowed teeth lie below).
+pub const MAX_TEETH_RED: f64 = 15.0;
+pub const MAX_TEETH_CHROMA: f64 = 32.0;
+/// An image row of the opening belongs to a drawn row of teeth where it
+/// holds at least this share of the fullest row's teeth-light pixels.
+pub const ROW_SHARE: f64 = 0.25;
+
+/// The teeth drawn in a mouth opening (image pixels, y down).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DrawnTeeth {
+    /// The teeth-light pixels (centres).
+    pub light_px: Vec<DVec2>,
+    /// Their bounding box.
+    pub lo_px: DVec2,
+    pub hi_px: DVec2,
+    /// The drawn upper teeth line (the upper row's biting edge) and the
+    /// lower (the lower row's), image y; the same for clenched teeth, and
+    /// for a row not drawn its other row's.
+    pub upper_edge_px: f64,
+    pub lower_edge_px: f64,
+    /// How far the drawn rows reach from their lines: the upper row's top
+    /// and the lower row's bottom (image y; a row not drawn, its line).
+    pub upper_top_px: f64,
+    pub lower_bottom_px: f64,
+}
+
+impl DrawnTeeth {
+    /// The teeth-light pixels inside `opening_px` (the inner lips'
+    /// landmarks 60-67): luminance at least [`MIN_TEETH_LIGHT`] and above
+    /// the midpoint between the opening's median and its brightest tenth,
+    /// red and chroma within [`MAX_TEETH_RED`] and [`MAX_TEETH_CHROMA`].
+    /// `None` where fewer than [`MIN_TEETH_SHARE`] of its pixels are: no
+    /// teeth drawn.
+    ///
+    /// The rows: the runs of image rows holding [`ROW_SHARE`] of the
+    /// fullest row's teeth-light pixels. Two or more: the top one is the
+    /// upper row, the bottom one the lower. One: by where its middle lies
+    /// in the opening (top to bottom, from the middle of its upper rim,
+    /// landmark 62, to the lower's, 66), in the upper third an upper row
+    /// alone, in the lower third a lower row alone, else both rows clenched,
+    /// their line the run's emptiest row in its middle half.
+    pub fn find(image: &image::RgbaImage, opening_px: &[DVec2]) -> Option<Self> {
+        let pixels: Vec<(DVec2, f64, [f64; 3])> =
+            pixels_inside_polygon(opening_px, [image.width(), image.height()])
+                .into_iter()
+                .map(|[x, y]| {
+                    let [r, g, b, _] = image.get_pixel(x, y).0;
+                    let rgb = [r, g, b].map(f64::from);
+                    let q = DVec2::new(f64::from(x), f64::from(y));
+                    (q, luminance(rgb), srgb_to_lab(rgb))
+                })
+                .collect();
+        if pixels.len() < 8 || opening_px.len() != 8 {
+            return None;
+        }
+        let mut sorted: Vec<f64> = pixels.iter().map(|p| p.1).collect();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        let bright = sorted[sorted.len() * 9 / 10];
+        let threshold = MIN_TEETH_LIGHT.max(0.5 * (median + bright));
+        let light_px: Vec<DVec2> = pixels
+            .iter()
+            .filter(|(_, l, lab)| {
+                *l >= threshold
+                    && lab[1] <= MAX_TEETH_RED
+                    && lab[1].hypot(lab[2]) <= MAX_TEETH_CHROMA
+            })
+            .map(|p| p.0)
+            .collect();
+        if (light_px.len() as f64) < MIN_TEETH_SHARE * pixels.len() as f64 {
+            return None;
+        }
+        let (lo_px, hi_px) = light_px.iter().fold(
+            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        // Teeth-light pixels per image row, from the box's top.
+        let top = lo_px.y as i64;
+        let mut per_row = vec![0usize; (hi_px.y - lo_px.y) as usize + 1];
+        for p in &light_px {
+            per_row[(p.y as i64 - top) as usize] += 1;
+        }
+        let fullest = per_row.iter().copied().max().unwrap_or(0);
+        let filled: Vec<bool> = per_row
+            .iter()
+            .map(|&c| c as f64 >= ROW_SHARE * fullest as f64)
+            .collect();
+        let mut runs: Vec<[usize; 2]> = Vec::new();
+        for (k, &f) in filled.iter().enumerate() {
+            match runs.last_mut() {
+                Some(run) if f && run[1] + 1 == k => run[1] = k,
+                _ if f => runs.push([k, k]),
+                _ => {}
+            }
+        }
+        let y_of = |k: usize| (top + k as i64) as f64;
+        // (upper top, upper line, lower line, lower bottom)
+        let (upper_top_px, upper_edge_px, lower_edge_px, lower_bottom_px) = match runs.as_slice() {
+            [] => return None,
+            [run] => {
+                let (top, bottom) = (y_of(run[0]), y_of(run[1]));
+                let (rim_top, rim_bottom) = (opening_px[2].y, opening_px[6].y);
+                let t = (0.5 * (top + bottom) - rim_top) / (rim_bottom - rim_top).max(1.0);
+                if t < 1.0 / 3.0 {
+                    (top, bottom, bottom, bottom)
+                } else if t > 2.0 / 3.0 {
+                    (top, top, top, bottom)
+                } else {
+                    let len = run[1] - run[0];
+                    let (a, b) = (run[0] + len / 4, run[1] - len / 4);
+                    let line = y_of((a..=b).min_by_key(|&k| per_row[k]).unwrap_or(a));
+                    (top, line, line, bottom)
+                }
+            }
+            [first, .., last] => (y_of(first[0]), y_of(first[1]), y_of(last[0]), y_of(last[1])),
+        };
+        Some(Self {
+            light_px,
+            lo_px,
+            hi_px,
+            upper_edge_px,
+            lower_edge_px,
+            upper_top_px,
+            lower_bottom_px,
+        })
+    }
+}
+
+/// The teeth's move (cm, the camera's world frame): the front teeth by
+/// `p -> scale (p - centre) + centre + translation + row_shift`, the teeth
+/// behind them less and less ([`Self::share_at`]), so that wider front
+/// teeth do not push the molars out through the cheeks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TeethFit {
+    /// One factor for every direction, so the rows keep their shapes.
+    pub scale: f64,
+    pub centre: DVec3,
+    pub translation: DVec3,
+    /// Each row's own move along the image (upper, lower).
+    pub row_shift: [DVec3; 2],
+    /// Each row's stretch along the image's up axis `up` (at least 1)
+    /// away from its biting edge, at height `edge_height_cm` along it, so
+    /// that it reaches as far as the drawn row.
+    pub row_stretch: [f64; 2],
+    pub up: DVec3,
+    pub edge_height_cm: [f64; 2],
+    /// The viewing axis (unit, towards the viewer) and the depth of each
+    /// row's front along it before the move (cm; upper, lower).
+    pub towards: DVec3,
+    pub front_depth_cm: [f64; 2],
+}
+
+impl TeethFit {
+    /// Moves the teeth (shape: ICT's teeth range, the upper row's
+    /// [`UPPER_TEETH`] vertices first; cm).
+    pub fn apply(&self, teeth: &mut [DVec3]) {
+        for (k, p) in teeth.iter_mut().enumerate() {
+            let row = usize::from(k >= UPPER_TEETH.len());
+            let moved = self.moved(*p, row);
+            *p += (moved - *p) * self.share_at(*p, row);
+        }
+    }
+
+    fn moved(&self, p: DVec3, row: usize) -> DVec3 {
+        let q =
+            (p - self.centre) * self.scale + self.centre + self.translation + self.row_shift[row];
+        q + self.up * ((q.dot(self.up) - self.edge_height_cm[row]) * (self.row_stretch[row] - 1.0))
+    }
+
+    /// How much of the front teeth's move a point of tooth row `row` (0
+    /// upper, 1 lower) gets: 1 within [`FRONT_DEPTH_CM`] of its row's front,
+    /// 0 beyond twice that, linear between (the same for both rows, so
+    /// they keep one size).
+    pub fn share_at(&self, p: DVec3, row: usize) -> f64 {
+        let behind = self.front_depth_cm[row] - p.dot(self.towards);
+        (2.0 - behind / FRONT_DEPTH_CM).clamp(0.0, 1.0)
+    }
+
+    /// The teeth (`teeth`, placed on the fitted head; shape: ICT's teeth
+    /// range, cm) fitted to `drawn` as the fitted `camera` sees them, the
+    /// front at most at depth `rim_depth_cm` (the inner lips' rim) less
+    /// [`LIP_CLEARANCE_CM`]. `None` for no teeth.
+    pub fn fit(
+        teeth: &[DVec3],
+        camera: &Camera,
+        drawn: &DrawnTeeth,
+        rim_depth_cm: f64,
+    ) -> Option<Self> {
+        if teeth.len() <= UPPER_TEETH.len() || camera.scale <= 0.0 {
+            return None;
+        }
+        let towards = camera.towards_viewer();
+        let depth = |p: &DVec3| p.dot(towards);
+        let front = teeth.iter().map(depth).fold(f64::NEG_INFINITY, f64::max);
+        let is_front = |p: &DVec3| depth(p) >= front - FRONT_DEPTH_CM;
+        let px = |p: &DVec3| DVec2::from(camera.project(*p));
+        let shown: Vec<DVec3> = teeth.iter().copied().filter(is_front).collect();
+        let (lo, hi) = shown
+            .iter()
+            .map(|p| px(p).x)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                (lo.min(x), hi.max(x))
+            });
+        let width = hi - lo;
+        if width.is_nan() || width <= 0.0 {
+            return None;
+        }
+        let [least, most] = SCALE_RANGE;
+        let scale = ((drawn.hi_px.x - drawn.lo_px.x + 1.0) / width).clamp(least, most);
+        let r = camera.rotation;
+        let (right, up) = (r.row(0), r.row(1));
+        // Image y is down: a shift of `d` pixels down is `-d / s` along up.
+        let to_world = |d_px: DVec2| (right * d_px.x - up * d_px.y) / camera.scale;
+        let centre = shown.iter().copied().sum::<DVec3>() / shown.len() as f64;
+        let (upper, lower) = teeth.split_at(UPPER_TEETH.len());
+        let front_of = |row: &[DVec3]| row.iter().map(depth).fold(f64::NEG_INFINITY, f64::max);
+        let mut fit = Self {
+            scale,
+            centre,
+            translation: DVec3::ZERO,
+            row_shift: [DVec3::ZERO; 2],
+            row_stretch: [1.0; 2],
+            up,
+            edge_height_cm: [0.0; 2],
+            towards,
+            front_depth_cm: [front_of(upper), front_of(lower)],
+        };
+        // Across: the scaled front teeth's middle on the drawn teeth's.
+        let (moved_lo, moved_hi) = shown
+            .iter()
+            .map(|p| px(&fit.moved(*p, 0)).x)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                (lo.min(x), hi.max(x))
+            });
+        let drawn_middle = 0.5 * (drawn.lo_px.x + drawn.hi_px.x);
+        fit.translation += to_world(DVec2::new(drawn_middle - 0.5 * (moved_lo + moved_hi), 0.0));
+        // Along: each row's biting edge (the upper row's lowest front
+        // point in the image, the lower row's highest) on its drawn line.
+        let edges = [drawn.upper_edge_px, drawn.lower_edge_px];
+        for (row, (points, edge)) in [upper, lower].into_iter().zip(edges).enumerate() {
+            let ys = points
+                .iter()
+                .filter(|p| is_front(p))
+                .map(|p| px(&fit.moved(*p, row)).y);
+            let biting = if row == 0 {
+                ys.fold(f64::NEG_INFINITY, f64::max)
+            } else {
+                ys.fold(f64::INFINITY, f64::min)
+            };
+            if biting.is_finite() {
+                fit.row_shift[row] = to_world(DVec2::new(0.0, edge - biting));
+            }
+        }
+        // Each row stretched from its edge to reach the drawn row's far
+        // side (heights along `up`, cm: image y down is `-(y + t) / s`).
+        let height_of = |y_px: f64| (-y_px - camera.translation_up.y) / camera.scale;
+        let reach = [drawn.upper_top_px, drawn.lower_bottom_px];
+        for (row, points) in [upper, lower].into_iter().enumerate() {
+            let edge = height_of(edges[row]);
+            fit.edge_height_cm[row] = edge;
+            let heights = points
+                .iter()
+                .filter(|p| is_front(p))
+                .map(|p| fit.moved(*p, row).dot(up));
+            let far = if row == 0 {
+                heights.fold(f64::NEG_INFINITY, f64::max)
+            } else {
+                heights.fold(f64::INFINITY, f64::min)
+            };
+            let (have, want) = ((far - edge).abs(), (height_of(reach[row]) - edge).abs());
+            if have > 1e-6 && far.is_finite() {
+                fit.row_stretch[row] = (want / have).clamp(1.0, MAX_STRETCH);
+            }
+        }
+        // The lower row no larger than the upper.
+        fit.row_stretch[1] = fit.row_stretch[1].min(fit.row_stretch[0]);
+        // Then along the viewing axis to the lips' rim.
+        let moved_front = teeth
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| is_front(p))
+            .map(|(k, p)| depth(&fit.moved(*p, usize::from(k >= UPPER_TEETH.len()))))
+            .fold(f64::NEG_INFINITY, f64::max);
+        // Never behind where ICT has them: the gums hold them there.
+        let target = (rim_depth_cm - LIP_CLEARANCE_CM).max(front);
+        fit.translation += towards * (target - moved_front);
+        Some(fit)
+    }
+}
