@@ -34,7 +34,7 @@ use super::UPPER_TEETH;
 use super::eye_texture::luminance;
 use crate::fitting::Camera;
 use crate::fitting::skin::srgb_to_lab;
-use crate::geometry::polygon::pixels_inside_polygon;
+use crate::geometry::polygon::{pixels_inside_polygon, scaled_about_centre};
 
 /// The teeth a grin shows: those within this depth (cm) of the frontmost
 /// tooth point.
@@ -43,6 +43,10 @@ pub const FRONT_DEPTH_CM: f64 = 1.5;
 pub const LIP_CLEARANCE_CM: f64 = 0.1;
 /// The least and largest scale of the teeth in any direction.
 pub const SCALE_RANGE: [f64; 2] = [0.6, 1.8];
+/// Outside the drawn opening grown by this factor about its centre, the
+/// fitted camera's ray meets the head's skin first.
+pub const OPENING_MARGIN: f64 = 1.15;
+
 /// The most a row is stretched along the image to reach its drawn row.
 pub const MAX_STRETCH: f64 = 1.6;
 /// A drawn opening shows teeth where at least this share of its pixels
@@ -339,5 +343,51 @@ impl TeethFit {
         let target = (rim_depth_cm - LIP_CLEARANCE_CM).max(front);
         fit.translation += towards * (target - moved_front);
         Some(fit)
+    }
+
+    /// Moves the teeth back along the fit's viewing axis until none of them
+    /// shows through the skin to `camera` (the fitted one, or it turned):
+    /// every tooth point (of `teeth`, before the move) that it sees outside
+    /// the opening `opening_px` (the inner lips' rim as it projects them,
+    /// image pixels) lies at least [`LIP_CLEARANCE_CM`] behind the head's
+    /// surface there (`head_rays`: the camera's rays against the head alone;
+    /// within [`OPENING_MARGIN`] of the opening it may see the mouth's
+    /// inside). The front teeth move back in full, so their worst point
+    /// does; the rest less.
+    pub fn keep_behind_the_skin(
+        &mut self,
+        teeth: &[DVec3],
+        camera: &Camera,
+        head_rays: &super::CameraRays,
+        opening_px: &[DVec2],
+    ) {
+        // The head's own opening may reach a little past the drawn one:
+        // there the camera sees the mouth's inside, not skin.
+        let around_opening = scaled_about_centre(opening_px, OPENING_MARGIN);
+        // Depths along this camera's axis; a move back along the fit's axis
+        // takes `along` of it off them.
+        let view = camera.towards_viewer();
+        let along = self.towards.dot(view);
+        if along <= 0.1 {
+            return;
+        }
+        let mut back = 0.0f64;
+        for (k, p) in teeth.iter().enumerate() {
+            let row = usize::from(k >= UPPER_TEETH.len());
+            let share = self.share_at(*p, row);
+            if share <= 0.0 {
+                continue;
+            }
+            let q = *p + (self.moved(*p, row) - *p) * share;
+            let q_px = DVec2::from(camera.project(q));
+            if crate::geometry::polygon::inside_polygon(&around_opening, q_px) {
+                continue;
+            }
+            if let Some(hit) = head_rays.first_hit(q_px.to_array()) {
+                let over = q.dot(view) - (hit.depth_cm - LIP_CLEARANCE_CM);
+                back = back.max(over / (share * along));
+            }
+        }
+        self.translation -= self.towards * back;
     }
 }

@@ -12,9 +12,9 @@ use crate::fitting::FitResult;
 use crate::fitting::texture::bake_texture;
 use crate::mesh::uv_seams::SeamedUv;
 use crate::parts::{
-    DrawnTeeth, EYE_LANDMARKS, INNER_LIP_LANDMARKS, MouthWindow, OUTER_LIP_LANDMARKS, PartKind,
-    PartsModel, TeethFit, bake_eye_texture, bake_mouth_texture, eye_texture, hidden_teeth_colour,
-    mouth_is_open, place_parts, sclera_colour,
+    CameraRays, DrawnTeeth, EYE_LANDMARKS, INNER_LIP_LANDMARKS, MouthWindow, OUTER_LIP_LANDMARKS,
+    PartKind, PartsModel, TeethFit, bake_eye_texture, bake_mouth_texture, eye_texture,
+    hidden_teeth_colour, mouth_is_open, place_parts, sclera_colour,
 };
 
 /// A material: a texture, or a plain base colour where there is none.
@@ -70,11 +70,14 @@ impl AssembledHead {
 
     /// All objects as one mesh with one texture atlas, for renderers that
     /// take a single texture (the headless renders; the editor's viewport).
-    /// Atlas: the first textured object 1024 x 1024 at the left, the other
-    /// textured objects 512 x 512 in columns beside it, and a 64 x 64
-    /// swatch of each untextured object's colour in the last column.
+    /// Atlas: the first textured object 1024 x 1024 at the left, its left
+    /// quarter repeated to its right (where the copies past a wrapping seam
+    /// read it, `u` up to 1.25), the other textured objects 512 x 512 in
+    /// columns beside it, and a 64 x 64 swatch of each untextured object's
+    /// colour in the last column.
     pub fn display_mesh(&self) -> DisplayMesh {
         const HEAD: u32 = 1024;
+        const WRAP: u32 = HEAD / 4;
         const TILE: u32 = 512;
         const SWATCH: u32 = 64;
         let textured = self
@@ -84,7 +87,7 @@ impl AssembledHead {
             .count() as u32;
         let plain = self.objects.len() as u32 - textured;
         let columns = textured.saturating_sub(1).div_ceil(2);
-        let width = HEAD + columns * TILE + SWATCH;
+        let width = HEAD + WRAP + columns * TILE + SWATCH;
         let height = HEAD.max(plain * SWATCH);
         let mut atlas = image::RgbaImage::from_pixel(width, height, image::Rgba([0, 0, 0, 255]));
         let (mut positions, mut normals, mut triangles, mut uv_down) =
@@ -104,8 +107,9 @@ impl AssembledHead {
                         (0, 0, HEAD)
                     } else {
                         let k = t_index - 1;
-                        (HEAD + (k / 2) * TILE, (k % 2) * TILE, TILE)
+                        (HEAD + WRAP + (k / 2) * TILE, (k % 2) * TILE, TILE)
                     };
+                    let most_u = if t_index == 0 { 1.25 } else { 1.0 };
                     t_index += 1;
                     let tile = if tex.dimensions() == (side, side) {
                         tex.clone()
@@ -118,11 +122,13 @@ impl AssembledHead {
                         )
                     };
                     image::imageops::replace(&mut atlas, &tile, x0 as i64, y0 as i64);
-                    // The atlas does not wrap: a copy past the seam keeps
-                    // to its tile's right edge.
+                    if side == HEAD {
+                        let left = image::imageops::crop_imm(&tile, 0, 0, WRAP, HEAD).to_image();
+                        image::imageops::replace(&mut atlas, &left, HEAD as i64, 0);
+                    }
                     uv_down.extend(seamed.uv.iter().map(|[u, v]| {
                         [
-                            (x0 as f32 + u.min(1.0) * side as f32) / width as f32,
+                            (x0 as f32 + u.min(most_u) * side as f32) / width as f32,
                             (y0 as f32 + (1.0 - v) * side as f32) / height as f32,
                         ]
                     }));
@@ -268,7 +274,29 @@ pub fn assemble_head(
         .and_then(|_| DrawnTeeth::find(image, &mouth_px))
         .and_then(|drawn| {
             let teeth = on_fitted.iter().find(|p| p.kind == PartKind::Teeth)?;
-            TeethFit::fit(&teeth.positions, &result.camera, &drawn, rim_depth_cm)
+            let mut fit = TeethFit::fit(&teeth.positions, &result.camera, &drawn, rim_depth_cm)?;
+            // Behind the skin from the fitted camera and from it turned
+            // 45 degrees left, right and up from under the chin.
+            let head = &result.positions;
+            let rim: Vec<glam::DVec3> = INNER_LIP_LANDMARKS
+                .map(|k| head[result.landmark_vertices[k] as usize])
+                .collect();
+            for turn in [
+                glam::DMat3::IDENTITY,
+                glam::DMat3::from_rotation_y(45f64.to_radians()),
+                glam::DMat3::from_rotation_y(-45f64.to_radians()),
+                glam::DMat3::from_rotation_x(-45f64.to_radians()),
+            ] {
+                let mut camera = result.camera;
+                camera.rotation = turn * result.camera.rotation;
+                let rays = CameraRays::new(&camera, &[(head, &space.reference().triangles)]);
+                let opening: Vec<glam::DVec2> = rim
+                    .iter()
+                    .map(|p| glam::DVec2::from(camera.project(*p)))
+                    .collect();
+                fit.keep_behind_the_skin(&teeth.positions, &camera, &rays, &opening);
+            }
+            Some(fit)
         });
     let (mut on_fitted, mut placed) = (on_fitted, placed);
     if let Some(fit) = &teeth_fit {
