@@ -1,7 +1,10 @@
 //! A full fit (Algorithm 1, the paper's settings) of the 11,248-vertex head to
 //! a dev caricature, and its parts. The faithful plain path (dense-Jacobian
 //! LM, refactoring every iteration) runs once in the same run for the ratio
-//! and both final energies.
+//! and both final energies. Then the texture steps on that fit: the head's
+//! bake (seen, mirrored, the unseen skin's fill) and the whole assembly
+//! (the bake, the parts placed, the teeth fitted to a drawn grin on dev 13,
+//! the eyes' and mouth's bakes).
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -11,8 +14,12 @@ use caricature3d::deformation::reconstruct::deformation_rhs;
 use caricature3d::deformation::{BasisSpec, Weights};
 use caricature3d::face_model::FaceModel;
 use caricature3d::fitting::p_step::{LandmarkTerm, p_step_refactor, p_step_woodbury};
+use caricature3d::fitting::texture::bake_texture;
 use caricature3d::fitting::{FitPrecomputation, FitSettings, estimate_camera, fit};
+use caricature3d::io::image_file::load_image;
 use caricature3d::landmarks::Landmarks;
+use caricature3d::parts::PartsModel;
+use caricature3d::pipeline::assemble_head;
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec2;
 
@@ -140,6 +147,35 @@ fn benches(c: &mut Criterion) {
             p_step_refactor(&space, &rhs, anchor, &term).expect("solve")
         })
     });
+    group.finish();
+
+    let mut group = c.benchmark_group("texture");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10));
+    let parts = PartsModel::new(&model).expect("parts");
+    for n in [1, 13] {
+        let image = load_image(&dev.join(format!("{n}.jpg"))).expect("image");
+        let landmarks = Landmarks::read(&dev.join(format!("{n}.txt"))).expect("landmarks");
+        let size = [image.width(), image.height()];
+        let result = fit(
+            &space,
+            &pre,
+            &landmarks,
+            size,
+            &FitSettings::default(),
+            None,
+            &|| false,
+        )
+        .expect("fit");
+        let reference = space.reference();
+        group.bench_function(format!("bake_head_texture_dev{n}"), |b| {
+            b.iter(|| bake_texture(&reference.positions, &reference.triangles, &result, &image))
+        });
+        group.bench_function(format!("assemble_head_dev{n}"), |b| {
+            b.iter(|| assemble_head(&space, Some(&parts), &result, &image, 1.0).expect("assemble"))
+        });
+    }
     group.finish();
 }
 

@@ -9,16 +9,35 @@ use glam::DVec2;
 
 use crate::geometry::polygon::{inside_polygon, pixels_inside_polygon, scaled_about_centre};
 
+/// sRGB's decoding of each 8-bit level to linear light.
+fn linear_levels() -> &'static [f64; 256] {
+    static LEVELS: std::sync::OnceLock<[f64; 256]> = std::sync::OnceLock::new();
+    LEVELS.get_or_init(|| {
+        std::array::from_fn(|k| {
+            let c = k as f64 / 255.0;
+            if c <= 0.04045 {
+                c / 12.92
+            } else {
+                ((c + 0.055) / 1.055).powf(2.4)
+            }
+        })
+    })
+}
+
+/// Linear light of an sRGB channel value (0-255): exact at the 8-bit
+/// levels, linear between them (the bake's bilinear samples lie between;
+/// within 1e-5 of the exact curve there).
+fn linear_of(c: f64) -> f64 {
+    let levels = linear_levels();
+    let c = c.clamp(0.0, 255.0);
+    let k = (c as usize).min(254);
+    let t = c - k as f64;
+    levels[k] * (1.0 - t) + levels[k + 1] * t
+}
+
 /// CIE L*a*b* (D65 white) of an sRGB colour (0-255 per channel).
 pub fn srgb_to_lab(rgb: [f64; 3]) -> [f64; 3] {
-    let linear = rgb.map(|c| {
-        let c = (c / 255.0).clamp(0.0, 1.0);
-        if c <= 0.04045 {
-            c / 12.92
-        } else {
-            ((c + 0.055) / 1.055).powf(2.4)
-        }
-    });
+    let linear = rgb.map(linear_of);
     let [r, g, b] = linear;
     let x = (0.412_456_4 * r + 0.357_576_1 * g + 0.180_437_5 * b) / 0.950_47;
     let y = 0.212_672_9 * r + 0.715_152_2 * g + 0.072_175 * b;
@@ -72,8 +91,9 @@ pub struct SkinModel {
     pub chroma_tolerance: f64,
     pub darker: f64,
     pub lighter: f64,
-    /// Eyes, brows and lips (image pixels): never skin, whatever their colour.
-    features: Vec<Vec<DVec2>>,
+    /// Eyes, brows and lips (image pixels) with their bounding boxes: never
+    /// skin, whatever their colour.
+    features: Vec<(Vec<DVec2>, DVec2, DVec2)>,
 }
 
 impl SkinModel {
@@ -129,6 +149,16 @@ impl SkinModel {
             band.extend(line.iter().rev().map(|q| *q + down));
             features.push(band);
         }
+        let features = features
+            .into_iter()
+            .map(|f| {
+                let (lo, hi) = f.iter().fold(
+                    (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+                    |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+                );
+                (f, lo, hi)
+            })
+            .collect();
         Some(Self {
             lab,
             srgb,
@@ -146,7 +176,10 @@ impl SkinModel {
         let lighter = lab[0] - self.lab[0];
         chroma_distance(lab, self.lab) <= self.chroma_tolerance
             && (-self.darker..=self.lighter).contains(&lighter)
-            && !self.features.iter().any(|f| inside_polygon(f, q))
+            && !self
+                .features
+                .iter()
+                .any(|(f, lo, hi)| q.cmpge(*lo).all() && q.cmple(*hi).all() && inside_polygon(f, q))
     }
 }
 
