@@ -33,6 +33,14 @@ pub enum ExportError {
     },
     #[error("encoding the texture failed: {0}")]
     Texture(String),
+    #[error(
+        "the texture coordinates of {object:?} do not fit it ({texture_vertices} texture vertices for {vertices} vertices, or triangles that differ)"
+    )]
+    TextureCoordinates {
+        object: String,
+        vertices: usize,
+        texture_vertices: usize,
+    },
     #[error("{0}: an animation needs .glb or .gltf output (OBJ has no animation)")]
     AnimationNeedsGltf(PathBuf),
     #[error("the animation does not fit the objects: {0}")]
@@ -112,6 +120,34 @@ pub struct Texture<'a> {
     pub image: &'a image::RgbaImage,
 }
 
+/// Checks that `object`'s texture coordinates describe its mesh: one
+/// texture vertex per mesh vertex (and the copies), one texture triangle
+/// per triangle, every index in range.
+fn check_texture_coordinates(object: &ExportObject) -> Result<(), ExportError> {
+    let Some(texture) = &object.mesh.texture else {
+        return Ok(());
+    };
+    let uv = texture.uv;
+    let n = object.mesh.positions.len();
+    let fits = uv.mesh_vertex_count() == n
+        && uv.triangles.len() == object.mesh.triangles.len()
+        && uv.copy_of.iter().all(|&k| (k as usize) < n)
+        && uv
+            .triangles
+            .iter()
+            .flatten()
+            .all(|&k| (k as usize) < uv.uv.len());
+    if fits {
+        Ok(())
+    } else {
+        Err(ExportError::TextureCoordinates {
+            object: object.name.to_string(),
+            vertices: n,
+            texture_vertices: uv.mesh_vertex_count(),
+        })
+    }
+}
+
 /// Output formats by file extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
@@ -175,7 +211,11 @@ pub fn export_objects_animated(
     animation: Option<&ExportAnimation>,
     path: &Path,
 ) -> Result<(), ExportError> {
-    match (Format::from_path(path)?, animation) {
+    let format = Format::from_path(path)?;
+    for object in objects {
+        check_texture_coordinates(object)?;
+    }
+    match (format, animation) {
         (Format::Obj, Some(_)) => Err(ExportError::AnimationNeedsGltf(path.to_path_buf())),
         (Format::Obj, None) => obj::write_obj(objects, path),
         (Format::Glb, a) => gltf::write_glb(objects, a, path),
@@ -261,6 +301,43 @@ impl Drop for FileSet {
     fn drop(&mut self) {
         for (tmp, _) in &self.staged {
             let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod texture_coordinate_tests {
+    use super::*;
+
+    #[test]
+    fn texture_coordinates_that_do_not_fit_the_mesh_write_nothing() {
+        let positions = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        let triangles = [[0, 1, 2]];
+        let image = image::RgbaImage::new(2, 2);
+        let short = SeamedUv::per_vertex(vec![[0.0, 0.0], [1.0, 0.0]], &triangles);
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["x.glb", "x.obj"] {
+            let object = ExportObject {
+                name: "x",
+                material_name: "x",
+                mesh: ExportMesh {
+                    positions: &positions,
+                    triangles: &triangles,
+                    texture: Some(Texture {
+                        uv: &short,
+                        image: &image,
+                    }),
+                },
+                base_colour_srgb: [255; 3],
+                morph_targets: Vec::new(),
+            };
+            let path = dir.path().join(name);
+            let err = export_objects(std::slice::from_ref(&object), &path).unwrap_err();
+            assert!(
+                matches!(err, ExportError::TextureCoordinates { .. }),
+                "{err}"
+            );
+            assert!(!path.exists());
         }
     }
 }
