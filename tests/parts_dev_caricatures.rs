@@ -27,8 +27,7 @@ fn inside(polygon: &[DVec2], q: DVec2) -> bool {
 
 /// `polygon` scaled by `factor` about its centroid.
 fn scaled(polygon: &[DVec2], factor: f64) -> Vec<DVec2> {
-    let c = polygon.iter().copied().sum::<DVec2>() / polygon.len() as f64;
-    polygon.iter().map(|p| c + (*p - c) * factor).collect()
+    caricature3d::geometry::polygon::scaled_about_centre(polygon, factor)
 }
 
 /// Grid points (about 12 across) inside `polygon`.
@@ -155,7 +154,12 @@ fn near_image_colour(image: &image::RgbaImage, q: DVec2, colour: [u8; 3]) -> boo
     (0..3).all(|k| colour[k] as i32 >= lo[k] as i32 - 20 && colour[k] as i32 <= hi[k] as i32 + 20)
 }
 
-fn rays_of(f: &Fitted) -> (CameraRays, Vec<&str>) {
+/// The rays of `camera` (the fitted one, or it turned) against every
+/// object of `f`'s head, and the objects' names.
+fn rays_of<'a>(
+    f: &'a Fitted,
+    camera: &caricature3d::fitting::Camera,
+) -> (CameraRays, Vec<&'a str>) {
     let objects: Vec<(&[glam::DVec3], &[[u32; 3]])> = f
         .head
         .objects
@@ -163,7 +167,7 @@ fn rays_of(f: &Fitted) -> (CameraRays, Vec<&str>) {
         .map(|o| (&o.positions[..], &o.triangles[..]))
         .collect();
     let names = f.head.objects.iter().map(|o| o.name.as_str()).collect();
-    (CameraRays::new(&f.camera, &objects), names)
+    (CameraRays::new(camera, &objects), names)
 }
 
 #[test]
@@ -176,7 +180,7 @@ fn the_parts_show_through_the_drawn_openings_and_nowhere_else() {
     let mut through: Vec<(u32, DVec2)> = Vec::new();
     let mut texel_failures = Vec::new();
     for f in fitted {
-        let (rays, names) = rays_of(f);
+        let (rays, names) = rays_of(f, &f.camera);
         let hit_name = |q: DVec2| rays.first_hit(q.to_array()).map(|h| names[h.object]);
         let eyes: Vec<Vec<DVec2>> = EYE_LANDMARKS
             .iter()
@@ -353,7 +357,7 @@ fn open_mouths_show_the_drawing_on_the_mouth_parts() {
             closed += 1;
             continue;
         }
-        let (rays, names) = rays_of(f);
+        let (rays, names) = rays_of(f, &f.camera);
         let (mut t, mut k) = (0, 0);
         for q in points_inside(&scaled(&inner, 0.7)) {
             let Some(hit) = rays.first_hit(q.to_array()) else {
@@ -600,26 +604,21 @@ fn a_drawn_grins_teeth_are_on_the_teeth_from_four_views() {
             );
             cam.rotation.transpose() * in_camera
         };
-        let objects: Vec<(&[glam::DVec3], &[[u32; 3]])> = f
-            .head
-            .objects
-            .iter()
-            .map(|o| (&o.positions[..], &o.triangles[..]))
-            .collect();
         for (k, (name, turn)) in turns.iter().enumerate() {
             let view = turned(cam, *turn, pivot);
-            let rays = CameraRays::new(&view, &objects);
-            let ok = light
+            let (rays, names) = rays_of(f, &view);
+            let hit: Vec<Option<&str>> = light
                 .iter()
-                .filter(|q| {
-                    let hit = rays.first_hit(view.project(at_opening(**q)));
-                    hit.is_some_and(|h| f.head.objects[h.object].name == "teeth")
+                .map(|q| {
+                    rays.first_hit(view.project(at_opening(*q)))
+                        .map(|h| names[h.object])
                 })
-                .count();
-            let mut missed: Vec<&str> = light
+                .collect();
+            let ok = hit.iter().filter(|h| **h == Some("teeth")).count();
+            let mut missed: Vec<&str> = hit
                 .iter()
-                .filter_map(|q| rays.first_hit(view.project(at_opening(*q))))
-                .map(|h| f.head.objects[h.object].name.as_str())
+                .flatten()
+                .copied()
                 .filter(|n| *n != "teeth")
                 .collect();
             missed.sort_unstable();
