@@ -291,8 +291,8 @@ pub fn bake_texture(
     result: &FitResult,
     image: &image::RgbaImage,
 ) -> (Vec<[f32; 2]>, image::RgbaImage) {
-    let bake = bake_texture_layers(reference, triangles, result, image);
-    (bake.uv, bake.texture)
+    let (uv, texture, _) = bake(reference, triangles, result, image);
+    (uv, texture)
 }
 
 /// A baked texture with what it was made of, per texel (row-major, side
@@ -307,9 +307,6 @@ pub struct TextureBake {
     pub seen: Vec<f32>,
     /// Whether the texel is seen skin, one source of the unseen skin's fill.
     pub skin: Vec<bool>,
-    /// The drawn face's skin colour (sRGB), `None` where the cheeks and
-    /// nose cover no pixel.
-    pub skin_srgb: Option<[f64; 3]>,
 }
 
 /// [`bake_texture`] with its layers. Each texel of the unwrap is seen from
@@ -319,14 +316,39 @@ pub struct TextureBake {
 /// point), blended by their weights (own colour `w c`, the mirror's
 /// `(1 - w) w_m c_m`). What neither side sees takes the seen skin's
 /// colour ([`SkinModel`]: cheeks, temples, neck; no hair, brows, eyes or
-/// lips) carried outwards all the way by push-pull, so the unseen skin
-/// continues the skin beside it.
+/// lips): the nearest seen skin's beside it, push-pull's further out
+/// (`texture_fill`), so the unseen skin continues the skin beside it.
 pub fn bake_texture_layers(
     reference: &[DVec3],
     triangles: &[[u32; 3]],
     result: &FitResult,
     image: &image::RgbaImage,
 ) -> TextureBake {
+    let (uv, texture, mirrored) = bake(reference, triangles, result, image);
+    let seen = mirrored
+        .iter()
+        .flat_map(|b| b.seen.iter().map(|&w| w as f32))
+        .collect();
+    let skin = mirrored
+        .iter()
+        .flat_map(|b| b.source.iter().map(|&s| s >= 1.0))
+        .collect();
+    TextureBake {
+        uv,
+        texture,
+        seen,
+        skin,
+    }
+}
+
+/// The bake of [`bake_texture_layers`]: the coordinates, the texture and
+/// the mirrored bands it was blended from.
+fn bake(
+    reference: &[DVec3],
+    triangles: &[[u32; 3]],
+    result: &FitResult,
+    image: &image::RgbaImage,
+) -> (Vec<[f32; 2]>, image::RgbaImage, Vec<MirroredBand>) {
     let uv = cylindrical_uv(reference);
     let skin_model = SkinModel::of(image, &result.projected_px);
     let positions = &result.positions;
@@ -512,21 +534,7 @@ pub fn bake_texture_layers(
             }
         }
     });
-    let seen = mirrored
-        .iter()
-        .flat_map(|b| b.seen.iter().map(|&w| w as f32))
-        .collect();
-    let skin = mirrored
-        .iter()
-        .flat_map(|b| b.source.iter().map(|&s| s >= 1.0))
-        .collect();
-    TextureBake {
-        uv,
-        texture: tex,
-        seen,
-        skin,
-        skin_srgb: skin_model.map(|m| m.srgb),
-    }
+    (uv, tex, mirrored)
 }
 
 #[cfg(test)]
