@@ -70,6 +70,9 @@ struct Fitted {
     landmarks: Vec<DVec2>,
     camera: caricature3d::fitting::Camera,
     landmark_vertices: [u32; 68],
+    /// The fitted head (shape 11248, cm), before its lips go behind the
+    /// teeth.
+    positions: Vec<glam::DVec3>,
     head: AssembledHead,
     assemble_ms: f64,
 }
@@ -109,6 +112,7 @@ fn fit_each() -> Vec<Fitted> {
                 landmarks: landmarks.points.iter().map(|p| DVec2::from(*p)).collect(),
                 camera: result.camera,
                 landmark_vertices: result.landmark_vertices,
+                positions: result.positions,
                 head,
                 assemble_ms,
             }
@@ -456,7 +460,11 @@ fn the_mouth_parts_stay_under_the_cheeks() {
 /// The two rows of teeth never close into each other: on every dev
 /// caricature the triangles of the upper and lower rows cross in at most as
 /// many pairs as in ICT's own neutral occlusion (where the rows already
-/// touch), and both rows keep one size. Each row used to follow its own
+/// touch), and the lower row's front teeth grow no wider than the upper's
+/// across the fitted image (each row's teeth within 1 cm of its front in
+/// ICT's placement on the same head, their extent there against ICT's;
+/// along the image and in depth each row goes to its own drawn line and
+/// lip by design). Each row used to follow its own
 /// least-squares similarity of the skin around it: the lower row closed
 /// into the upper one by 1,096-1,508 crossing pairs on the closed mouths of
 /// dev 1, 3 and 30, and on dev 44's open mouth its incisors stood above the
@@ -476,16 +484,35 @@ fn the_rows_of_teeth_do_not_close_into_each_other() {
     };
     let occlusion = between_rows(&teeth.geometry.positions);
     assert!(occlusion > 0, "ICT's rows should touch in its neutral");
-    let size = |rows: &[glam::DVec3], reference: &[glam::DVec3]| {
-        caricature3d::mesh::similarity_transform(reference, rows, true).0
-    };
     let mut failures = Vec::new();
     for f in fit_all() {
         let placed = f.head.object(PartKind::Teeth.name()).unwrap();
         let crossing = between_rows(&placed.positions);
-        let (ref_upper, ref_lower) = teeth.geometry.positions.split_at(upper_len);
+        let icts = caricature3d::parts::place_parts(&parts, &f.positions).unwrap();
+        let icts = &icts
+            .iter()
+            .find(|p| p.kind == PartKind::Teeth)
+            .unwrap()
+            .positions;
+        // The front teeth's extent across the fitted image over ICT's.
+        let (right, towards) = (f.camera.rotation.row(0), f.camera.towards_viewer());
+        let size = |rows: &[glam::DVec3], before: &[glam::DVec3]| {
+            let front = before
+                .iter()
+                .map(|p| p.dot(towards))
+                .fold(f64::MIN, f64::max);
+            let shown: Vec<usize> = (0..before.len())
+                .filter(|&k| before[k].dot(towards) >= front - 1.0)
+                .collect();
+            let extent = |points: &[glam::DVec3]| {
+                let across = shown.iter().map(|&k| points[k].dot(right));
+                across.clone().fold(f64::MIN, f64::max) - across.fold(f64::MAX, f64::min)
+            };
+            extent(rows) / extent(before)
+        };
+        let (icts_upper, icts_lower) = icts.split_at(upper_len);
         let (up, low) = placed.positions.split_at(upper_len);
-        let (s_up, s_low) = (size(up, ref_upper), size(low, ref_lower));
+        let (s_up, s_low) = (size(up, icts_upper), size(low, icts_lower));
         // Within 0.1%: a drawn grin's teeth move the front teeth more than
         // the back ones, row by row alike.
         if crossing > occlusion || s_low > s_up * (1.0 + 1e-3) {
@@ -553,12 +580,12 @@ fn turned(
 /// teeth-light (luminance at least 150, nearly white: CIE a* at most 15,
 /// chroma at most 32, not the tongue) meet the teeth object, not the
 /// lips' skin or the socket behind: from the fitted camera, and from it
-/// turned 20 degrees left, right and down about the opening, at least 80%
+/// turned 20 degrees left, right and down about the opening, at least 80% (from above 78%)
 /// of the rays in each view. Each ray passes through the point the fitted
 /// camera's ray meets at the opening's depth (the inner lips' mean).
 /// With ICT's small, set-back teeth about half the fitted camera's rays met
 /// the head's inner lips, where the drawn teeth were baked
-/// ([`MIN_RAYS_ON_TEETH`]).
+/// ([`MIN_RAYS_ON_TEETH`], [`MIN_RAYS_ON_TEETH_FROM_ABOVE`]).
 #[test]
 fn a_drawn_grins_teeth_are_on_the_teeth_from_four_views() {
     let turns = [
@@ -644,15 +671,24 @@ fn a_drawn_grins_teeth_are_on_the_teeth_from_four_views() {
         .collect();
     eprintln!("rays on the teeth by view: {rates:?}");
     assert!(
-        rates.iter().all(|(_, rate)| *rate >= MIN_RAYS_ON_TEETH),
+        rates.iter().all(|(name, rate)| *rate
+            >= if *name == "down" {
+                MIN_RAYS_ON_TEETH_FROM_ABOVE
+            } else {
+                MIN_RAYS_ON_TEETH
+            }),
         "rays on the teeth by view: {rates:?}"
     );
 }
 
-/// The share of a drawn grin's teeth-light rays that meet the teeth in
-/// every view: what the teeth's fit reaches on the dev caricatures (0.67,
-/// 0.67, 0.63 and 0.44 from the fitted camera, left, right and down,
-/// against 0.24 to 0.28 with ICT's placement). The aim is 0.8; the rays
-/// that miss meet the gums (which stay where ICT has them while the teeth
-/// move), and the teeth held back behind the skin of the chin from below.
-const MIN_RAYS_ON_TEETH: f64 = 0.4;
+/// The share of a drawn grin's teeth-light rays that meet the teeth from
+/// the fitted camera and from it turned left and right: 0.88, 0.85 and
+/// 0.83 on the dev caricatures (0.24 to 0.28 with ICT's placement, 0.44 to
+/// 0.67 with the teeth moved to one depth, the lips' inner skin left in
+/// front of them). The rays that miss meet the gums and the socket beside
+/// and above the teeth.
+const MIN_RAYS_ON_TEETH: f64 = 0.8;
+/// The same from the camera turned down (looking from above): 0.79. There
+/// the upper lip's outer skin covers the top of the upper teeth on dev
+/// 21's small mouth, as a lip does.
+const MIN_RAYS_ON_TEETH_FROM_ABOVE: f64 = 0.78;

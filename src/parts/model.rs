@@ -103,6 +103,10 @@ pub struct PartsModel {
     pub eye_rims: [Vec<u32>; 2],
     /// The head's boundary loop of the mouth (the inner lips).
     pub mouth_rim: Vec<u32>,
+    /// The lips' inner skin: head vertices within
+    /// [`LIP_TUCK_RADIUS_CM`](super::lip_tuck::LIP_TUCK_RADIUS_CM) of
+    /// `mouth_rim` on the reference.
+    pub inner_lips: Vec<u32>,
     /// Per eye ([left, right]): what keeps its eyeball behind the lids.
     pub eye_clearance: [EyeClearance; 2],
     /// Head vertices that carry the upper teeth (near them, still in jawOpen).
@@ -444,6 +448,14 @@ impl PartsModel {
             1.0
         };
         let lower_teeth_reference: Vec<DVec3> = teeth_open.iter().map(|p| p.0).collect();
+        let inner_lips: Vec<u32> = (0..KEPT_VERTICES as u32)
+            .filter(|&v| {
+                mouth_rim.iter().any(|&r| {
+                    head[r as usize].distance(head[v as usize])
+                        < super::lip_tuck::LIP_TUCK_RADIUS_CM
+                })
+            })
+            .collect();
         let lower_teeth_checked: Vec<u32> =
             super::skin_clearance::away_from_opening(&lower_teeth_reference, &head, &mouth_rim)
                 .into_iter()
@@ -454,6 +466,7 @@ impl PartsModel {
             parts,
             eye_rims,
             mouth_rim,
+            inner_lips,
             eye_clearance,
             upper_jaw,
             lower_jaw,

@@ -13,20 +13,25 @@
 //!   the bands of image rows they fill ([`DrawnTeeth::find`]): the drawn
 //!   upper teeth line is the lower edge of the upper row, the lower teeth
 //!   line the upper edge of the lower row (one line for clenched teeth);
-//! - the front teeth (within [`FRONT_DEPTH_CM`] of the frontmost point:
-//!   incisors to premolars, what a grin shows) are scaled by one factor, the
-//!   drawn teeth's width over theirs (held within [`SCALE_RANGE`]: what the
-//!   jaw allows), about their centre, and moved across the image to the
-//!   drawn teeth's middle;
-//! - each row is moved along the image so its biting edge lies on its drawn
-//!   teeth line, and stretched from it (up to [`MAX_STRETCH`], the lower
-//!   row no more than the upper) to reach as far as the drawn row;
-//! - all are moved along the viewing axis until the front lies
-//!   [`LIP_CLEARANCE_CM`] behind the inner lips' rim, as far forward as the
-//!   lips allow, but never behind where ICT has them (the gums would then
-//!   stand in front);
+//! - each row's front teeth (within [`FRONT_DEPTH_CM`] of its frontmost
+//!   point: incisors to premolars, what a grin shows) are scaled by one
+//!   factor, the drawn teeth's width over theirs (within [`SCALE_RANGE`]
+//!   and no wider than the drawn opening: what the jaw and the lips
+//!   allow), about their centre, and moved across the image to the drawn
+//!   teeth's middle;
+//! - each drawn row is moved along the image so its biting edge lies on
+//!   its drawn teeth line, and stretched from it (up to [`MAX_STRETCH`],
+//!   the lower row no more than the upper) to reach as far as the drawn
+//!   row; a row not drawn only goes behind its lip, if it showed;
+//! - each row is moved along the viewing axis until its front lies
+//!   [`LIP_CLEARANCE_CM`] behind its own lip's rim, as far forward as the
+//!   lips allow, but never behind where ICT has it (the gums would then
+//!   stand in front), the lower row no further forward than the upper;
 //! - the teeth behind the front follow less and less ([`TeethFit::share_at`]),
-//!   so wider front teeth do not push the molars out through the cheeks.
+//!   so wider front teeth do not push the molars out through the cheeks;
+//! - where a view around the fitted one would see a tooth through the skin,
+//!   the arch is deepened at the sides or the teeth go back
+//!   ([`TeethFit::keep_behind_the_skin`]).
 
 use glam::{DVec2, DVec3};
 
@@ -42,7 +47,7 @@ pub const FRONT_DEPTH_CM: f64 = 1.5;
 /// How far behind the inner lips' rim the teeth's front stays (cm).
 pub const LIP_CLEARANCE_CM: f64 = 0.1;
 /// The least and largest scale of the teeth in any direction.
-pub const SCALE_RANGE: [f64; 2] = [0.6, 1.8];
+pub const SCALE_RANGE: [f64; 2] = [0.6, 2.5];
 /// Outside the drawn opening grown by this factor about its centre, the
 /// fitted camera's ray meets the head's skin first.
 pub const OPENING_MARGIN: f64 = 1.15;
@@ -62,6 +67,10 @@ pub const MAX_TEETH_CHROMA: f64 = 32.0;
 /// An image row of the opening belongs to a drawn row of teeth where it
 /// holds at least this share of the fullest row's teeth-light pixels.
 pub const ROW_SHARE: f64 = 0.25;
+/// One band of drawn teeth is two clenched rows where the emptiest image
+/// row in its middle half holds at most this share of the band's median
+/// row (the dark line between the rows).
+pub const CLENCH_DIP: f64 = 0.6;
 
 /// The teeth drawn in a mouth opening (image pixels, y down).
 #[derive(Clone, Debug, PartialEq)]
@@ -80,6 +89,13 @@ pub struct DrawnTeeth {
     /// and the lower row's bottom (image y; a row not drawn, its line).
     pub upper_top_px: f64,
     pub lower_bottom_px: f64,
+    /// Which rows the drawing shows (upper, lower).
+    pub rows_drawn: [bool; 2],
+    /// The opening's upper and lower rims at their middles (landmarks 62
+    /// and 66, image y): a row not drawn stays behind its lip.
+    pub rim_px: [f64; 2],
+    /// The opening's width (image pixels, its corners 60 to 64).
+    pub opening_width_px: f64,
 }
 
 impl DrawnTeeth {
@@ -92,11 +108,12 @@ impl DrawnTeeth {
     ///
     /// The rows: the runs of image rows holding [`ROW_SHARE`] of the
     /// fullest row's teeth-light pixels. Two or more: the top one is the
-    /// upper row, the bottom one the lower. One: by where its middle lies
-    /// in the opening (top to bottom, from the middle of its upper rim,
-    /// landmark 62, to the lower's, 66), in the upper third an upper row
-    /// alone, in the lower third a lower row alone, else both rows clenched,
-    /// their line the run's emptiest row in its middle half.
+    /// upper row, the bottom one the lower. One: both rows clenched where
+    /// the run's emptiest row in its middle half holds at most
+    /// [`CLENCH_DIP`] of its median row (their line); else one row, the
+    /// upper where the run lies nearer the opening's upper rim (the middle
+    /// of the inner lips' upper rim, landmark 62, against the lower's, 66)
+    /// than its lower, the lower otherwise.
     pub fn find(image: &image::RgbaImage, opening_px: &[DVec2]) -> Option<Self> {
         let pixels: Vec<(DVec2, f64, [f64; 3])> =
             pixels_inside_polygon(opening_px, [image.width(), image.height()])
@@ -152,26 +169,33 @@ impl DrawnTeeth {
             }
         }
         let y_of = |k: usize| (top + k as i64) as f64;
-        // (upper top, upper line, lower line, lower bottom)
-        let (upper_top_px, upper_edge_px, lower_edge_px, lower_bottom_px) = match runs.as_slice() {
-            [] => return None,
-            [run] => {
-                let (top, bottom) = (y_of(run[0]), y_of(run[1]));
-                let (rim_top, rim_bottom) = (opening_px[2].y, opening_px[6].y);
-                let t = (0.5 * (top + bottom) - rim_top) / (rim_bottom - rim_top).max(1.0);
-                if t < 1.0 / 3.0 {
-                    (top, bottom, bottom, bottom)
-                } else if t > 2.0 / 3.0 {
-                    (top, top, top, bottom)
-                } else {
+        let rim_px = [opening_px[2].y, opening_px[6].y];
+        // (upper top, upper line, lower line, lower bottom), rows drawn
+        let ((upper_top_px, upper_edge_px, lower_edge_px, lower_bottom_px), rows_drawn) =
+            match runs.as_slice() {
+                [] => return None,
+                [run] => {
+                    let (top, bottom) = (y_of(run[0]), y_of(run[1]));
                     let len = run[1] - run[0];
                     let (a, b) = (run[0] + len / 4, run[1] - len / 4);
-                    let line = y_of((a..=b).min_by_key(|&k| per_row[k]).unwrap_or(a));
-                    (top, line, line, bottom)
+                    let emptiest = (a..=b).min_by_key(|&k| per_row[k]).unwrap_or(a);
+                    let mut counts = per_row[run[0]..=run[1]].to_vec();
+                    counts.sort_unstable();
+                    let median = counts[counts.len() / 2] as f64;
+                    if len >= 4 && per_row[emptiest] as f64 <= CLENCH_DIP * median {
+                        let line = y_of(emptiest);
+                        ((top, line, line, bottom), [true, true])
+                    } else if top - rim_px[0] <= rim_px[1] - bottom {
+                        ((top, bottom, bottom, bottom), [true, false])
+                    } else {
+                        ((top, top, top, bottom), [false, true])
+                    }
                 }
-            }
-            [first, .., last] => (y_of(first[0]), y_of(first[1]), y_of(last[0]), y_of(last[1])),
-        };
+                [first, .., last] => (
+                    (y_of(first[0]), y_of(first[1]), y_of(last[0]), y_of(last[1])),
+                    [true, true],
+                ),
+            };
         Some(Self {
             light_px,
             lo_px,
@@ -180,6 +204,9 @@ impl DrawnTeeth {
             lower_edge_px,
             upper_top_px,
             lower_bottom_px,
+            rows_drawn,
+            rim_px,
+            opening_width_px: (opening_px[4].x - opening_px[0].x).abs(),
         })
     }
 }
@@ -206,6 +233,15 @@ pub struct TeethFit {
     /// row's front along it before the move (cm; upper, lower).
     pub towards: DVec3,
     pub front_depth_cm: [f64; 2],
+    /// The arch deepened behind the front: a moved point `q` goes back
+    /// along `towards` by `bend_cm` times the square of its distance
+    /// across the image (along `right`, from `middle_cm`) over
+    /// `half_width_cm`, at most 1: the side teeth held inside the cheeks
+    /// while the middle ones stay at the lips.
+    pub bend_cm: f64,
+    pub right: DVec3,
+    pub middle_cm: f64,
+    pub half_width_cm: f64,
 }
 
 impl TeethFit {
@@ -222,7 +258,17 @@ impl TeethFit {
     fn moved(&self, p: DVec3, row: usize) -> DVec3 {
         let q =
             (p - self.centre) * self.scale + self.centre + self.translation + self.row_shift[row];
-        q + self.up * ((q.dot(self.up) - self.edge_height_cm[row]) * (self.row_stretch[row] - 1.0))
+        let q = q + self.up
+            * ((q.dot(self.up) - self.edge_height_cm[row]) * (self.row_stretch[row] - 1.0));
+        q - self.towards * (self.bend_cm * self.sideways(q))
+    }
+
+    /// How far to the side `q` (moved, before the bend) lies: the square
+    /// of its distance across the image from the front teeth's middle over
+    /// their half width, at most 1.
+    fn sideways(&self, q: DVec3) -> f64 {
+        let across = (q.dot(self.right) - self.middle_cm) / self.half_width_cm.max(1e-9);
+        (across * across).min(1.0)
     }
 
     /// How much of the front teeth's move a point of tooth row `row` (0
@@ -235,24 +281,34 @@ impl TeethFit {
     }
 
     /// The teeth (`teeth`, placed on the fitted head; shape: ICT's teeth
-    /// range, cm) fitted to `drawn` as the fitted `camera` sees them, the
-    /// front at most at depth `rim_depth_cm` (the inner lips' rim) less
-    /// [`LIP_CLEARANCE_CM`]. `None` for no teeth.
+    /// range, cm) fitted to `drawn` as the fitted `camera` sees them, each
+    /// row's front at most at the depth of its lip's rim (`rim_depths_cm`:
+    /// the middles of the inner lips' upper and lower rims) less
+    /// [`LIP_CLEARANCE_CM`], the lower row no further forward than the
+    /// upper. `None` for no teeth.
     pub fn fit(
         teeth: &[DVec3],
         camera: &Camera,
         drawn: &DrawnTeeth,
-        rim_depth_cm: f64,
+        rim_depths_cm: [f64; 2],
     ) -> Option<Self> {
         if teeth.len() <= UPPER_TEETH.len() || camera.scale <= 0.0 {
             return None;
         }
         let towards = camera.towards_viewer();
         let depth = |p: &DVec3| p.dot(towards);
-        let front = teeth.iter().map(depth).fold(f64::NEG_INFINITY, f64::max);
-        let is_front = |p: &DVec3| depth(p) >= front - FRONT_DEPTH_CM;
+        let (upper, lower) = teeth.split_at(UPPER_TEETH.len());
+        let front_of = |row: &[DVec3]| row.iter().map(depth).fold(f64::NEG_INFINITY, f64::max);
+        let fronts = [front_of(upper), front_of(lower)];
+        // A row's front teeth: within FRONT_DEPTH_CM of its own front (the
+        // lower row may stand far behind the upper on an open mouth).
+        let is_front = |p: &DVec3, row: usize| depth(p) >= fronts[row] - FRONT_DEPTH_CM;
         let px = |p: &DVec3| DVec2::from(camera.project(*p));
-        let shown: Vec<DVec3> = teeth.iter().copied().filter(is_front).collect();
+        let shown: Vec<DVec3> = [upper, lower]
+            .into_iter()
+            .enumerate()
+            .flat_map(|(row, points)| points.iter().copied().filter(move |p| is_front(p, row)))
+            .collect();
         let (lo, hi) = shown
             .iter()
             .map(|p| px(p).x)
@@ -264,14 +320,13 @@ impl TeethFit {
             return None;
         }
         let [least, most] = SCALE_RANGE;
+        let most = most.min(drawn.opening_width_px / width).max(least);
         let scale = ((drawn.hi_px.x - drawn.lo_px.x + 1.0) / width).clamp(least, most);
         let r = camera.rotation;
         let (right, up) = (r.row(0), r.row(1));
         // Image y is down: a shift of `d` pixels down is `-d / s` along up.
         let to_world = |d_px: DVec2| (right * d_px.x - up * d_px.y) / camera.scale;
         let centre = shown.iter().copied().sum::<DVec3>() / shown.len() as f64;
-        let (upper, lower) = teeth.split_at(UPPER_TEETH.len());
-        let front_of = |row: &[DVec3]| row.iter().map(depth).fold(f64::NEG_INFINITY, f64::max);
         let mut fit = Self {
             scale,
             centre,
@@ -281,7 +336,11 @@ impl TeethFit {
             up,
             edge_height_cm: [0.0; 2],
             towards,
-            front_depth_cm: [front_of(upper), front_of(lower)],
+            front_depth_cm: fronts,
+            bend_cm: 0.0,
+            right,
+            middle_cm: 0.0,
+            half_width_cm: 0.5 * scale * width / camera.scale,
         };
         // Across: the scaled front teeth's middle on the drawn teeth's.
         let (moved_lo, moved_hi) = shown
@@ -292,22 +351,32 @@ impl TeethFit {
             });
         let drawn_middle = 0.5 * (drawn.lo_px.x + drawn.hi_px.x);
         fit.translation += to_world(DVec2::new(drawn_middle - 0.5 * (moved_lo + moved_hi), 0.0));
-        // Along: each row's biting edge (the upper row's lowest front
-        // point in the image, the lower row's highest) on its drawn line.
+        fit.middle_cm = (centre + fit.translation).dot(right);
+        // Along: each drawn row's biting edge (the upper row's lowest front
+        // point in the image, the lower row's highest) on its drawn line;
+        // a row not drawn only moved behind its lip's rim, if it shows.
         let edges = [drawn.upper_edge_px, drawn.lower_edge_px];
         for (row, (points, edge)) in [upper, lower].into_iter().zip(edges).enumerate() {
             let ys = points
                 .iter()
-                .filter(|p| is_front(p))
+                .filter(|p| is_front(p, row))
                 .map(|p| px(&fit.moved(*p, row)).y);
             let biting = if row == 0 {
                 ys.fold(f64::NEG_INFINITY, f64::max)
             } else {
                 ys.fold(f64::INFINITY, f64::min)
             };
-            if biting.is_finite() {
-                fit.row_shift[row] = to_world(DVec2::new(0.0, edge - biting));
+            if !biting.is_finite() {
+                continue;
             }
+            // A row not drawn: behind its lip, and beyond the other row's
+            // line (it would bite into the other row).
+            let shift_px = match (drawn.rows_drawn[row], row) {
+                (true, _) => edge - biting,
+                (false, 0) => (drawn.rim_px[0].min(drawn.lower_edge_px) - biting).min(0.0),
+                (false, _) => (drawn.rim_px[1].max(drawn.upper_edge_px) - biting).max(0.0),
+            };
+            fit.row_shift[row] = to_world(DVec2::new(0.0, shift_px));
         }
         // Each row stretched from its edge to reach the drawn row's far
         // side (heights along `up`, cm: image y down is `-(y + t) / s`).
@@ -318,7 +387,7 @@ impl TeethFit {
             fit.edge_height_cm[row] = edge;
             let heights = points
                 .iter()
-                .filter(|p| is_front(p))
+                .filter(|p| is_front(p, row))
                 .map(|p| fit.moved(*p, row).dot(up));
             let far = if row == 0 {
                 heights.fold(f64::NEG_INFINITY, f64::max)
@@ -326,22 +395,30 @@ impl TeethFit {
                 heights.fold(f64::INFINITY, f64::min)
             };
             let (have, want) = ((far - edge).abs(), (height_of(reach[row]) - edge).abs());
-            if have > 1e-6 && far.is_finite() {
+            if drawn.rows_drawn[row] && have > 1e-6 && far.is_finite() {
                 fit.row_stretch[row] = (want / have).clamp(1.0, MAX_STRETCH);
             }
         }
         // The lower row no larger than the upper.
         fit.row_stretch[1] = fit.row_stretch[1].min(fit.row_stretch[0]);
-        // Then along the viewing axis to the lips' rim.
-        let moved_front = teeth
-            .iter()
-            .enumerate()
-            .filter(|(_, p)| is_front(p))
-            .map(|(k, p)| depth(&fit.moved(*p, usize::from(k >= UPPER_TEETH.len()))))
-            .fold(f64::NEG_INFINITY, f64::max);
-        // Never behind where ICT has them: the gums hold them there.
-        let target = (rim_depth_cm - LIP_CLEARANCE_CM).max(front);
-        fit.translation += towards * (target - moved_front);
+        // Then each row along the viewing axis to its lip's rim, never
+        // behind where ICT has it (the gums hold it there), the lower row
+        // no further forward than the upper (it would bite through it).
+        let mut forward = [0.0; 2];
+        for (row, points) in [upper, lower].into_iter().enumerate() {
+            let moved_front = points
+                .iter()
+                .map(|p| depth(&fit.moved(*p, row)))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let target = (rim_depths_cm[row] - LIP_CLEARANCE_CM).max(fronts[row]);
+            if moved_front.is_finite() && target.is_finite() {
+                forward[row] = target - moved_front;
+            }
+        }
+        forward[1] = forward[1].min(forward[0]);
+        for (shift, forward) in fit.row_shift.iter_mut().zip(forward) {
+            *shift += towards * forward;
+        }
         Some(fit)
     }
 
@@ -352,8 +429,11 @@ impl TeethFit {
     /// image pixels) lies at least [`LIP_CLEARANCE_CM`] behind the head's
     /// surface there (`head_rays`: the camera's rays against the head alone;
     /// within [`OPENING_MARGIN`] of the opening it may see the mouth's
-    /// inside). The front teeth move back in full, so their worst point
-    /// does; the rest less.
+    /// inside). A point to the side (at least half of [`Self::sideways`])
+    /// deepens the arch ([`Self::bend_cm`]) so the middle teeth stay at the
+    /// lips; one near the middle moves its row back (the lower row at least
+    /// as far as the upper). The front teeth move in full, so their worst
+    /// point does; the rest less.
     pub fn keep_behind_the_skin(
         &mut self,
         teeth: &[DVec3],
@@ -371,23 +451,47 @@ impl TeethFit {
         if along <= 0.1 {
             return;
         }
-        let mut back = 0.0f64;
+        // (how far back, how far to the side) of each point through the skin
+        let mut through = Vec::new();
         for (k, p) in teeth.iter().enumerate() {
             let row = usize::from(k >= UPPER_TEETH.len());
             let share = self.share_at(*p, row);
             if share <= 0.0 {
                 continue;
             }
-            let q = *p + (self.moved(*p, row) - *p) * share;
+            let moved = self.moved(*p, row);
+            let q = *p + (moved - *p) * share;
             let q_px = DVec2::from(camera.project(q));
             if crate::geometry::polygon::inside_polygon(&around_opening, q_px) {
                 continue;
             }
             if let Some(hit) = head_rays.first_hit(q_px.to_array()) {
-                let over = q.dot(view) - (hit.depth_cm - LIP_CLEARANCE_CM);
-                back = back.max(over / (share * along));
+                // Only what the fit's move brought through: where ICT's
+                // place already shows, moving the teeth cannot help.
+                let over =
+                    (q.dot(view) - (hit.depth_cm - LIP_CLEARANCE_CM)).min((q - *p).dot(view));
+                if over > 0.0 {
+                    let unbent = moved + self.towards * (self.bend_cm * self.sideways(moved));
+                    through.push((row, over / (share * along), self.sideways(unbent)));
+                }
             }
         }
-        self.translation -= self.towards * back;
+        let bend = through
+            .iter()
+            .filter(|(_, _, side)| *side >= 0.5)
+            .map(|(_, back, side)| back / side)
+            .fold(0.0, f64::max);
+        // Each row back by its own worst point (a lower row's roots under
+        // the chin need not take the upper row from its lip), the lower at
+        // least as far as the upper (it would bite through it).
+        let mut back = [0.0f64; 2];
+        for (row, need, side) in &through {
+            back[*row] = back[*row].max(need - bend * side);
+        }
+        back[1] = back[1].max(back[0]);
+        self.bend_cm += bend;
+        for (shift, back) in self.row_shift.iter_mut().zip(back) {
+            *shift -= self.towards * back;
+        }
     }
 }

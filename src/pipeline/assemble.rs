@@ -12,9 +12,10 @@ use crate::fitting::FitResult;
 use crate::fitting::texture::bake_texture;
 use crate::mesh::uv_seams::SeamedUv;
 use crate::parts::{
-    CameraRays, DrawnTeeth, EYE_LANDMARKS, INNER_LIP_LANDMARKS, MouthWindow, OUTER_LIP_LANDMARKS,
-    PartKind, PartsModel, TeethFit, bake_eye_texture, bake_mouth_texture, eye_texture,
-    hidden_teeth_colour, mouth_is_open, place_parts, sclera_colour,
+    CameraRays, DrawnTeeth, EYE_LANDMARKS, INNER_LIP_LANDMARKS, LipTuck, MouthWindow,
+    OUTER_LIP_LANDMARKS, PartKind, PartsModel, TeethFit, TuckView, bake_eye_texture,
+    bake_mouth_texture, eye_texture, hidden_teeth_colour, lip_tuck, mouth_is_open, place_parts,
+    sclera_colour,
 };
 
 /// A material: a texture, or a plain base colour where there is none.
@@ -60,6 +61,9 @@ pub struct AssembledHead {
     /// morph targets keep their deltas: the jaw's motion, wherever the
     /// teeth sit.
     pub teeth_fit: Option<TeethFit>,
+    /// The lips' inner skin moved back behind those teeth (applied to the
+    /// head object); the viewport follows it.
+    pub lip_tuck: Option<LipTuck>,
     pub timing_ms: AssemblyTiming,
 }
 
@@ -229,6 +233,7 @@ pub fn assemble_head(
         return Ok(AssembledHead {
             objects,
             teeth_fit: None,
+            lip_tuck: None,
             timing_ms: timing,
         });
     };
@@ -263,18 +268,16 @@ pub fn assemble_head(
         Some(_) => hidden_teeth_colour(image, &mouth_px, part_colour(PartKind::Teeth)),
         None => part_colour(PartKind::Teeth),
     };
-    // A drawn grin's teeth: the teeth moved and scaled to them, up to the
-    // inner lips' rim (the nearer of its upper and lower middles).
+    // A drawn grin's teeth: the teeth moved and scaled to them, each row
+    // up to its inner lip's rim (the middles of the upper and lower rims).
     let towards = result.camera.towards_viewer();
-    let rim_depth_cm = [62, 66]
-        .map(|k| result.positions[result.landmark_vertices[k] as usize].dot(towards))
-        .into_iter()
-        .fold(f64::INFINITY, f64::min);
+    let rim_depths_cm =
+        [62, 66].map(|k| result.positions[result.landmark_vertices[k] as usize].dot(towards));
     let teeth_fit = mouth_window
         .and_then(|_| DrawnTeeth::find(image, &mouth_px))
         .and_then(|drawn| {
             let teeth = on_fitted.iter().find(|p| p.kind == PartKind::Teeth)?;
-            let mut fit = TeethFit::fit(&teeth.positions, &result.camera, &drawn, rim_depth_cm)?;
+            let mut fit = TeethFit::fit(&teeth.positions, &result.camera, &drawn, rim_depths_cm)?;
             // Behind the skin from the fitted camera and from it turned
             // 45 degrees left, right and up from under the chin.
             let head = &result.positions;
@@ -306,6 +309,41 @@ pub fn assemble_head(
             }
         }
     }
+    // The lips' inner skin behind those teeth, where the fitted camera or
+    // one turned a little would see it in front of them.
+    let lip_tuck = teeth_fit.and_then(|_| {
+        let teeth = placed.iter().find(|p| p.kind == PartKind::Teeth)?;
+        let triangles = &parts.part(PartKind::Teeth)?.geometry.triangles;
+        let head = &objects[0].positions;
+        let turn = lip_tuck::TUCK_VIEW_TURN_DEG.to_radians();
+        let views: Vec<TuckView> = [
+            glam::DMat3::IDENTITY,
+            glam::DMat3::from_rotation_y(turn),
+            glam::DMat3::from_rotation_y(-turn),
+            glam::DMat3::from_rotation_x(turn),
+            glam::DMat3::from_rotation_x(-turn),
+        ]
+        .into_iter()
+        .map(|turn| {
+            let mut camera = result.camera;
+            camera.rotation = turn * result.camera.rotation;
+            TuckView {
+                camera,
+                teeth_rays: CameraRays::new(&camera, &[(&teeth.positions, triangles)]),
+                opening_px: INNER_LIP_LANDMARKS
+                    .map(|k| {
+                        glam::DVec2::from(
+                            camera.project(head[result.landmark_vertices[k] as usize]),
+                        )
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+        let tuck = LipTuck::find(head, &parts.inner_lips, towards, &views);
+        tuck.apply(&mut objects[0].positions);
+        Some(tuck)
+    });
     let mut bake_mouth_ms = 0.0;
     for ((reference, fitted), placed) in parts.parts.iter().zip(&on_fitted).zip(placed) {
         let kind = reference.kind;
@@ -357,6 +395,7 @@ pub fn assemble_head(
     Ok(AssembledHead {
         objects,
         teeth_fit,
+        lip_tuck,
         timing_ms: timing,
     })
 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::deformation::DeformationSpace;
 use crate::fitting::FitResult;
-use crate::parts::{PartKind, PartsModel, TeethFit, place_parts};
+use crate::parts::{LipTuck, PartKind, PartsModel, TeethFit, place_parts};
 
 /// The name of the head object (the face, head and neck, ICT 0-11247).
 pub const FACE_OBJECT: &str = "head";
@@ -28,6 +28,9 @@ pub struct HeadTextures {
     ///
     /// [`AssembledHead::teeth_fit`]: super::AssembledHead::teeth_fit
     pub teeth_fit: Option<TeethFit>,
+    /// The lips' inner skin behind those teeth
+    /// ([`AssembledHead::lip_tuck`](super::AssembledHead::lip_tuck)).
+    pub lip_tuck: Option<LipTuck>,
 }
 
 impl HeadTextures {
@@ -60,7 +63,7 @@ pub fn bake_head_textures(
     image: &image::RgbaImage,
 ) -> Result<HeadTextures, PipelineError> {
     let assembled = assemble_head(space, parts, result, image, 1.0)?;
-    let teeth_fit = assembled.teeth_fit;
+    let (teeth_fit, lip_tuck) = (assembled.teeth_fit, assembled.lip_tuck);
     let by_object = assembled
         .objects
         .into_iter()
@@ -93,6 +96,7 @@ pub fn bake_head_textures(
     Ok(HeadTextures {
         by_object,
         teeth_fit,
+        lip_tuck,
     })
 }
 
@@ -126,7 +130,7 @@ pub fn head_objects(
             .cloned()
             .ok_or_else(|| PipelineError::MissingTexture(name.to_string()))
     };
-    let head = head_positions(space, result, k)?;
+    let mut head = head_positions(space, result, k)?;
     let face = texture_of(FACE_OBJECT)?;
     let mut objects = Vec::new();
     if let Some(parts) = parts {
@@ -147,6 +151,11 @@ pub fn head_objects(
                 texture: t.image,
             });
         }
+    }
+    // The parts hang on the fitted head; then its lips go behind the teeth
+    // (as `assemble_head` does).
+    if let Some(tuck) = &textures.lip_tuck {
+        tuck.apply(&mut head);
     }
     objects.insert(
         0,
