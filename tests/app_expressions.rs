@@ -355,6 +355,14 @@ fn presets_pose_the_preview_and_a_new_exaggeration_gets_its_own_targets() {
     let parts = PartsModel::new(model).unwrap();
     let basis = expression_basis(space, model, false).unwrap();
     let head = head_positions(space, &mesh.fit, 1.5).unwrap();
+    // The export's head: with its lips and lids moved as the fit found.
+    let (image_path, _) = common::dev_caricature(1);
+    let image = caricature3d::io::image_file::load_image(&image_path).unwrap();
+    let moves = caricature3d::pipeline::bake_head_textures(space, Some(&parts), &mesh.fit, &image)
+        .unwrap()
+        .head_moves;
+    let mut exported = head.clone();
+    moves.apply(&mut exported);
     let targets = expression_targets(
         space,
         Some(&parts),
@@ -370,7 +378,7 @@ fn presets_pose_the_preview_and_a_new_exaggeration_gets_its_own_targets() {
     assert_eq!(targets.names, app.expressions().names());
     let shown = shown_positions(&harness);
     let mut worst = 0.0f64;
-    for (i, p) in head.iter().enumerate() {
+    for (i, p) in exported.iter().enumerate() {
         let mut q = *p;
         for (k, w) in weights.iter().enumerate() {
             q += f64::from(*w) * targets.head[k][i];
@@ -481,7 +489,13 @@ fn the_solver_thread_sends_each_final_fits_targets_after_its_mesh_and_a_newer_re
     )
     .unwrap();
     assert!(*solved.targets == expected, "not the export's targets");
-    // The head of those targets is the head on show.
+    // The head of those targets is the head on show, its lips and lids
+    // moved as the fit found.
+    let mut head = head;
+    caricature3d::pipeline::bake_head_textures(space, Some(&parts), &mesh.fit, &image)
+        .unwrap()
+        .head_moves
+        .apply(&mut head);
     let face = &mesh.objects[0].mesh.positions_in_world;
     assert!(
         head.iter()

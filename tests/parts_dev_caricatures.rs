@@ -692,3 +692,73 @@ const MIN_RAYS_ON_TEETH: f64 = 0.8;
 /// the upper lip's outer skin covers the top of the upper teeth on dev
 /// 21's small mouth, as a lip does.
 const MIN_RAYS_ON_TEETH_FROM_ABOVE: f64 = 0.78;
+
+/// Winks and squints keep the eyeball behind the lids: on the ten dev
+/// caricatures, and on each with its right eye (landmarks 36-41) drawn
+/// squinting (squashed to a quarter of its height about its middle), no
+/// ray from the fitted camera just outside a drawn eye hits its eyeball.
+/// Just outside: the drawn eye's outline (the smooth curve through its six
+/// landmarks, 48 points) moved out from its centre by 1.5 px or 5% of the
+/// eye's width, whichever is more. Before the lids were closed to the
+/// drawn eye, the head's own opening reached past it: every squint showed
+/// its eyeball there (1 to 14 of the 48 rays), and one drawn eye (dev
+/// 21's right, 1 ray).
+#[test]
+fn squints_and_winks_keep_the_eyeball_behind_the_lids() {
+    let space = common::space();
+    let pre = FitPrecomputation::new(space);
+    let parts = PartsModel::new(common::face_model()).unwrap();
+    let mut failures = Vec::new();
+    let mut rays_cast = 0;
+    for &n in &DEV {
+        let (img, lmk) = common::dev_caricature(n);
+        let image = load_image(&img).unwrap();
+        let drawn = Landmarks::read(&lmk).unwrap();
+        for squint in [false, true] {
+            let mut landmarks = drawn.clone();
+            if squint {
+                let middle = (36..42).map(|k| landmarks.points[k][1]).sum::<f64>() / 6.0;
+                for k in 36..42 {
+                    landmarks.points[k][1] = middle + 0.25 * (landmarks.points[k][1] - middle);
+                }
+            }
+            let size = [image.width(), image.height()];
+            let settings = FitSettings::default();
+            let result = fit(space, &pre, &landmarks, size, &settings, None, &|| false).unwrap();
+            let head = assemble_head(space, Some(&parts), &result, &image, 1.0).unwrap();
+            let objects: Vec<(&[glam::DVec3], &[[u32; 3]])> = head
+                .objects
+                .iter()
+                .map(|o| (&o.positions[..], &o.triangles[..]))
+                .collect();
+            let rays = CameraRays::new(&result.camera, &objects);
+            for (side, range) in EYE_LANDMARKS.iter().enumerate() {
+                let eye: Vec<DVec2> = range
+                    .clone()
+                    .map(|k| DVec2::from(landmarks.points[k]))
+                    .collect();
+                let outline = caricature3d::parts::drawn_eye_outline(&eye);
+                let centre = eye.iter().copied().sum::<DVec2>() / 6.0;
+                let out_px = (0.05 * eye[0].distance(eye[3])).max(1.5);
+                let eyeball = [PartKind::EyeLeft, PartKind::EyeRight][side].name();
+                let on_eyeball = outline
+                    .iter()
+                    .map(|q| *q + (*q - centre).normalize_or_zero() * out_px)
+                    .filter(|q| {
+                        rays.first_hit(q.to_array())
+                            .is_some_and(|h| head.objects[h.object].name == eyeball)
+                    })
+                    .count();
+                rays_cast += outline.len();
+                if on_eyeball > 0 {
+                    failures.push((n, squint, eyeball, on_eyeball));
+                }
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "rays just outside a drawn eye on its eyeball (dev, squint, eye, rays of 48): \
+         {failures:?} ({rays_cast} rays cast)"
+    );
+}

@@ -14,6 +14,7 @@
 use glam::{DVec2, DVec3};
 
 use super::CameraRays;
+use super::head_moves::HeadMoves;
 use super::teeth_fit::LIP_CLEARANCE_CM;
 use crate::fitting::Camera;
 use crate::geometry::polygon::inside_polygon;
@@ -36,52 +37,34 @@ pub struct TuckView {
     pub opening_px: Vec<DVec2>,
 }
 
-/// The head vertices moved back, each with its move (cm, the camera's
-/// world frame).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct LipTuck {
-    pub moves: Vec<(u32, DVec3)>,
-}
-
-impl LipTuck {
-    /// The moves of `lips` (head vertex indices: the lips' inner skin) of
-    /// `head` (shape 11248, cm) along `towards` (the fitted camera's
-    /// viewing axis, unit, towards the viewer), so that none of them lies
-    /// in front of the teeth where a view of `views` sees it inside the
-    /// opening: each goes back until it is [`LIP_CLEARANCE_CM`] behind the
-    /// teeth there in every such view. A move along `towards` keeps the
-    /// vertex's point in the fitted image.
-    pub fn find(head: &[DVec3], lips: &[u32], towards: DVec3, views: &[TuckView]) -> Self {
-        let moves = lips
-            .iter()
-            .filter_map(|&v| {
-                let p = *head.get(v as usize)?;
-                let back = views
-                    .iter()
-                    .filter_map(|view| {
-                        let q_px = DVec2::from(view.camera.project(p));
-                        if !inside_polygon(&view.opening_px, q_px) {
-                            return None;
-                        }
-                        let axis = view.camera.towards_viewer();
-                        let along = towards.dot(axis);
-                        let teeth = view.teeth_rays.first_hit(q_px.to_array())?;
-                        let over = p.dot(axis) - (teeth.depth_cm - LIP_CLEARANCE_CM);
-                        (over > 0.0 && along > 0.1).then(|| over / along)
-                    })
-                    .fold(0.0, f64::max);
-                (back > 0.0).then(|| (v, -towards * back))
-            })
-            .collect();
-        Self { moves }
-    }
-
-    /// Moves the vertices of `head` (shape 11248, cm).
-    pub fn apply(&self, head: &mut [DVec3]) {
-        for &(v, by) in &self.moves {
-            if let Some(p) = head.get_mut(v as usize) {
-                *p += by;
-            }
-        }
-    }
+/// The moves of `lips` (head vertex indices: the lips' inner skin) of
+/// `head` (shape 11248, cm) along `towards` (the fitted camera's
+/// viewing axis, unit, towards the viewer), so that none of them lies
+/// in front of the teeth where a view of `views` sees it inside the
+/// opening: each goes back until it is [`LIP_CLEARANCE_CM`] behind the
+/// teeth there in every such view. A move along `towards` keeps the
+/// vertex's point in the fitted image.
+pub fn tuck_lips(head: &[DVec3], lips: &[u32], towards: DVec3, views: &[TuckView]) -> HeadMoves {
+    let moves = lips
+        .iter()
+        .filter_map(|&v| {
+            let p = *head.get(v as usize)?;
+            let back = views
+                .iter()
+                .filter_map(|view| {
+                    let q_px = DVec2::from(view.camera.project(p));
+                    if !inside_polygon(&view.opening_px, q_px) {
+                        return None;
+                    }
+                    let axis = view.camera.towards_viewer();
+                    let along = towards.dot(axis);
+                    let teeth = view.teeth_rays.first_hit(q_px.to_array())?;
+                    let over = p.dot(axis) - (teeth.depth_cm - LIP_CLEARANCE_CM);
+                    (over > 0.0 && along > 0.1).then(|| over / along)
+                })
+                .fold(0.0, f64::max);
+            (back > 0.0).then(|| (v, -towards * back))
+        })
+        .collect();
+    HeadMoves { moves }
 }

@@ -19,12 +19,17 @@
 //!   from the image where the camera sees them through the mouth opening.
 //! - [`TeethFit`] (teeth_fit.rs): the teeth moved and scaled to a drawn
 //!   grin's teeth, up to the inner lips.
-//! - [`LipTuck`] (lip_tuck.rs): the lips' inner skin tucked behind those
+//! - [`tuck_lips`] (lip_tuck.rs): the lips' inner skin tucked behind those
 //!   teeth where the fitted camera would see it in front of them.
+//! - [`close_lids`] (lid_closure.rs): the eye opening closed to the drawn
+//!   eye (a squint, a wink), the lids resting on the eyeball.
+//! - [`HeadMoves`] (head_moves.rs): those moves of single head vertices.
 //! - transform.rs: the least-squares similarity and constrained affine fits.
 
 pub mod eye_texture;
 pub mod eyeball_extent;
+pub mod head_moves;
+pub mod lid_closure;
 pub mod lip_tuck;
 pub mod model;
 pub mod mouth_texture;
@@ -37,7 +42,9 @@ pub mod transform;
 use std::ops::Range;
 
 pub use eye_texture::{EyeBake, bake_eye_texture, sclera_colour};
-pub use lip_tuck::{LipTuck, TuckView};
+pub use head_moves::HeadMoves;
+pub use lid_closure::{close_lids, drawn_eye_outline};
+pub use lip_tuck::{TuckView, tuck_lips};
 pub use model::{PartsModel, ReferencePart};
 pub use mouth_texture::{MouthWindow, bake_mouth_texture, hidden_teeth_colour, mouth_is_open};
 pub use place::{PlacedPart, place_parts};

@@ -12,10 +12,10 @@ use crate::fitting::FitResult;
 use crate::fitting::texture::bake_texture;
 use crate::mesh::uv_seams::SeamedUv;
 use crate::parts::{
-    CameraRays, DrawnTeeth, EYE_LANDMARKS, INNER_LIP_LANDMARKS, LipTuck, MouthWindow,
+    CameraRays, DrawnTeeth, EYE_LANDMARKS, HeadMoves, INNER_LIP_LANDMARKS, MouthWindow,
     OUTER_LIP_LANDMARKS, PartKind, PartsModel, TeethFit, TuckView, bake_eye_texture,
-    bake_mouth_texture, eye_texture, hidden_teeth_colour, lip_tuck, mouth_is_open, place_parts,
-    sclera_colour,
+    bake_mouth_texture, close_lids, drawn_eye_outline, eye_texture, hidden_teeth_colour, lip_tuck,
+    mouth_is_open, place_parts, sclera_colour, tuck_lips,
 };
 
 /// A material: a texture, or a plain base colour where there is none.
@@ -61,9 +61,10 @@ pub struct AssembledHead {
     /// morph targets keep their deltas: the jaw's motion, wherever the
     /// teeth sit.
     pub teeth_fit: Option<TeethFit>,
-    /// The lips' inner skin moved back behind those teeth (applied to the
-    /// head object); the viewport follows it.
-    pub lip_tuck: Option<LipTuck>,
+    /// The head vertices moved after the parts were placed (applied to the
+    /// head object): the lips' inner skin behind those teeth, the lids
+    /// closed to the drawn eyes. The viewport follows them.
+    pub head_moves: HeadMoves,
     pub timing_ms: AssemblyTiming,
 }
 
@@ -233,7 +234,7 @@ pub fn assemble_head(
         return Ok(AssembledHead {
             objects,
             teeth_fit: None,
-            lip_tuck: None,
+            head_moves: HeadMoves::default(),
             timing_ms: timing,
         });
     };
@@ -310,40 +311,61 @@ pub fn assemble_head(
         }
     }
     // The lips' inner skin behind those teeth, where the fitted camera or
-    // one turned a little would see it in front of them.
-    let lip_tuck = teeth_fit.and_then(|_| {
-        let teeth = placed.iter().find(|p| p.kind == PartKind::Teeth)?;
-        let triangles = &parts.part(PartKind::Teeth)?.geometry.triangles;
-        let head = &objects[0].positions;
-        let turn = lip_tuck::TUCK_VIEW_TURN_DEG.to_radians();
-        let views: Vec<TuckView> = [
-            glam::DMat3::IDENTITY,
-            glam::DMat3::from_rotation_y(turn),
-            glam::DMat3::from_rotation_y(-turn),
-            glam::DMat3::from_rotation_x(turn),
-            glam::DMat3::from_rotation_x(-turn),
-        ]
-        .into_iter()
-        .map(|turn| {
-            let mut camera = result.camera;
-            camera.rotation = turn * result.camera.rotation;
-            TuckView {
-                camera,
-                teeth_rays: CameraRays::new(&camera, &[(&teeth.positions, triangles)]),
-                opening_px: INNER_LIP_LANDMARKS
-                    .map(|k| {
-                        glam::DVec2::from(
-                            camera.project(head[result.landmark_vertices[k] as usize]),
-                        )
-                    })
-                    .collect(),
-            }
+    // one turned a little would see it in front of them. These moves are
+    // found on the fitted head and kept for any exaggeration, as the
+    // viewport keeps them.
+    let mut head_moves = teeth_fit
+        .and_then(|_| {
+            let teeth = on_fitted.iter().find(|p| p.kind == PartKind::Teeth)?;
+            let triangles = &parts.part(PartKind::Teeth)?.geometry.triangles;
+            let head = &result.positions;
+            let turn = lip_tuck::TUCK_VIEW_TURN_DEG.to_radians();
+            let views: Vec<TuckView> = [
+                glam::DMat3::IDENTITY,
+                glam::DMat3::from_rotation_y(turn),
+                glam::DMat3::from_rotation_y(-turn),
+                glam::DMat3::from_rotation_x(turn),
+                glam::DMat3::from_rotation_x(-turn),
+            ]
+            .into_iter()
+            .map(|turn| {
+                let mut camera = result.camera;
+                camera.rotation = turn * result.camera.rotation;
+                TuckView {
+                    camera,
+                    teeth_rays: CameraRays::new(&camera, &[(&teeth.positions, triangles)]),
+                    opening_px: INNER_LIP_LANDMARKS
+                        .map(|k| {
+                            glam::DVec2::from(
+                                camera.project(head[result.landmark_vertices[k] as usize]),
+                            )
+                        })
+                        .collect(),
+                }
+            })
+            .collect();
+            Some(tuck_lips(head, &parts.inner_lips, towards, &views))
         })
-        .collect();
-        let tuck = LipTuck::find(head, &parts.inner_lips, towards, &views);
-        tuck.apply(&mut objects[0].positions);
-        Some(tuck)
-    });
+        .unwrap_or_default();
+    // The lids closed to the drawn eyes (a squint, a wink): no eyeball
+    // outside them as the fitted camera sees it.
+    for part in on_fitted.iter().filter(|p| p.kind.is_eyeball()) {
+        let (Some(side), Some(reference)) = (part.kind.eye_side(), parts.part(part.kind)) else {
+            continue;
+        };
+        let rays = CameraRays::new(
+            &result.camera,
+            &[(&part.positions, &reference.geometry.triangles)],
+        );
+        head_moves.extend(close_lids(
+            &result.positions,
+            &parts.eye_rims[side],
+            &result.camera,
+            &drawn_eye_outline(&eyes_px[side]),
+            &rays,
+        ));
+    }
+    head_moves.apply(&mut objects[0].positions);
     let mut bake_mouth_ms = 0.0;
     for ((reference, fitted), placed) in parts.parts.iter().zip(&on_fitted).zip(placed) {
         let kind = reference.kind;
@@ -395,7 +417,7 @@ pub fn assemble_head(
     Ok(AssembledHead {
         objects,
         teeth_fit,
-        lip_tuck,
+        head_moves,
         timing_ms: timing,
     })
 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use crate::deformation::DeformationSpace;
 use crate::fitting::FitResult;
-use crate::parts::{LipTuck, PartKind, PartsModel, TeethFit, place_parts};
+use crate::parts::{HeadMoves, PartKind, PartsModel, TeethFit, place_parts};
 
 /// The name of the head object (the face, head and neck, ICT 0-11247).
 pub const FACE_OBJECT: &str = "head";
@@ -29,8 +29,9 @@ pub struct HeadTextures {
     /// [`AssembledHead::teeth_fit`]: super::AssembledHead::teeth_fit
     pub teeth_fit: Option<TeethFit>,
     /// The lips' inner skin behind those teeth
-    /// ([`AssembledHead::lip_tuck`](super::AssembledHead::lip_tuck)).
-    pub lip_tuck: Option<LipTuck>,
+    /// and the lids closed to the drawn eyes
+    /// ([`AssembledHead::head_moves`](super::AssembledHead::head_moves)).
+    pub head_moves: HeadMoves,
 }
 
 impl HeadTextures {
@@ -63,7 +64,7 @@ pub fn bake_head_textures(
     image: &image::RgbaImage,
 ) -> Result<HeadTextures, PipelineError> {
     let assembled = assemble_head(space, parts, result, image, 1.0)?;
-    let (teeth_fit, lip_tuck) = (assembled.teeth_fit, assembled.lip_tuck);
+    let (teeth_fit, head_moves) = (assembled.teeth_fit, assembled.head_moves);
     let by_object = assembled
         .objects
         .into_iter()
@@ -96,7 +97,7 @@ pub fn bake_head_textures(
     Ok(HeadTextures {
         by_object,
         teeth_fit,
-        lip_tuck,
+        head_moves,
     })
 }
 
@@ -153,10 +154,8 @@ pub fn head_objects(
         }
     }
     // The parts hang on the fitted head; then its lips go behind the teeth
-    // (as `assemble_head` does).
-    if let Some(tuck) = &textures.lip_tuck {
-        tuck.apply(&mut head);
-    }
+    // and its lids close to the drawn eyes (as `assemble_head` does).
+    textures.head_moves.apply(&mut head);
     objects.insert(
         0,
         HeadObject {
