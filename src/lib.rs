@@ -30,4 +30,5 @@ pub mod parts;
 pub mod pipeline;
 #[cfg(feature = "render")]
 pub mod render;
+pub mod segmentation;
 pub mod util;

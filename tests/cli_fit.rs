@@ -643,3 +643,51 @@ fn the_report_says_which_landmarks_the_reach_limit_held_back() {
     assert!(reports[1]["reach_limit"].is_null());
     assert!(reports[1]["rms_px"]["all"].as_f64().unwrap() <= 0.5);
 }
+
+/// `--debug-masks DIR` writes the drawn head's masks (person, hair, skin,
+/// clothes: white on black at the image's size) and an overlay, and the
+/// report carries their pixel counts; hair, skin and clothes add up to
+/// the person.
+#[test]
+fn debug_masks_and_the_report_show_the_drawn_head() {
+    let dir = tempfile::tempdir().unwrap();
+    let (image, landmarks) = example();
+    let masks = dir.path().join("masks");
+    let report = dir.path().join("face.json");
+    let (ok, stderr) = run(&[
+        "fit",
+        "--image",
+        image.to_str().unwrap(),
+        "--landmarks",
+        landmarks.to_str().unwrap(),
+        "--out",
+        dir.path().join("face.obj").to_str().unwrap(),
+        "--head-only",
+        "--report",
+        report.to_str().unwrap(),
+        "--debug-masks",
+        masks.to_str().unwrap(),
+    ]);
+    assert!(ok, "{stderr}");
+    let drawing = image::open(&image).unwrap();
+    let mut counts = Vec::new();
+    for name in ["person", "hair", "skin", "clothes"] {
+        let mask = image::open(masks.join(format!("{name}.png")))
+            .unwrap()
+            .to_luma8();
+        assert_eq!(mask.dimensions(), (drawing.width(), drawing.height()));
+        assert!(mask.pixels().all(|p| p.0[0] == 0 || p.0[0] == 255));
+        counts.push(mask.pixels().filter(|p| p.0[0] == 255).count() as u64);
+    }
+    assert!(masks.join("overlay.png").is_file());
+    assert!(counts[0] > 0 && counts[1] + counts[2] + counts[3] == counts[0]);
+    let r: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let drawn = &r["drawn_head"];
+    for (name, count) in ["person_px", "hair_px", "skin_px", "clothes_px"]
+        .iter()
+        .zip(&counts)
+    {
+        assert_eq!(drawn[name].as_u64(), Some(*count), "{name}");
+    }
+    assert!(drawn["segment_ms"].as_f64().unwrap() > 0.0);
+}

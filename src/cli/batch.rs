@@ -146,9 +146,11 @@ pub fn batch(ctx: &Context, args: BatchArgs) -> Result<()> {
                 fit_files(&space, &pre, image_path, landmarks, &settings)?;
             let out = args.out.join(format!("{stem}.{}", args.format));
             let report = args.out.join(format!("{stem}.report.json"));
+            let (_, drawn_head) = super::fit::segment_for_report(&image, &landmarks);
             let paths = OutputPaths {
                 mesh: &out,
                 report: Some(&report),
+                drawn_head: Some(&drawn_head),
                 exaggeration: args.options.exaggeration,
                 parts: parts.as_ref(),
                 expressions: args.options.expression_options(basis.as_deref()),

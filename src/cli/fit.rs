@@ -19,6 +19,7 @@ use caricature3d::pipeline::{
     ExpressionOptions, fit_for_export, fit_report, write_expression_objs,
     write_result_with_expressions,
 };
+use caricature3d::segmentation::{DrawnHead, segment_drawn_head, write_debug_masks};
 
 use super::{Context, LazyModel};
 
@@ -166,6 +167,11 @@ pub struct FitArgs {
     /// weight 1, untextured) into DIR (created)
     #[arg(long, value_name = "DIR", conflicts_with = "no_expressions")]
     expressions_dir: Option<PathBuf>,
+    /// Also write the drawn head's masks, as the segmentation finds them
+    /// (person, hair, skin, clothes, and an overlay on the drawing), as
+    /// PNGs into DIR (created)
+    #[arg(long, value_name = "DIR")]
+    debug_masks: Option<PathBuf>,
     /// A face-capture recording to write as the .glb/.gltf's animation: a
     /// Live Link Face CSV (Timecode, ARKit names, head and eye angles) or a
     /// CSV with `time` in seconds and ARKit names (docs/expressions.md)
@@ -226,10 +232,35 @@ pub fn fit_files(
     Ok((image, landmarks, result))
 }
 
+/// The drawn head found in `image` (`None` where the segmentation
+/// refused it), and its summary for the report: the masks' pixel counts
+/// and the time taken, or the reason it could not run.
+pub fn segment_for_report(
+    image: &image::RgbaImage,
+    landmarks: &Landmarks,
+) -> (Option<DrawnHead>, serde_json::Value) {
+    let t = std::time::Instant::now();
+    match segment_drawn_head(image, &landmarks.points) {
+        Ok(head) => {
+            let summary = serde_json::json!({
+                "person_px": head.person.count(),
+                "hair_px": head.hair.count(),
+                "skin_px": head.skin.count(),
+                "clothes_px": head.clothes.count(),
+                "segment_ms": t.elapsed().as_secs_f64() * 1e3,
+            });
+            (Some(head), summary)
+        }
+        Err(e) => (None, serde_json::json!({ "error": e.to_string() })),
+    }
+}
+
 /// Where one fit's files go.
 pub struct OutputPaths<'a> {
     pub mesh: &'a Path,
     pub report: Option<&'a Path>,
+    /// The report's `drawn_head` ([`segment_for_report`]).
+    pub drawn_head: Option<&'a serde_json::Value>,
     /// Weights scale of the written mesh (Fig. 2).
     pub exaggeration: f64,
     /// The parts written with the head (`None`: the head alone).
@@ -251,7 +282,14 @@ pub fn write_outputs(
     // The report is encoded before anything is written, the mesh next, the
     // report last.
     let json = report
-        .map(|_| serde_json::to_vec_pretty(&fit_report(space, result, &landmarks.points, settings)))
+        .map(|_| {
+            let mut value =
+                serde_json::to_value(fit_report(space, result, &landmarks.points, settings))?;
+            if let (Some(drawn), Some(object)) = (paths.drawn_head, value.as_object_mut()) {
+                object.insert("drawn_head".into(), drawn.clone());
+            }
+            serde_json::to_vec_pretty(&value)
+        })
         .transpose()?;
     write_result_with_expressions(
         out,
@@ -311,6 +349,22 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     };
     // Bad input fails here, before the face model is loaded.
     let image = read_inputs(&image_path, &landmarks)?;
+    let drawn_head = (args.debug_masks.is_some() || args.report.is_some())
+        .then(|| segment_for_report(&image, &landmarks));
+    if let (Some(dir), Some((head, summary))) = (&args.debug_masks, &drawn_head) {
+        let head = head.as_ref().with_context(|| {
+            format!(
+                "the drawn head's masks: {}",
+                summary["error"].as_str().unwrap_or("")
+            )
+        })?;
+        write_debug_masks(dir, &image, head)
+            .with_context(|| format!("{}: cannot write the masks", dir.display()))?;
+        eprintln!(
+            "caricature3d: wrote the drawn head's masks to {}",
+            dir.display()
+        );
+    }
     let (model, space) = if args.options.head_only
         && args.expressions_dir.is_none()
         && Format::from_path(&args.out)? == Format::Obj
@@ -331,6 +385,7 @@ pub fn run(ctx: &Context, args: FitArgs) -> Result<()> {
     let paths = OutputPaths {
         mesh: &args.out,
         report: args.report.as_deref(),
+        drawn_head: drawn_head.as_ref().map(|d| &d.1),
         exaggeration: args.options.exaggeration,
         parts: parts.as_ref(),
         expressions: args
