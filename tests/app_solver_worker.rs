@@ -376,3 +376,70 @@ fn wait_for_warm_starts(worker: &SolverWorker, count: usize) {
         std::thread::sleep(Duration::from_millis(2));
     }
 }
+
+/// The viewport draws the textured head as the export writes it: with the
+/// texture's seam split (the 58 copies after ICT's 11,248 vertices, at
+/// the same places and with the same normals as their originals), so no
+/// triangle's texture coordinates jump across the texture and no streak
+/// runs down the back of the head in the editor.
+#[test]
+fn the_viewport_draws_the_head_with_its_seam_split() {
+    let (image_path, landmark_file) = common::dev_caricature(1);
+    let image = Arc::new(caricature3d::io::image_file::load_image(&image_path).unwrap());
+    let size = [image.width(), image.height()];
+    let landmarks = Landmarks::read(&landmark_file).unwrap();
+    let mut worker = SolverWorker::spawn(SpaceSource::Loaded(common::shared_space()), || {});
+    let id = worker.next_request_id();
+    worker.request_solve(SolveRequest {
+        id,
+        landmarks,
+        image_size: size,
+        settings: FitSettings::default(),
+        exaggeration: 1.0,
+        kind: SolveKind::Final,
+        image: Some(image),
+        changed_at: Instant::now(),
+    });
+    let shown = meshes_until(&mut worker, id).pop().unwrap();
+    let head = &shown.objects[0];
+    assert!(
+        head.texture.is_some(),
+        "a final fit with its image is textured"
+    );
+    let n = head.mesh.vertex_count();
+    let (drawn, triangles) = head.drawn();
+    assert_eq!(drawn.vertex_count(), n + 58);
+    let seams = head.seams.as_ref().unwrap();
+    for (j, &k) in seams.copy_of.iter().enumerate() {
+        assert_eq!(
+            drawn.positions_in_world[n + j],
+            drawn.positions_in_world[k as usize]
+        );
+        assert_eq!(
+            drawn.normals_in_world[n + j],
+            drawn.normals_in_world[k as usize]
+        );
+    }
+    let widest = triangles
+        .iter()
+        .map(|t| {
+            let u = t.map(|k| drawn.uv[k as usize][0]);
+            u.iter().copied().fold(f32::MIN, f32::max) - u.iter().copied().fold(f32::MAX, f32::min)
+        })
+        .fold(0.0, f32::max);
+    assert!(
+        widest < 0.25,
+        "a drawn triangle spans {widest} of the texture"
+    );
+    // Without the seam the same head has triangles across the whole texture.
+    let plain = head
+        .triangles
+        .iter()
+        .filter(|t| {
+            let u = t.map(|k| head.mesh.uv[k as usize][0]);
+            u.iter().copied().fold(f32::MIN, f32::max) - u.iter().copied().fold(f32::MAX, f32::min)
+                > 0.25
+        })
+        .count();
+    assert!(plain > 0);
+}

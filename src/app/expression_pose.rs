@@ -150,6 +150,7 @@ impl PoseTargets {
             },
             triangles: object.triangles.clone(),
             texture: object.texture.clone(),
+            seams: object.seams.clone(),
         }
     }
 }
@@ -292,6 +293,7 @@ mod tests {
             },
             triangles: Arc::new(triangles),
             texture: None,
+            seams: None,
         }
     }
 

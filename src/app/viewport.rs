@@ -26,6 +26,8 @@ pub struct ShownObject {
     pub name: String,
     pub mesh: RenderMesh,
     pub triangles: Arc<Vec<[u32; 3]>>,
+    /// The triangles drawn (the seam's copies in them).
+    pub drawn_triangles: Arc<Vec<[u32; 3]>>,
     /// The texture uploaded for it (none: the blank one).
     pub texture: Option<Arc<image::RgbaImage>>,
 }
@@ -111,12 +113,14 @@ impl Viewport {
         }
         for object in objects {
             let before = previous.iter().find(|p| p.name == object.name);
-            if before.is_none_or(|b| *b.triangles != *object.triangles) {
+            // Drawn with the texture's seam split, as the export writes it.
+            let (drawn_mesh, drawn_triangles) = object.drawn();
+            if before.is_none_or(|b| *b.drawn_triangles != *drawn_triangles) {
                 self.renderer
-                    .set_object_topology(&self.gpu, &object.name, &object.triangles);
+                    .set_object_topology(&self.gpu, &object.name, &drawn_triangles);
             }
             self.renderer
-                .set_object_vertices(&self.gpu, &object.name, &object.mesh)
+                .set_object_vertices(&self.gpu, &object.name, &drawn_mesh)
                 .map_err(|e| e.to_string())?;
             let kept = before.and_then(|b| b.texture.clone());
             let texture = match &object.texture {
@@ -131,6 +135,7 @@ impl Viewport {
                 name: object.name.clone(),
                 mesh: object.mesh.clone(),
                 triangles: object.triangles.clone(),
+                drawn_triangles,
                 texture,
             });
         }

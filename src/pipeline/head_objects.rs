@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use crate::deformation::DeformationSpace;
 use crate::fitting::FitResult;
+use crate::mesh::uv_seams::SeamedUv;
 use crate::parts::{HeadMoves, PartKind, PartsModel, TeethFit, place_parts};
 
 /// The name of the head object (the face, head and neck, ICT 0-11247).
@@ -14,7 +15,11 @@ pub const FACE_OBJECT: &str = "head";
 /// A texture and the per-vertex coordinates into it (u right, v up).
 #[derive(Clone)]
 pub struct ObjectTexture {
+    /// The mesh's own vertices' coordinates (shape n).
     pub uv: Arc<Vec<[f32; 2]>>,
+    /// The coordinates with the unwrap's seam split, where it has one (the
+    /// export's: a viewer draws these to show no seam).
+    pub seams: Option<Arc<SeamedUv>>,
     pub image: Arc<image::RgbaImage>,
 }
 
@@ -51,6 +56,8 @@ pub struct HeadObject {
     pub positions: Vec<glam::DVec3>,
     pub triangles: Arc<Vec<[u32; 3]>>,
     pub uv: Arc<Vec<[f32; 2]>>,
+    /// [`ObjectTexture::seams`].
+    pub seams: Option<Arc<SeamedUv>>,
     pub texture: Arc<image::RgbaImage>,
 }
 
@@ -71,18 +78,18 @@ pub fn bake_head_textures(
         .map(|o| {
             let n = o.positions.len();
             let texture = match (o.uv, o.material.texture) {
-                // The viewport draws per-vertex coordinates: the mesh's own.
-                (Some(mut uv), Some(image)) => ObjectTexture {
-                    uv: Arc::new({
-                        uv.uv.truncate(n);
-                        uv.uv
-                    }),
+                // The mesh's own coordinates, and the seamed ones where
+                // the unwrap cuts it.
+                (Some(uv), Some(image)) => ObjectTexture {
+                    uv: Arc::new(uv.uv[..n.min(uv.uv.len())].to_vec()),
+                    seams: (!uv.copy_of.is_empty()).then(|| Arc::new(uv)),
                     image: Arc::new(image),
                 },
                 _ => {
                     let [r, g, b] = o.material.base_colour_srgb;
                     ObjectTexture {
                         uv: Arc::new(vec![[0.5, 0.5]; n]),
+                        seams: None,
                         image: Arc::new(image::RgbaImage::from_pixel(
                             1,
                             1,
@@ -149,6 +156,7 @@ pub fn head_objects(
                 positions: placed.positions,
                 triangles: Arc::new(reference.geometry.triangles.clone()),
                 uv: t.uv,
+                seams: t.seams,
                 texture: t.image,
             });
         }
@@ -163,6 +171,7 @@ pub fn head_objects(
             positions: head,
             triangles: Arc::new(space.reference().triangles.clone()),
             uv: face.uv,
+            seams: face.seams,
             texture: face.image,
         },
     );

@@ -246,6 +246,8 @@ impl MeshRenderer {
             label: Some("caricature sampler"),
             mag_filter: wgpu::FilterMode::Linear,
             min_filter: wgpu::FilterMode::Linear,
+            // The unwraps wrap around in u: a seam's copies lie past 1.
+            address_mode_u: wgpu::AddressMode::Repeat,
             ..Default::default()
         });
         let blank = image::RgbaImage::from_pixel(1, 1, image::Rgba([200, 170, 150, 255]));

@@ -9,6 +9,7 @@ use crate::deformation::DeformationSpace;
 use crate::expressions::ExpressionTargets;
 use crate::fitting::{FitResult, FitSettings};
 use crate::landmarks::Landmarks;
+use crate::mesh::uv_seams::SeamedUv;
 use crate::render::RenderMesh;
 
 /// Where the worker gets the deformation space.
@@ -98,10 +99,34 @@ pub struct SpaceInfo {
 #[derive(Clone)]
 pub struct ViewObject {
     pub name: String,
+    /// Its own vertices (shape n: ICT's numbering, what expressions pose).
     pub mesh: RenderMesh,
     pub triangles: Arc<Vec<[u32; 3]>>,
     /// Its texture; none: keep the one the viewport has (a preview).
     pub texture: Option<Arc<image::RgbaImage>>,
+    /// The texture's seam (u right, v up), where the unwrap cuts it: the
+    /// viewport draws the copies of [`Self::drawn`], as the export writes.
+    pub seams: Option<Arc<SeamedUv>>,
+}
+
+impl ViewObject {
+    /// What the viewport draws: the mesh and its triangles, with the
+    /// seam's vertices split where the texture has a seam (the copies
+    /// after the mesh's own vertices, in the renderer's v-down
+    /// coordinates).
+    pub fn drawn(&self) -> (RenderMesh, Arc<Vec<[u32; 3]>>) {
+        match &self.seams {
+            Some(seams) if seams.mesh_vertex_count() == self.mesh.vertex_count() => (
+                RenderMesh {
+                    positions_in_world: seams.expand(&self.mesh.positions_in_world),
+                    normals_in_world: seams.expand(&self.mesh.normals_in_world),
+                    uv: seams.uv.iter().map(|[u, v]| [*u, 1.0 - *v]).collect(),
+                },
+                Arc::new(seams.triangles.clone()),
+            ),
+            _ => (self.mesh.clone(), self.triangles.clone()),
+        }
+    }
 }
 
 /// Meshes ready for the viewport.

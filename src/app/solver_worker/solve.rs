@@ -252,6 +252,7 @@ fn view_objects(
             mesh,
             triangles: Arc::new(space.reference().triangles.clone()),
             texture: None,
+            seams: None,
         };
         return Ok((vec![object], markers));
     };
@@ -264,6 +265,7 @@ fn view_objects(
             name: o.name,
             triangles: o.triangles,
             texture: Some(o.texture),
+            seams: o.seams,
         })
         .collect();
     Ok((objects, markers))
