@@ -129,7 +129,7 @@ fn benches(c: &mut Criterion) {
 
 criterion_group! {
     name = group;
-    // No plots: criterion's plotters backend finds no font on this machine.
+    // No plots: criterion's plotters backend finds no font where none is installed.
     config = Criterion::default().without_plots();
     targets = benches
 }

@@ -4,7 +4,8 @@
 //! and both final energies. Then the texture steps on that fit: the head's
 //! bake (seen, mirrored, the unseen skin's fill) and the whole assembly
 //! (the bake, the parts placed, the teeth fitted to a drawn grin on dev 13,
-//! the eyes' and mouth's bakes).
+//! the eyes' and mouth's bakes), and the drawn head's segmentation
+//! (GrabCut seeded by the landmarks, the split into hair, skin, clothes).
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -20,6 +21,7 @@ use caricature3d::io::image_file::load_image;
 use caricature3d::landmarks::Landmarks;
 use caricature3d::parts::PartsModel;
 use caricature3d::pipeline::assemble_head;
+use caricature3d::segmentation::segment_drawn_head;
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec2;
 
@@ -174,6 +176,9 @@ fn benches(c: &mut Criterion) {
         });
         group.bench_function(format!("assemble_head_dev{n}"), |b| {
             b.iter(|| assemble_head(&space, Some(&parts), &result, &image, 1.0).expect("assemble"))
+        });
+        group.bench_function(format!("segment_drawn_head_dev{n}"), |b| {
+            b.iter(|| segment_drawn_head(&image, &landmarks.points).expect("segment"))
         });
     }
     group.finish();

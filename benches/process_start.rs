@@ -1,8 +1,8 @@
-//! Process start (issue 11 item 4): the whole `caricature3d fit --example
+//! Process start: the whole `caricature3d fit --example
 //! --out x.obj --head-only` process, wall time, the space already cached
 //! (the first run, before timing, builds or loads it): loading the cache,
 //! fitting, baking the texture and writing the OBJ, MTL and PNG. Target
-//! 0.3 s on this 2-core machine; docs/benchmarks.md has the figures.
+//! 0.3 s on a 2-core machine; docs/benchmarks.md has the figures.
 
 use std::path::PathBuf;
 use std::process::Command;

@@ -6,10 +6,12 @@
 //! final solve), the exaggeration and the report. [`assemble`]: the head and
 //! its parts as named objects; [`write`](mod@write): OBJ / glTF with morph targets and
 //! animation; [`head_objects`](mod@head_objects): what the editor's viewport shows (the same
-//! objects). Their items are re-exported here.
+//! objects). Their items are re-exported here. [`drawn_head_agreement`](mod@drawn_head_agreement):
+//! how much of the drawing the head gives back from the fitted camera.
 
 pub mod assemble;
 pub mod batch;
+pub mod drawn_head_agreement;
 pub mod head_objects;
 pub mod write;
 
