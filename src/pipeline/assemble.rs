@@ -353,16 +353,12 @@ pub fn assemble_head(
         let (Some(side), Some(reference)) = (part.kind.eye_side(), parts.part(part.kind)) else {
             continue;
         };
-        let rays = CameraRays::new(
-            &result.camera,
-            &[(&part.positions, &reference.geometry.triangles)],
-        );
         head_moves.extend(close_lids(
             &result.positions,
             &parts.eye_rims[side],
             &result.camera,
             &drawn_eye_outline(&eyes_px[side]),
-            &rays,
+            (&part.positions, &reference.geometry.triangles),
         ));
     }
     head_moves.apply(&mut objects[0].positions);
