@@ -140,15 +140,7 @@ impl SkinModel {
         }
         let lips: Vec<DVec2> = (48..60).map(p).collect();
         features.push(scaled_about_centre(&lips, 1.15));
-        for (brow, eye) in [(17..22, 36..42), (22..27, 42..48)] {
-            let line: Vec<DVec2> = brow.map(p).collect();
-            let brow_mid = line.iter().copied().sum::<DVec2>() / line.len() as f64;
-            let eye_mid = eye.map(p).sum::<DVec2>() / 6.0;
-            let down = (eye_mid - brow_mid) * 0.5;
-            let mut band: Vec<DVec2> = line.iter().map(|q| *q - down).collect();
-            band.extend(line.iter().rev().map(|q| *q + down));
-            features.push(band);
-        }
+        features.extend(brow_bands(p));
         let features = features
             .into_iter()
             .map(|f| {
@@ -181,6 +173,21 @@ impl SkinModel {
                 .iter()
                 .any(|(f, lo, hi)| q.cmpge(*lo).all() && q.cmple(*hi).all() && inside_polygon(f, q))
     }
+}
+
+/// Each brow (landmarks 17-21, 22-26) as a band half its brow-to-eye gap
+/// above and below its line (image pixels, `landmark(k)` the k-th
+/// landmark): where the brow is drawn, whatever its colour.
+pub fn brow_bands(landmark: impl Fn(usize) -> DVec2) -> [Vec<DVec2>; 2] {
+    [(17..22, 36..42), (22..27, 42..48)].map(|(brow, eye)| {
+        let line: Vec<DVec2> = brow.map(&landmark).collect();
+        let brow_mid = line.iter().copied().sum::<DVec2>() / line.len() as f64;
+        let eye_mid = eye.map(&landmark).sum::<DVec2>() / 6.0;
+        let down = (eye_mid - brow_mid) * 0.5;
+        let mut band: Vec<DVec2> = line.iter().map(|q| *q - down).collect();
+        band.extend(line.iter().rev().map(|q| *q + down));
+        band
+    })
 }
 
 /// The distance of two L*a*b* colours in a*, b* alone.

@@ -25,7 +25,7 @@ use glam::DVec2;
 
 use super::grab_cut::{GrabCutSettings, Seed, grab_cut};
 use super::mask::Mask;
-use crate::fitting::skin::SkinModel;
+use crate::fitting::skin::{SkinModel, brow_bands};
 use crate::geometry::polygon::{inside_polygon, scaled_about_centre};
 
 /// The longer side (pixels) of the image GrabCut runs on.
@@ -195,20 +195,8 @@ fn split_person(image: &image::RgbaImage, lm: &[DVec2], person: Mask) -> DrawnHe
     let points: Vec<[f64; 2]> = lm.iter().map(|p| p.to_array()).collect();
     let skin_model = SkinModel::of(image, &points);
     let outline = face_outline(lm);
-    // Each brow as a band half the brow-to-eye gap above and below its
-    // line: the face's, not hair, whatever its colour.
-    let brows: Vec<Vec<DVec2>> = [(17..22, 36..42), (22..27, 42..48)]
-        .into_iter()
-        .map(|(brow, eye)| {
-            let line: Vec<DVec2> = brow.map(|k| lm[k]).collect();
-            let brow_mid = line.iter().copied().sum::<DVec2>() / line.len() as f64;
-            let eye_mid = eye.map(|k| lm[k]).sum::<DVec2>() / 6.0;
-            let down = (eye_mid - brow_mid) * 0.5;
-            let mut band: Vec<DVec2> = line.iter().map(|q| *q - down).collect();
-            band.extend(line.iter().rev().map(|q| *q + down));
-            band
-        })
-        .collect();
+    // The brows are the face's, not hair, whatever their colour.
+    let brows = brow_bands(|k| lm[k]);
     let nose_tip_y = lm[30].y;
     let chin_y = lm[8].y;
     let (mut hair, mut skin, mut clothes) =
